@@ -1,0 +1,69 @@
+"""handgrasp: exact grasp analysis of multi-fingered hands with friction cones as LMIs."""
+
+from .contacts import MODEL_DIMS, Contact, canonical_tangent
+from .cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
+from .exceptions import (
+    GraspFileError,
+    HandgraspError,
+    InvalidInputError,
+    SolverError,
+    SolverNotAvailableError,
+    UnknownSolverError,
+)
+from .grasp import Grasp, compute_grasp_map
+from .problems import (
+    Bounds,
+    CapacityProblem,
+    ExistenceProblem,
+    ForceClosureProblem,
+    OptimizationProblem,
+)
+from .results import (
+    CapacityResult,
+    Certificate,
+    ExistenceResult,
+    ForceCheck,
+    ForceClosureResult,
+    OptimizationResult,
+    check_force,
+)
+from .solve import check_existence, check_force_closure, optimize_forces, wrench_capacity
+from .solvers import get_solver
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "MODEL_DIMS",
+    "Bounds",
+    "CapacityProblem",
+    "CapacityResult",
+    "Certificate",
+    "Contact",
+    "ExistenceProblem",
+    "ExistenceResult",
+    "ForceCheck",
+    "ForceClosureProblem",
+    "ForceClosureResult",
+    "Grasp",
+    "GraspFileError",
+    "HandgraspError",
+    "InvalidInputError",
+    "OptimizationProblem",
+    "OptimizationResult",
+    "SolverError",
+    "SolverNotAvailableError",
+    "UnknownSolverError",
+    "canonical_tangent",
+    "check_existence",
+    "check_force",
+    "check_force_closure",
+    "compute_grasp_map",
+    "cone_basis_matrices",
+    "cone_margin",
+    "get_solver",
+    "lmi_block",
+    "lmi_matrix",
+    "log_det_block",
+    "optimize_forces",
+    "wrench_capacity",
+]

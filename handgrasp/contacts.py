@@ -1,0 +1,147 @@
+"""Contacts: where a finger touches the object, its frame and its friction model."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .exceptions import InvalidInputError
+
+ContactModel = Literal["pcwf", "sfce", "sfcl"]
+
+#: Number of contact wrench components ``m_i`` of each model.
+MODEL_DIMS: dict[str, int] = {"pcwf": 3, "sfce": 4, "sfcl": 4}
+MODEL_NAMES: dict[str, str] = {
+    "pcwf": "point contact with friction",
+    "sfce": "soft finger, elliptic",
+    "sfcl": "soft finger, linear",
+}
+
+
+def _vector3(name: str, value: object) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError(name, value, "must be 3 numbers") from err
+    if array.shape != (3,):
+        raise InvalidInputError(name, value, f"must be 3 numbers, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInputError(name, value, "must be finite")
+    return array
+
+
+def canonical_tangent(normal: np.ndarray) -> np.ndarray:
+    """The canonical first tangent of DESIGN.md: ``e_k``, ``k = argmin |n_k|``, projected."""
+    k = int(np.argmin(np.abs(normal)))
+    e = np.zeros(3)
+    e[k] = 1.0
+    t1 = e - (e @ normal) * normal
+    return t1 / np.linalg.norm(t1)
+
+
+def _positive(name: str, value: object) -> float:
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError(name, value, "must be a number") from err
+    if not math.isfinite(number) or number <= 0.0:
+        raise InvalidInputError(name, value, "must be a finite number > 0")
+    return number
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One contact on the object.
+
+    position: contact point relative to the object reference point [m]
+    normal: inward normal, the direction in which the finger pushes (normalized here)
+    model: ``pcwf``, ``sfce`` or ``sfcl``
+    mu: Coulomb friction coefficient [-]
+    mu_t: torsional friction length, ``|x4| <= mu_t x3`` [m] (soft fingers only)
+    t1: optional first tangent axis (projected onto the tangent plane)
+    """
+
+    position: np.ndarray
+    normal: np.ndarray
+    model: str = "pcwf"
+    mu: float = 0.5
+    mu_t: float | None = None
+    t1: np.ndarray | None = None
+    frame: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        position = _vector3("position", self.position)
+        normal = _vector3("normal", self.normal)
+        length = float(np.linalg.norm(normal))
+        if length < 1e-12:
+            raise InvalidInputError("normal", self.normal, "must be non-zero")
+        normal = normal / length
+        if self.model not in MODEL_DIMS:
+            raise InvalidInputError(
+                "model", self.model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}"
+            )
+        mu = _positive("mu", self.mu)
+        mu_t: float | None
+        if self.model == "pcwf":
+            mu_t = None if self.mu_t is None else _positive("mu_t", self.mu_t)
+        else:
+            if self.mu_t is None:
+                raise InvalidInputError("mu_t", None, f"is required for model {self.model}")
+            mu_t = _positive("mu_t", self.mu_t)
+        if self.t1 is None:
+            t1 = canonical_tangent(normal)
+            given_t1 = None
+        else:
+            given_t1 = _vector3("t1", self.t1)
+            t1 = given_t1 - (given_t1 @ normal) * normal
+            norm_t1 = float(np.linalg.norm(t1))
+            if norm_t1 < 1e-9 * max(1.0, float(np.linalg.norm(given_t1))):
+                raise InvalidInputError("t1", self.t1, "must not be parallel to the normal")
+            t1 = t1 / norm_t1
+        t2 = np.cross(normal, t1)
+        frame = np.column_stack([t1, t2, normal])
+        for array in (position, normal, frame) + ((given_t1,) if given_t1 is not None else ()):
+            array.setflags(write=False)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "normal", normal)
+        object.__setattr__(self, "mu", mu)
+        object.__setattr__(self, "mu_t", mu_t)
+        object.__setattr__(self, "t1", given_t1)
+        object.__setattr__(self, "frame", frame)
+
+    @property
+    def dim(self) -> int:
+        """Number of wrench components ``m_i`` (3 or 4)."""
+        return MODEL_DIMS[self.model]
+
+    @property
+    def is_soft(self) -> bool:
+        return self.model != "pcwf"
+
+    @property
+    def tangent1(self) -> np.ndarray:
+        return self.frame[:, 0]
+
+    @property
+    def tangent2(self) -> np.ndarray:
+        return self.frame[:, 1]
+
+    def with_tangent(self, t1: np.ndarray | None) -> Contact:
+        """The same contact with another first tangent axis."""
+        return Contact(self.position, self.normal, self.model, self.mu, self.mu_t, t1)
+
+    def to_dict(self) -> dict:
+        out: dict = {
+            "position": self.position.tolist(),
+            "normal": self.normal.tolist(),
+            "model": self.model,
+            "mu": self.mu,
+        }
+        if self.mu_t is not None:
+            out["mu_t"] = self.mu_t
+        if self.t1 is not None:
+            out["t1"] = self.t1.tolist()
+        return out

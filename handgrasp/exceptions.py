@@ -1,0 +1,40 @@
+"""Exceptions of handgrasp: one root, specific subclasses with actionable messages."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class HandgraspError(Exception):
+    """Root of every error handgrasp raises on purpose."""
+
+
+class InvalidInputError(HandgraspError, ValueError):
+    """A user-supplied value is invalid. ``field`` names it, ``value`` is what was given."""
+
+    def __init__(self, field: str, value: Any, reason: str) -> None:
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field}: {reason} (got {_short(value)})")
+
+
+class GraspFileError(HandgraspError):
+    """A grasp file cannot be read or parsed."""
+
+
+class SolverNotAvailableError(HandgraspError, ImportError):
+    """A solver backend or one of its optional packages is not installed."""
+
+
+class UnknownSolverError(HandgraspError, ValueError):
+    """A solver name that handgrasp does not know."""
+
+
+class SolverError(HandgraspError):
+    """A backend failed; the original exception is chained as ``__cause__``."""
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

@@ -1,0 +1,28 @@
+"""A grasp ready to analyze: what a grasp file (plain or hand) turns into."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .grasp import Grasp
+from .problems import NO_BOUNDS, Bounds
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSpec:
+    """A grasp with its task: wrench [N, N m] (optional), bounds, normal-force weights.
+
+    joint_names: names of the Jacobian's columns (hand grasps); matrices: extra JSON
+    output for ``--matrices`` (grasp map, Jacobian, contact points, ...); source: file path.
+    """
+
+    grasp: Grasp
+    wrench: np.ndarray | None = None
+    bounds: Bounds = field(default=NO_BOUNDS)
+    weights: np.ndarray | None = None
+    joint_names: tuple[str, ...] | None = None
+    matrices: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
