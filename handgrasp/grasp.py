@@ -70,8 +70,20 @@ class Grasp:
         return self.offsets[:-1] + 2
 
     @cached_property
+    def length_scale(self) -> float:
+        """Largest contact distance from the reference point [m] (1 when all are at it)."""
+        scale = max(float(np.linalg.norm(c.position)) for c in self.contacts)
+        return scale if scale > 0.0 else 1.0
+
+    @cached_property
+    def row_weights(self) -> np.ndarray:
+        """``W = diag(1,1,1,1/L,1/L,1/L)``: rank and range are computed on ``W G``, whose
+        rows share one unit, so they do not depend on the length unit."""
+        return np.array([1.0, 1.0, 1.0] + [1.0 / self.length_scale] * 3)
+
+    @cached_property
     def _svd(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        U, s, Vt = np.linalg.svd(self.G, full_matrices=True)
+        U, s, Vt = np.linalg.svd(self.row_weights[:, None] * self.G, full_matrices=True)
         return U, s, Vt
 
     @cached_property
@@ -94,15 +106,19 @@ class Grasp:
 
     @cached_property
     def range_basis(self) -> np.ndarray:
-        """Orthonormal basis ``(6 x r)`` of the range of ``G``."""
-        return self._svd[0][:, : self.rank]
+        """Orthonormal basis ``(6 x r)`` of the range of ``G`` (``W^-1`` times that of ``W G``)."""
+        Q, _ = np.linalg.qr(self._svd[0][:, : self.rank] / self.row_weights[:, None])
+        return Q
 
     @cached_property
     def pseudo_inverse(self) -> np.ndarray:
-        """``G^+`` at the grasp's rank."""
+        """A generalized inverse of ``G`` at the grasp's rank: ``(W G)^+ W``.
+
+        ``G (G^+ F) = F`` whenever ``F`` is in range(G); the minimum-norm solution.
+        """
         U, s, Vt = self._svd
         r = self.rank
-        return (Vt[:r].T / s[:r]) @ U[:, :r].T
+        return ((Vt[:r].T / s[:r]) @ U[:, :r].T) * self.row_weights[None, :]
 
     @cached_property
     def cones(self) -> ConeStructure:
@@ -119,8 +135,14 @@ class Grasp:
     def wrench_residual(self, wrench: np.ndarray) -> np.ndarray:
         """Part of ``F`` outside range(G) (zero when some ``x`` has ``G x = F``)."""
         F = np.asarray(wrench, dtype=float)
-        B = self.range_basis
-        return F - B @ (B.T @ F)
+        return F - self.G @ (self.pseudo_inverse @ F)
+
+    def in_range(self, wrench: np.ndarray, rtol: float = 1e-9) -> bool:
+        """Is ``F`` in range(G), up to ``rtol`` relative to ``|F|`` (row-balanced)?"""
+        F = np.asarray(wrench, dtype=float)
+        W = self.row_weights
+        size = float(np.linalg.norm(W * F))
+        return float(np.linalg.norm(W * self.wrench_residual(F))) <= rtol * max(size, 1e-300)
 
     def split(self, x: np.ndarray) -> list[np.ndarray]:
         """Per-contact slices of ``x``."""

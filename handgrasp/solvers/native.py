@@ -1,0 +1,715 @@
+"""The native solver: damped Newton barrier methods in the null-space variable.
+
+Every problem is written as ``x = x0 + N v`` (``N`` spans the null space of ``G``, plus a
+column for a capacity's ``s``; ``v`` may end with a margin variable ``t``). The friction cones
+enter through the closed-form log determinants of their arrow blocks (DESIGN.md):
+``ln det [[s I, u], [u^T, s]] = (q - 2) ln s + ln(s^2 - |u|^2)``, the bounds through
+``-ln(b - A x)``. One routine minimizes ``tau c.v + a_cone B_cone(v) + B_lin(v)`` by damped
+Newton steps, vectorized over a batch of problems of the same shape:
+
+- phase I (margins): ``max t`` s.t. ``P(x) >= t I``, slacks ``>= t``: path following on
+  ``tau``; its central path also yields the dual certificate of a "no";
+- phase II (MAXDET): ``min w.x - ln det P(x)`` with the bounds as a vanishing barrier;
+- the linear objective over the closed cones (SOCP) and the wrench capacity: path following.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..grasp import Grasp
+from ..problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..results import (
+    INFEASIBLE,
+    MAX_ITERATIONS,
+    NO_INTERIOR,
+    NUMERICAL_ERROR,
+    OPTIMAL,
+    UNBOUNDED,
+    CapacityResult,
+    Certificate,
+    ExistenceResult,
+    ForceClosureResult,
+    OptimizationResult,
+)
+
+#: Relative accuracy of margins and capacities (duality gap / scale).
+GAP_TOL = 1e-10
+#: Newton decrement ``lambda^2 / 2`` at which a centering stops.
+NEWTON_TOL = 1e-13
+#: Scaled magnitude past which a problem is declared unbounded.
+UNBOUNDED_LIMIT = 1e9
+
+
+@dataclass
+class _Barrier:
+    """Affine maps from ``v`` (B, p) to the arrow pieces and the linear slacks.
+
+    s = s0 + Sv v (B, np); u = u0 + Uv v (B, np, 3); r = r0 - Rv v (B, nl); q (np,) block sizes.
+    c0 (B, p): a fixed linear term, ``pull * sum_j (s_j - t)`` (the cone pieces' diagonals, >= 0
+    on the feasible set), which keeps phase I and the capacity bounded: the cone barrier alone
+    decreases without end as the forces grow.
+    """
+
+    s0: np.ndarray
+    Sv: np.ndarray
+    u0: np.ndarray
+    Uv: np.ndarray
+    q: np.ndarray
+    r0: np.ndarray
+    Rv: np.ndarray
+    c0: np.ndarray
+    pull: float = 0.0
+
+    @property
+    def degree(self) -> float:
+        """Barrier degree ``nu``: size of P plus the number of linear rows."""
+        return float(self.q.sum() + self.r0.shape[1])
+
+    def pieces(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s = self.s0 + np.einsum("bjp,bp->bj", self.Sv, v)
+        u = self.u0 + np.einsum("bjap,bp->bja", self.Uv, v)
+        r = self.r0 - np.einsum("bkp,bp->bk", self.Rv, v)
+        return s, u, r
+
+    def value(self, v: np.ndarray, c: np.ndarray, tau: float, a_cone: float) -> np.ndarray:
+        """``tau c.v + c0.v + a_cone B_cone + B_lin``; ``inf`` outside the open domain."""
+        s, u, r = self.pieces(v)
+        delta = s * s - np.sum(u * u, axis=-1)
+        bad = np.any(s <= 0, axis=1) | np.any(delta <= 0, axis=1) | np.any(r <= 0, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cone = -np.sum((self.q - 2) * np.log(s) + np.log(delta), axis=1)
+            lin = -np.sum(np.log(r), axis=1)
+        out = np.einsum("bp,bp->b", tau * c + self.c0, v) + a_cone * cone + lin
+        return np.where(bad, np.inf, out)
+
+    def derivatives(
+        self, v: np.ndarray, c: np.ndarray, tau: float, a_cone: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient (B, p) and Hessian (B, p, p) of :meth:`value`."""
+        s, u, r = self.pieces(v)
+        q = self.q
+        delta = s * s - np.sum(u * u, axis=-1)
+        inv_d = 1.0 / delta
+        # gradient of B = -f in (s, u) space
+        gs = -((q - 2) / s + 2.0 * s * inv_d)
+        gu = 2.0 * u * inv_d[..., None]
+        # Hessian of B in (s, u) space, a 4 x 4 block per piece
+        H = np.empty(s.shape + (4, 4))
+        H[..., 0, 0] = (q - 2) / (s * s) - 2.0 * inv_d + 4.0 * s * s * inv_d**2
+        hsu = -4.0 * s[..., None] * u * (inv_d**2)[..., None]
+        H[..., 0, 1:] = hsu
+        H[..., 1:, 0] = hsu
+        H[..., 1:, 1:] = 2.0 * inv_d[..., None, None] * np.eye(3) + 4.0 * (inv_d**2)[
+            ..., None, None
+        ] * (u[..., :, None] * u[..., None, :])
+        L = np.concatenate([self.Sv[:, :, None, :], self.Uv], axis=2)  # (B, np, 4, p)
+        grad = tau * c + self.c0 + a_cone * (
+            np.einsum("bjp,bj->bp", self.Sv, gs) + np.einsum("bjap,bja->bp", self.Uv, gu)
+        )
+        HL = np.einsum("bjac,bjcp->bjap", H, L)
+        hess = a_cone * np.einsum("bjaq,bjap->bqp", L, HL)
+        if r.shape[1]:
+            inv_r = 1.0 / r
+            grad = grad + np.einsum("bkp,bk->bp", self.Rv, inv_r)
+            W = self.Rv * inv_r[..., None]
+            hess = hess + np.einsum("bkp,bkq->bpq", W, W)
+        return grad, hess
+
+    def max_step(self, v: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        """Largest ``alpha`` keeping ``v + alpha dv`` strictly feasible, per problem."""
+        s, u, r = self.pieces(v)
+        ds = np.einsum("bjp,bp->bj", self.Sv, dv)
+        du = np.einsum("bjap,bp->bja", self.Uv, dv)
+        a = ds * ds - np.sum(du * du, axis=-1)
+        b = 2.0 * (s * ds - np.sum(u * du, axis=-1))
+        c = s * s - np.sum(u * u, axis=-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+            # roots of a x^2 + b x + c, in a cancellation-free form
+            qroot = -0.5 * (b + np.copysign(disc, b))
+            r1 = np.where(qroot != 0, c / qroot, np.inf)
+            r2 = np.where(a != 0, qroot / a, np.inf)
+            roots = np.stack([r1, r2], axis=-1)
+            roots = np.where(roots > 0, roots, np.inf)
+            alpha_cone = np.min(roots, axis=-1)
+            # a first-order piece (u = 0) only needs s > 0
+            lin_piece = np.where(ds < 0, -s / ds, np.inf)
+            alpha_cone = np.where(self.q == 1, lin_piece, alpha_cone)
+            alpha = np.min(alpha_cone, axis=1)
+            if r.shape[1]:
+                dr = -np.einsum("bkp,bp->bk", self.Rv, dv)
+                alpha = np.minimum(alpha, np.min(np.where(dr < 0, -r / dr, np.inf), axis=1))
+        return alpha
+
+
+def _newton_center(
+    bar: _Barrier,
+    v: np.ndarray,
+    c: np.ndarray,
+    tau: float,
+    a_cone: float,
+    active: np.ndarray,
+    tol: float = NEWTON_TOL,
+    max_iter: int = 100,
+    history: list[np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimize ``tau c.v + a_cone B_cone + B_lin`` from strictly feasible ``v``.
+
+    Returns the new ``v``, the Newton steps taken per problem and a converged flag.
+    Only problems flagged ``active`` move.
+    """
+    B, p = v.shape
+    steps = np.zeros(B, dtype=int)
+    done = ~active.copy()
+    converged = np.zeros(B, dtype=bool)
+    eye = np.eye(p)
+    for _ in range(max_iter):
+        if np.all(done):
+            break
+        idx = np.flatnonzero(~done)
+        sub = _take(bar, idx)
+        vi = v[idx]
+        grad, hess = sub.derivatives(vi, c[idx], tau, a_cone)
+        scale = np.maximum(np.einsum("bii->b", hess) / p, 1e-300)
+        hess = hess + (1e-14 * scale)[:, None, None] * eye
+        try:
+            dv = -np.linalg.solve(hess, grad[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dv = -np.stack([np.linalg.lstsq(h, g, rcond=None)[0] for h, g in zip(hess, grad)])
+        lam2 = -np.einsum("bp,bp->b", grad, dv)
+        f0 = sub.value(vi, c[idx], tau, a_cone)
+        # stop at the tolerance, or where the decrease is below the precision of f
+        finished = (lam2 / 2.0 <= np.maximum(tol, 1e-14 * np.abs(f0))) | ~np.isfinite(lam2)
+        converged[idx[finished]] = np.isfinite(lam2[finished])
+        done[idx[finished]] = True
+        move = ~finished
+        if not np.any(move):
+            break
+        idx, vi, dv, lam2, f0 = idx[move], vi[move], dv[move], lam2[move], f0[move]
+        sub = _take(bar, idx)
+        lam = np.sqrt(np.maximum(lam2, 0.0))
+        alpha = np.where(lam > 0.25, 1.0 / (1.0 + lam), 1.0)
+        alpha = np.minimum(alpha, 0.99 * sub.max_step(vi, dv))
+        for _ls in range(60):
+            trial = vi + alpha[:, None] * dv
+            f1 = sub.value(trial, c[idx], tau, a_cone)
+            ok = f1 <= f0 - 0.01 * alpha * lam2 + 1e-15 * np.abs(f0)
+            if np.all(ok):
+                break
+            alpha = np.where(ok, alpha, 0.5 * alpha)
+        v[idx] = np.where(ok[:, None], trial, vi)
+        steps[idx] += 1
+        stuck = ~ok
+        done[idx[stuck]] = True  # no decrease possible: at numerical precision
+        converged[idx[stuck]] = lam2[stuck] / 2.0 < 1e-6
+        if history is not None:
+            history.append(v.copy())
+    return v, steps, converged
+
+
+def _take(bar: _Barrier, idx: np.ndarray) -> _Barrier:
+    return _Barrier(
+        bar.s0[idx], bar.Sv[idx], bar.u0[idx], bar.Uv[idx], bar.q, bar.r0[idx], bar.Rv[idx], bar.c0[idx], bar.pull
+    )
+
+
+def _build_barrier(
+    grasps: Sequence[Grasp],
+    X0: np.ndarray,
+    N: np.ndarray,
+    A: np.ndarray,
+    b: np.ndarray,
+    margin: bool,
+    t_cap: np.ndarray | None = None,
+    pull: float = 0.0,
+) -> _Barrier:
+    """Affine maps for ``x = X0 + N v`` with optional margin ``t`` as the last variable.
+
+    X0 (B, m), N (B, m, p), A (B, nl, m), b (B, nl); t_cap (B,) adds ``t <= t_cap``;
+    pull: weight of the fixed term ``pull * sum_j (s_j - t)``.
+    """
+    C = np.stack([g.cones.C for g in grasps])
+    D = np.stack([g.cones.D for g in grasps])
+    q = grasps[0].cones.q.astype(float)
+    s0 = np.einsum("bjm,bm->bj", C, X0)
+    Sv = np.einsum("bjm,bmp->bjp", C, N)
+    u0 = np.einsum("bjam,bm->bja", D, X0)
+    Uv = np.einsum("bjam,bmp->bjap", D, N)
+    r0 = b - np.einsum("bkm,bm->bk", A, X0)
+    Rv = np.einsum("bkm,bmp->bkp", A, N)
+    if margin:
+        Bn = X0.shape[0]
+        Sv = np.concatenate([Sv, -np.ones(Sv.shape[:2] + (1,))], axis=2)
+        Uv = np.concatenate([Uv, np.zeros(Uv.shape[:3] + (1,))], axis=3)
+        Rv = np.concatenate([Rv, np.ones(Rv.shape[:2] + (1,))], axis=2)
+        if t_cap is not None:
+            p1 = Sv.shape[2]
+            row = np.zeros((Bn, 1, p1))
+            row[:, 0, -1] = 1.0
+            Rv = np.concatenate([Rv, row], axis=1)
+            r0 = np.concatenate([r0, t_cap[:, None]], axis=1)
+    c0 = pull * Sv.sum(axis=1)
+    return _Barrier(s0, Sv, u0, Uv, q, r0, Rv, c0, pull)
+
+
+def _initial_margin_point(bar: _Barrier, p: int) -> np.ndarray:
+    """``v = (0, t0)`` with ``t0`` one unit below every slack: strictly feasible."""
+    B = bar.s0.shape[0]
+    v = np.zeros((B, p + 1))
+    zero = np.zeros_like(v)
+    s, u, r = bar.pieces(zero)
+    slack = np.min(s - np.linalg.norm(u, axis=-1), axis=1)
+    if r.shape[1]:
+        slack = np.minimum(slack, np.min(r, axis=1))
+    v[:, -1] = slack - 1.0
+    return v
+
+
+@dataclass
+class _MarginRun:
+    v: np.ndarray
+    t: np.ndarray
+    tau: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    unbounded: np.ndarray
+
+
+def _maximize_margin(
+    bar: _Barrier,
+    p: int,
+    stop_when_positive: bool = False,
+    gap_tol: float = GAP_TOL,
+    mu: float = 10.0,
+    max_outer: int = 60,
+) -> _MarginRun:
+    """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem."""
+    v = _initial_margin_point(bar, p)
+    B = v.shape[0]
+    c = np.zeros_like(v)
+    c[:, -1] = -1.0
+    nu = bar.degree
+    tau = 1.0
+    iterations = np.zeros(B, dtype=int)
+    active = np.ones(B, dtype=bool)
+    converged = np.zeros(B, dtype=bool)
+    unbounded = np.zeros(B, dtype=bool)
+    taus = np.zeros(B)
+    for _ in range(max_outer):
+        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active)
+        iterations += steps
+        taus[active] = tau
+        t = v[:, -1]
+        big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+        unbounded |= active & big
+        finished = active & ((nu / tau <= gap_tol) | big)
+        if stop_when_positive:
+            finished |= active & (t > 0)
+        converged[finished] = ok[finished]
+        active &= ~finished
+        if not np.any(active):
+            break
+        tau *= mu
+    return _MarginRun(v, v[:, -1].copy(), taus, iterations, converged, unbounded)
+
+
+def _dual_certificates(
+    bar: _Barrier, v: np.ndarray, tau: np.ndarray, C: np.ndarray, D: np.ndarray, A: np.ndarray, nl: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dual estimates on the central path: cone duals mapped to x-space and bound duals.
+
+    sigma_j = grad f_j / tau (in each second-order cone), nu_k = 1 / (tau r_k).
+    Returns ``s_x = sum_j (c_j sigma_js + D_j^T sigma_ju)`` (B, m) and ``nu`` (B, nl).
+    """
+    s, u, r = bar.pieces(v)
+    q = bar.q
+    delta = s * s - np.sum(u * u, axis=-1)
+    sig_s = ((q - 2) / s + 2.0 * s / delta - bar.pull) / tau[:, None]
+    sig_u = (-2.0 * u / delta[..., None]) / tau[:, None, None]
+    # the pull shifts the estimate by pull / tau; project back into each (self-dual) cone
+    sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))
+    s_x = np.einsum("bjm,bj->bm", C, sig_s) + np.einsum("bjam,bja->bm", D, sig_u)
+    nu = 1.0 / (tau[:, None] * r[:, :nl])
+    return s_x, nu
+
+
+def _scale_of(*arrays: np.ndarray) -> float:
+    values = [np.max(np.abs(a[np.isfinite(a)])) for a in arrays if a.size and np.any(np.isfinite(a))]
+    scale = max(values, default=0.0)
+    return scale if scale > 0 else 1.0
+
+
+class NativeSolver:
+    """Damped Newton barrier methods on the closed-form arrow-block log determinants.
+
+    gap_tol: relative accuracy of margins and capacities; max_iter: Newton steps per centering.
+    """
+
+    name = "native"
+
+    def __init__(self, gap_tol: float = GAP_TOL, newton_tol: float = NEWTON_TOL, max_iter: int = 100):
+        self.gap_tol = gap_tol
+        self.newton_tol = newton_tol
+        self.max_iter = max_iter
+
+    # ---------------------------------------------------------------- single problems
+    def force_closure(self, problem: ForceClosureProblem) -> ForceClosureResult:
+        return self.force_closure_batch([problem])[0]
+
+    def existence(self, problem: ExistenceProblem) -> ExistenceResult:
+        return self.existence_batch([problem])[0]
+
+    def optimization(self, problem: OptimizationProblem) -> OptimizationResult:
+        return self.optimization_batch([problem], record_history=True)[0]
+
+    def capacity(self, problem: CapacityProblem) -> CapacityResult:
+        return self.capacity_batch([problem])[0]
+
+    # ---------------------------------------------------------------- batches
+    def force_closure_batch(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
+        """Force closure of many grasps; grasps of one shape are solved together."""
+        return _grouped(problems, self._force_closure_group, lambda p: (p.grasp.models, _closure_dim(p.grasp)))
+
+    def existence_batch(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
+        return _grouped(
+            problems, self._existence_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]))
+        )
+
+    def optimization_batch(
+        self, problems: Sequence[OptimizationProblem], record_history: bool = False
+    ) -> list[OptimizationResult]:
+        return _grouped(
+            problems,
+            lambda group: self._optimization_group(group, record_history),
+            lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]), p.objective),
+        )
+
+    def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+        return _grouped(
+            problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]))
+        )
+
+    # ---------------------------------------------------------------- force closure
+    def _force_closure_group(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
+        start = time.perf_counter()
+        grasps = [p.grasp for p in problems]
+        m = grasps[0].m
+        bases = [_closure_basis(g) for g in grasps]
+        X0a = np.array([basis[0] for basis in bases])
+        Na = np.array([basis[1] for basis in bases])
+        feasible_norm = [basis[2] for basis in bases]
+        p = Na.shape[2]
+        B = len(problems)
+        A = np.zeros((B, 0, m))
+        b = np.zeros((B, 0))
+        bar = _build_barrier(grasps, X0a, Na, A, b, margin=True)
+        run = _maximize_margin(bar, p, gap_tol=self.gap_tol)
+        elapsed = (time.perf_counter() - start) / B
+        out = []
+        for i, (prob, g) in enumerate(zip(problems, grasps)):
+            x = X0a[i] + Na[i] @ run.v[i, :p]
+            margin = float(run.t[i])
+            if not feasible_norm[i]:
+                out.append(
+                    ForceClosureResult(
+                        INFEASIBLE, self.name, int(run.iterations[i]), elapsed, prob, False, g.rank,
+                        -np.inf, None, "no internal force has a positive sum of normal components",
+                    )
+                )
+                continue
+            status = OPTIMAL if run.converged[i] else MAX_ITERATIONS
+            closure = g.rank == 6 and margin > self.gap_tol * 10
+            message = "" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted"
+            out.append(
+                ForceClosureResult(status, self.name, int(run.iterations[i]), elapsed, prob, closure, g.rank, margin, x, message)
+            )
+        return out
+
+    # ---------------------------------------------------------------- existence
+    def _existence_group(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
+        start = time.perf_counter()
+        B = len(problems)
+        grasps = [p.grasp for p in problems]
+        results: list[ExistenceResult | None] = [None] * B
+        solvable = []
+        for i, prob in enumerate(problems):
+            if not prob.grasp.in_range(prob.wrench):
+                y = prob.grasp.wrench_residual(prob.wrench)
+                y = y / np.linalg.norm(y)
+                nl = len(prob.inequalities[1])
+                results[i] = ExistenceResult(
+                    INFEASIBLE, self.name, 0, 0.0, prob, False, -np.inf, None,
+                    Certificate(y, np.zeros(nl)), "the wrench is not in the range of G",
+                )
+            else:
+                solvable.append(i)
+        if solvable:
+            sub = [problems[i] for i in solvable]
+            run, scales, X0, N, A, b = self._existence_phase1(sub)
+            elapsed = (time.perf_counter() - start) / B
+            p = N.shape[2]
+            for j, i in enumerate(solvable):
+                prob = sub[j]
+                x = scales[j] * (X0[j] + N[j] @ run.v[j, :p])
+                t = float(run.t[j] * scales[j])
+                feasible = t >= -self.gap_tol * 10 * scales[j]
+                certificate = None
+                message = ""
+                status = OPTIMAL if run.converged[j] else MAX_ITERATIONS
+                if not feasible:
+                    certificate = self._certificate(prob, run, j, X0, N, A, b)
+                    status = INFEASIBLE
+                    if not certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=1e-7):
+                        message = "the dual certificate did not verify"
+                results[i] = ExistenceResult(
+                    status, self.name, int(run.iterations[j]), elapsed, prob, feasible, min(t, 1.0),
+                    x if feasible else None, certificate, message,
+                )
+        return [r for r in results if r is not None]
+
+    def _existence_phase1(self, problems: Sequence[ExistenceProblem], stop_when_positive: bool = False):
+        grasps = [p.grasp for p in problems]
+        ineq = [p.inequalities for p in problems]
+        X0 = np.array([g.particular_force(p.wrench) for g, p in zip(grasps, problems)])
+        scales = np.array([_scale_of(X0[i], ineq[i][1]) for i in range(len(problems))])
+        X0 = X0 / scales[:, None]
+        N = np.array([g.null_space for g in grasps])
+        A = np.array([q[0] for q in ineq]).reshape(len(problems), -1, grasps[0].m)
+        b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
+        bar = _build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=1.0)
+        run = _maximize_margin(bar, N.shape[2], stop_when_positive=stop_when_positive, gap_tol=self.gap_tol)
+        run.bar = bar  # type: ignore[attr-defined]
+        return run, scales, X0, N, A, b
+
+    def _certificate(self, prob: ExistenceProblem, run: _MarginRun, j: int, X0, N, A, b) -> Certificate:
+        g = prob.grasp
+        bar = _take(run.bar, np.array([j]))  # type: ignore[attr-defined]
+        nl = A.shape[1]
+        s_x, nu = _dual_certificates(
+            bar, run.v[j : j + 1], run.tau[j : j + 1], g.cones.C[None], g.cones.D[None], A[j : j + 1], nl
+        )
+        rhs = A[j].T @ nu[0] - s_x[0]
+        y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
+        norm = np.linalg.norm(np.concatenate([y, nu[0]]))
+        return Certificate(y / norm, nu[0] / norm)
+
+    # ---------------------------------------------------------------- optimization
+    def _optimization_group(
+        self, problems: Sequence[OptimizationProblem], record_history: bool
+    ) -> list[OptimizationResult]:
+        start = time.perf_counter()
+        B = len(problems)
+        existence = [ExistenceProblem(p.grasp, p.bounds, p.wrench) for p in problems]
+        results: list[OptimizationResult | None] = [None] * B
+        solvable = []
+        for i, prob in enumerate(problems):
+            if not prob.grasp.in_range(prob.wrench):
+                results[i] = OptimizationResult(
+                    INFEASIBLE, self.name, 0, 0.0, prob, np.nan, None, None, "the wrench is not in the range of G"
+                )
+            else:
+                solvable.append(i)
+        if not solvable:
+            return [r for r in results if r is not None]
+        sub = [problems[i] for i in solvable]
+        run, scales, X0, N, A, b = self._existence_phase1([existence[i] for i in solvable], stop_when_positive=True)
+        p = N.shape[2]
+        grasps = [q.grasp for q in sub]
+        interior = run.t > 0
+        bar = _build_barrier(grasps, X0, N, A, b, margin=False)
+        v = run.v[:, :p].copy()
+        W = np.array([q.weight_vector for q in sub]) * scales[:, None]  # weights in scaled units
+        c = np.einsum("bm,bmp->bp", W, N)
+        history: list[np.ndarray] | None = [] if record_history else None
+        iterations = run.iterations.copy()
+        converged = np.zeros(len(sub), dtype=bool)
+        unbounded = np.zeros(len(sub), dtype=bool)
+        nl = A.shape[1]
+        objective_kind = sub[0].objective
+        if p == 0:
+            converged[:] = True
+        elif objective_kind == "maxdet" and nl == 0:
+            v, steps, converged = _newton_center(
+                bar, v, c, 1.0, 1.0, interior.copy(), self.newton_tol, 5 * self.max_iter, history
+            )
+            iterations += steps
+        else:
+            # path following: minimize tau (c.v [+ B_cone for maxdet]) + barrier(rest)
+            maxdet = objective_kind == "maxdet"
+            nu = float(nl if maxdet else bar.degree)
+            tau = 1.0
+            active = interior.copy()
+            for _ in range(60):
+                v, steps, ok = _newton_center(
+                    bar, v, c, tau, tau if maxdet else 1.0, active, self.newton_tol, self.max_iter, history
+                )
+                iterations += steps
+                big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+                unbounded |= active & big
+                finished = active & ((nu / tau <= self.gap_tol) | big)
+                converged[finished] = ok[finished]
+                active &= ~finished
+                if not np.any(active):
+                    break
+                tau *= 10.0
+        big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+        unbounded |= big
+        elapsed = (time.perf_counter() - start) / B
+        for j, i in enumerate(solvable):
+            prob = sub[j]
+            if not interior[j]:
+                t = run.t[j] * scales[j]
+                status = INFEASIBLE if t < -self.gap_tol * 10 * scales[j] else NO_INTERIOR
+                msg = "no contact force satisfies the cones and bounds" if status == INFEASIBLE else (
+                    "the feasible set has no strictly feasible force: ln det P is undefined"
+                )
+                results[i] = OptimizationResult(status, self.name, int(iterations[j]), elapsed, prob, np.nan, None, None, msg)
+                continue
+            x = scales[j] * (X0[j] + N[j] @ v[j])
+            if unbounded[j]:
+                status = UNBOUNDED
+            elif not np.all(np.isfinite(x)):
+                status = NUMERICAL_ERROR
+            else:
+                status = OPTIMAL if converged[j] else MAX_ITERATIONS
+            hist = None
+            if history is not None:
+                hist = np.array([scales[j] * (X0[j] + N[j] @ h[j]) for h in history])[:, prob.grasp.normal_index]
+                hist = np.vstack([hist[:1], hist]) if hist.size else None
+            results[i] = OptimizationResult(
+                status, self.name, int(iterations[j]), elapsed, prob, objective_value(prob, x), x, hist
+            )
+        return [r for r in results if r is not None]
+
+    # ---------------------------------------------------------------- capacity
+    def _capacity_group(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+        start = time.perf_counter()
+        out: list[CapacityResult] = []
+        B = len(problems)
+        inside = [p for p in problems if p.grasp.in_range(p.direction)]
+        results: dict[int, CapacityResult] = {}
+        for i, prob in enumerate(problems):
+            if not prob.grasp.in_range(prob.direction):
+                results[i] = self._capacity_off_range(prob)
+        idx = [i for i in range(B) if i not in results]
+        if idx:
+            sub = [problems[i] for i in idx]
+            grasps = [p.grasp for p in sub]
+            ineq = [p.inequalities for p in sub]
+            Xb = np.array([g.particular_force(p.base_wrench) for g, p in zip(grasps, sub)])
+            Xd = np.array([g.particular_force(p.direction) for g, p in zip(grasps, sub)])
+            scales = np.array([_scale_of(Xb[i], Xd[i], ineq[i][1]) for i in range(len(sub))])
+            Xb = Xb / scales[:, None]
+            Xd = Xd / scales[:, None]
+            N = np.concatenate([np.array([g.null_space for g in grasps]), Xd[:, :, None]], axis=2)
+            m = grasps[0].m
+            A = np.array([q[0] for q in ineq]).reshape(len(sub), -1, m)
+            b = np.array([q[1] for q in ineq]).reshape(len(sub), -1) / scales[:, None]
+            p = N.shape[2]
+            bar1 = _build_barrier(grasps, Xb, N, A, b, margin=True, pull=1.0)
+            run = _maximize_margin(bar1, p, stop_when_positive=True, gap_tol=self.gap_tol)
+            interior = run.t > 0
+            bar = _build_barrier(grasps, Xb, N, A, b, margin=False, pull=1.0)
+            v = run.v[:, :p].copy()
+            c = np.zeros_like(v)
+            c[:, -1] = -1.0
+            iterations = run.iterations.copy()
+            converged = np.zeros(len(sub), dtype=bool)
+            unbounded = np.zeros(len(sub), dtype=bool)
+            tau = 1.0
+            active = interior.copy()
+            nu = bar.degree
+            for _ in range(60):
+                v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter)
+                iterations += steps
+                big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+                unbounded |= active & big
+                finished = active & ((nu / tau <= self.gap_tol * max(1.0, 0.0)) | big)
+                converged[finished] = ok[finished]
+                active &= ~finished
+                if not np.any(active):
+                    break
+                tau *= 10.0
+            elapsed = (time.perf_counter() - start) / B
+            for j, i in enumerate(idx):
+                prob = sub[j]
+                if not interior[j]:
+                    status = INFEASIBLE if run.t[j] < -self.gap_tol * 10 else NO_INTERIOR
+                    results[i] = CapacityResult(
+                        status, self.name, int(iterations[j]), elapsed, prob, np.nan, None,
+                        "no force satisfies the cones and bounds for any s" if status == INFEASIBLE
+                        else "the feasible set has no interior",
+                    )
+                    continue
+                if unbounded[j]:
+                    results[i] = CapacityResult(UNBOUNDED, self.name, int(iterations[j]), elapsed, prob, np.inf, None)
+                    continue
+                s_value = float(v[j, -1])
+                x = scales[j] * (Xb[j] + N[j] @ v[j])
+                status = OPTIMAL if converged[j] else MAX_ITERATIONS
+                results[i] = CapacityResult(status, self.name, int(iterations[j]), elapsed, prob, s_value, x)
+        del inside, out
+        return [results[i] for i in range(B)]
+
+    def _capacity_off_range(self, prob: CapacityProblem) -> CapacityResult:
+        """``d`` not in range(G): only the ``s`` that cancels ``F0``'s off-range part can work."""
+        g = prob.grasp
+        d_perp = g.wrench_residual(prob.direction)
+        f_perp = g.wrench_residual(prob.base_wrench)
+        s0 = -float(d_perp @ f_perp) / float(d_perp @ d_perp)
+        wrench = prob.base_wrench + s0 * prob.direction
+        ex = self.existence(ExistenceProblem(g, prob.bounds, wrench))
+        if ex.feasible:
+            return CapacityResult(
+                OPTIMAL, self.name, ex.iterations, ex.solve_time, prob, s0, ex.force,
+                "the direction is not in the range of G: only one s is possible",
+            )
+        return CapacityResult(INFEASIBLE, self.name, ex.iterations, ex.solve_time, prob, np.nan, None, ex.message)
+
+
+def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
+    """``w^T x - ln det P(x)`` (maxdet) or ``w^T x`` (linear), from the closed forms."""
+    from ..cones import log_det_block
+
+    value = float(problem.weight_vector @ x)
+    if problem.objective == "maxdet":
+        value -= sum(log_det_block(c, xi) for c, xi in zip(problem.grasp.contacts, problem.grasp.split(x)))
+    return value
+
+
+def _closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``x = x0 + N z`` spanning ``{G x = 0, sum of normal components = 1}``.
+
+    Returns x0, N and whether the normalization can be met at all.
+    """
+    m = grasp.m
+    E = np.zeros(m)
+    E[grasp.normal_index] = 1.0
+    M = np.vstack([grasp.row_weights[:, None] * grasp.G, E])
+    U, sv, Vt = np.linalg.svd(M)
+    r = int(np.sum(sv > grasp.rank_rtol * sv[0]))
+    rhs = np.zeros(7)
+    rhs[-1] = 1.0
+    x0 = Vt[:r].T @ ((U[:, :r].T @ rhs) / sv[:r])
+    return x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8)
+
+
+def _closure_dim(grasp: Grasp) -> int:
+    return _closure_basis(grasp)[1].shape[1]
+
+
+def _grouped(problems, solve_group, key):
+    """Solve problems in groups of identical shape, returning results in input order."""
+    groups: dict = {}
+    for i, p in enumerate(problems):
+        groups.setdefault(key(p), []).append(i)
+    results: list = [None] * len(problems)
+    for indices in groups.values():
+        for i, r in zip(indices, solve_group([problems[i] for i in indices])):
+            results[i] = r
+    return results
