@@ -129,7 +129,7 @@ class ForceClosureResult(_Result):
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "has_force_closure": self.has_force_closure,
+            "has_force_closure": bool(self.has_force_closure),
             "margin": _num(self.margin),
             "internal_force": _list(self.internal_force),
             "status": self.status,
@@ -158,7 +158,7 @@ class ExistenceResult(_Result):
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "feasible": self.feasible,
+            "feasible": bool(self.feasible),
             "margin": _num(self.margin),
             "force": _list(self.force),
             "status": self.status,

@@ -1,0 +1,109 @@
+"""The ``handgrasp`` command line: analyze, demo (and more as the project grows).
+
+Exit status: 0 answered; 1 internal error; 2 bad input (one line on stderr naming the field); 3 a solver
+could not give an answer that was asked for.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .exceptions import GraspFileError, HandgraspError, InvalidInputError
+
+EXIT_INTERNAL = 1
+EXIT_INPUT = 2
+EXIT_UNANSWERED = 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="handgrasp",
+        description="Exact grasp analysis of multi-fingered hands (friction cones as LMIs).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    a = sub.add_parser("analyze", help="force closure, existence and optimal forces of a grasp file")
+    a.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
+    a.add_argument("--json", action="store_true", help="print the DESIGN.md JSON object")
+    a.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
+    d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
+    d.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "analyze":
+            return _analyze(args)
+        if args.command == "demo":
+            return _demo(args)
+    except (InvalidInputError, GraspFileError) as err:
+        where = getattr(args, "file", "")
+        prefix = f"{where}: " if where and not str(err).startswith(str(where)) else ""
+        print(f"handgrasp: error: {prefix}{err}", file=sys.stderr)
+        return EXIT_INPUT
+    except HandgraspError as err:
+        print(f"handgrasp: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("handgrasp: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:  # a bug of ours: one line, the traceback only on request
+        if os.environ.get("HANDGRASP_DEBUG"):
+            raise
+        print(
+            f"handgrasp: internal error: {type(err).__name__}: {err} "
+            "(set HANDGRASP_DEBUG=1 for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
+    return 0
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from .analyze import analyze, format_table
+    from .grasp_file import load_grasp_file
+
+    spec = load_grasp_file(args.file)
+    result = analyze(spec, args.solver)
+    if args.json:
+        print(json.dumps(result.to_json(matrices=args.matrices)))
+    else:
+        print(format_table(result))
+    return 0 if result.answered else EXIT_UNANSWERED
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .analyze import analyze, format_table
+    from .grasp_file import load_grasp_file
+
+    folder = _examples_folder()
+    files = sorted(folder.glob("*.json"))
+    if not files:
+        print(f"handgrasp: error: no example grasps found in {folder}", file=sys.stderr)
+        return EXIT_INPUT
+    status = 0
+    for path in files:
+        result = analyze(load_grasp_file(path), args.solver)
+        print(format_table(result))
+        print()
+        if not result.answered:
+            status = EXIT_UNANSWERED
+    return status
+
+
+def _examples_folder() -> Path:
+    """The example grasps: ``examples/grasps`` of a source checkout, else the packaged copy."""
+    here = Path(__file__).resolve().parent
+    checkout = here.parent / "examples" / "grasps"
+    return checkout if checkout.is_dir() else here / "data"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
