@@ -187,6 +187,12 @@ def _newton_center(
         finished = (lam2 / 2.0 <= np.maximum(tol, 1e-14 * np.abs(f0))) | ~np.isfinite(lam2)
         converged[idx[finished]] = np.isfinite(lam2[finished])
         done[idx[finished]] = True
+        # one last full step: in the region of quadratic convergence it squares the error
+        last = finished & np.isfinite(lam2)
+        if np.any(last):
+            fin = idx[last]
+            safe = _take(bar, fin).max_step(vi[last], dv[last]) > 1.0
+            v[fin[safe]] = vi[last][safe] + dv[last][safe]
         move = ~finished
         if not np.any(move):
             break
@@ -305,7 +311,7 @@ def _maximize_margin(
         iterations += steps
         taus[active] = tau
         t = v[:, -1]
-        big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+        big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
         unbounded |= active & big
         finished = active & ((nu / tau <= gap_tol) | big)
         if stop_when_positive:
@@ -487,16 +493,32 @@ class NativeSolver:
         return run, scales, X0, N, A, b
 
     def _certificate(self, prob: ExistenceProblem, run: _MarginRun, j: int, X0, N, A, b) -> Certificate:
+        """A Farkas certificate from the central path of phase I.
+
+        On the central path at parameter ``tau`` the barrier gradients are dual feasible
+        (each in its self-dual cone) and ``y.F - nu.b = -t (1 - nu_cap) - nu_total / tau``, which
+        is positive once ``tau > nu_total / |t*|``. A moderate ``tau`` centers accurately, so the
+        certificate is taken there and checked; a larger ``tau`` is tried if it fails.
+        """
         g = prob.grasp
         bar = _take(run.bar, np.array([j]))  # type: ignore[attr-defined]
         nl = A.shape[1]
-        s_x, nu = _dual_certificates(
-            bar, run.v[j : j + 1], run.tau[j : j + 1], g.cones.C[None], g.cones.D[None], A[j : j + 1], nl
-        )
-        rhs = A[j].T @ nu[0] - s_x[0]
-        y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
-        norm = np.linalg.norm(np.concatenate([y, nu[0]]))
-        return Certificate(y / norm, nu[0] / norm)
+        c = np.zeros((1, bar.Sv.shape[2]))
+        c[0, -1] = -1.0
+        t = abs(float(run.t[j])) or 1e-12
+        best = None
+        for factor in (1e2, 1e3, 1e4, 1e6):
+            tau = factor * bar.degree / t
+            v, _, _ = _newton_center(bar, run.v[j : j + 1].copy(), c, tau, 1.0, np.ones(1, bool), 1e-16, self.max_iter)
+            s_x, nu = _dual_certificates(bar, v, np.array([tau]), g.cones.C[None], g.cones.D[None], A[j : j + 1], nl)
+            rhs = A[j].T @ nu[0] - s_x[0]
+            y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
+            norm = np.linalg.norm(np.concatenate([y, nu[0]]))
+            best = Certificate(y / norm, nu[0] / norm)
+            if best.verify(g, prob.wrench, prob.bounds, tol=1e-9):
+                break
+        assert best is not None
+        return best
 
     # ---------------------------------------------------------------- optimization
     def _optimization_group(
@@ -549,7 +571,7 @@ class NativeSolver:
                     bar, v, c, tau, tau if maxdet else 1.0, active, self.newton_tol, self.max_iter, history
                 )
                 iterations += steps
-                big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+                big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
                 unbounded |= active & big
                 finished = active & ((nu / tau <= self.gap_tol) | big)
                 converged[finished] = ok[finished]
@@ -557,7 +579,7 @@ class NativeSolver:
                 if not np.any(active):
                     break
                 tau *= 10.0
-        big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+        big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
         unbounded |= big
         elapsed = (time.perf_counter() - start) / B
         for j, i in enumerate(solvable):
@@ -578,9 +600,8 @@ class NativeSolver:
             else:
                 status = OPTIMAL if converged[j] else MAX_ITERATIONS
             hist = None
-            if history is not None:
+            if history:
                 hist = np.array([scales[j] * (X0[j] + N[j] @ h[j]) for h in history])[:, prob.grasp.normal_index]
-                hist = np.vstack([hist[:1], hist]) if hist.size else None
             results[i] = OptimizationResult(
                 status, self.name, int(iterations[j]), elapsed, prob, objective_value(prob, x), x, hist
             )
@@ -627,7 +648,7 @@ class NativeSolver:
             for _ in range(60):
                 v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter)
                 iterations += steps
-                big = np.abs(v).max(axis=1) > UNBOUNDED_LIMIT
+                big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
                 unbounded |= active & big
                 finished = active & ((nu / tau <= self.gap_tol * max(1.0, 0.0)) | big)
                 converged[finished] = ok[finished]

@@ -1,0 +1,214 @@
+"""The native solver against closed forms, independent KKT checks and its own batch mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handgrasp import (
+    Bounds,
+    CapacityProblem,
+    ExistenceProblem,
+    ForceClosureProblem,
+    OptimizationProblem,
+    check_existence,
+    check_force_closure,
+    cone_basis_matrices,
+    lmi_matrix,
+    optimize_forces,
+    wrench_capacity,
+)
+from handgrasp.solvers.native import NativeSolver
+
+from .problems import equator_triangle, random_grasp, random_interior_force, single_finger, sphere_poles
+
+
+@pytest.mark.parametrize("model, margin", [("sfce", 0.5), ("sfcl", 0.25)])
+def test_two_soft_fingers_at_the_poles_have_force_closure(model, margin):
+    r = check_force_closure(sphere_poles(model, mu=0.5))
+    assert r.has_force_closure and r.rank == 6
+    assert r.margin == pytest.approx(margin, abs=1e-8)
+    x = r.internal_force
+    assert x[2] == pytest.approx(0.5, abs=1e-8) and x[6] == pytest.approx(0.5, abs=1e-8)
+    assert r.check().ok(1e-9)
+
+
+def test_two_point_contacts_at_the_poles_have_rank_five_and_no_closure():
+    r = check_force_closure(sphere_poles("pcwf", mu=0.5))
+    assert r.rank == 5 and not r.has_force_closure
+    assert r.margin == pytest.approx(0.25, abs=1e-8)  # mu / 2, but rank 5
+
+
+@pytest.mark.parametrize("model, n", [("sfce", 8), ("sfcl", 14), ("pcwf", 6)])
+@pytest.mark.parametrize("d", [0.1, 1.0, 10.0])
+def test_maxdet_squeeze_at_the_poles_closed_form(model, n, d):
+    r = optimize_forces(sphere_poles(model), np.zeros(6), weights=[d, d])
+    assert r.status == "optimal"
+    c = n / (2 * d)
+    normal = r.force[[2, 5 if model == "pcwf" else 6]]
+    assert normal == pytest.approx([c, c], rel=1e-9)
+    off = np.delete(r.force, [2, 5 if model == "pcwf" else 6])
+    assert np.abs(off).max() < 1e-9 * c
+
+
+def test_smaller_weights_squeeze_harder_as_in_the_paper_fig_2():
+    normals = [optimize_forces(sphere_poles("sfcl"), np.zeros(6), weights=[d, d]).force[2] for d in (10, 1, 0.1)]
+    assert normals[0] < normals[1] < normals[2]
+
+
+def test_equator_triangle_closed_forms():
+    g = equator_triangle("pcwf", mu=0.5)
+    r = optimize_forces(g, np.zeros(6), weights=[2.0, 2.0, 2.0])
+    assert r.force[2::3] == pytest.approx([1.5, 1.5, 1.5], rel=1e-9)  # c = 3 / d
+    cap = wrench_capacity(g, [0, 0, 1, 0, 0, 0], Bounds(-10, 10))
+    assert cap.status == "optimal"
+    assert cap.capacity == pytest.approx(3 * 0.5 * 10, rel=1e-8)
+    assert cap.check().ok(1e-7, scale=10)
+
+
+def test_pulling_a_single_finger_is_infeasible_with_a_verified_certificate():
+    g = single_finger("pcwf")
+    r = check_existence(g, [0, 0, -1, 0, 0, 0])
+    assert not r.feasible and r.status == "infeasible"
+    assert r.verify_certificate()
+    y = r.certificate.y
+    assert y / np.linalg.norm(y) == pytest.approx([0, 0, -1, 0, 0, 0], abs=1e-6)
+
+
+def test_a_boundary_force_is_feasible_but_has_no_interior():
+    mu = 0.5
+    g = single_finger("pcwf", mu=mu)
+    F = g.G @ np.array([mu, 0, 1.0])
+    ex = check_existence(g, F)
+    assert ex.feasible and abs(ex.margin) < 1e-8
+    opt = optimize_forces(g, F)
+    assert opt.status in ("no_interior", "optimal") and (opt.status == "no_interior" or opt.force is not None)
+
+
+def independent_certificate_check(result, rng, samples=4000):
+    """s.x >= 0 on sampled x of the cones (boundary rays), and y.F - nu.b > 0: no x exists."""
+    p = result.problem
+    g = p.grasp
+    A, b, _ = p.inequalities
+    cert = result.certificate
+    s = A.T @ cert.nu - g.G.T @ cert.y
+    gap = cert.y @ p.wrench - cert.nu @ b
+    assert gap > 0
+    for _ in range(samples // 100):
+        X = np.array([random_interior_force(rng, g, fill=1.0) for _ in range(100)])
+        assert (X @ s).min() >= -1e-7 * np.abs(X @ s).max()
+
+
+def test_existence_certificates_under_box_bounds_verify_independently():
+    rng = np.random.default_rng(11)
+    solver = NativeSolver()
+    checked = 0
+    for trial in range(30):
+        g = random_grasp(rng, int(rng.integers(2, 6)))
+        F = rng.normal(size=6) * 30
+        r = solver.existence(ExistenceProblem(g, Bounds(-5, 5), F))
+        assert r.status in ("optimal", "infeasible")
+        if r.feasible:
+            assert r.check().ok(1e-7, scale=5)
+        else:
+            assert r.verify_certificate(1e-7)
+            independent_certificate_check(r, rng)
+            checked += 1
+    assert checked >= 5
+
+
+def test_maxdet_optimum_satisfies_kkt_computed_with_lapack():
+    """Null-space gradient of w.x - ln det P(x): w_l - tr(P^-1 S_l), with P inverted by LAPACK."""
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        g = random_grasp(rng, int(rng.integers(2, 7)))
+        F = g.G @ random_interior_force(rng, g)
+        r = optimize_forces(g, F, weights=rng.uniform(0.5, 2, g.k))
+        assert r.status == "optimal"
+        P_inv = np.linalg.inv(lmi_matrix(g.contacts, r.force))
+        grad = r.problem.weight_vector.copy()
+        at = 0
+        for c, off in zip(g.contacts, g.offsets[:-1]):
+            S = cone_basis_matrices(c)
+            q = S.shape[1]
+            block = P_inv[at : at + q, at : at + q]
+            grad[off : off + c.dim] -= np.einsum("ij,lji->l", block, S)
+            at += q
+        reduced = g.null_space.T @ grad
+        assert np.abs(reduced).max() < 1e-8 * max(1.0, np.abs(grad).max())
+        assert r.check().ok(1e-9, scale=np.abs(F).max())
+
+
+def test_bounded_maxdet_is_feasible_and_better_than_random_feasible_points():
+    rng = np.random.default_rng(4)
+    from handgrasp.solvers.native import objective_value
+
+    for _ in range(8):
+        g = random_grasp(rng, 4)
+        x_in = random_interior_force(rng, g)
+        F = g.G @ x_in
+        bounds = Bounds(-2.5, 2.5)
+        r = optimize_forces(g, F, bounds)
+        if r.status != "optimal":
+            continue
+        assert r.check().ok(1e-8, scale=2.5)
+        # any feasible point x_in + V z is no better
+        for _ in range(50):
+            z = rng.normal(size=g.null_space.shape[1]) * 0.3
+            x = r.force + g.null_space @ z
+            if r.problem.inequalities[0].size and (r.problem.inequalities[0] @ x > r.problem.inequalities[1]).any():
+                continue
+            assert objective_value(r.problem, x) >= r.objective - 1e-9
+
+
+def test_capacity_brackets_existence():
+    rng = np.random.default_rng(8)
+    for _ in range(6):
+        g = random_grasp(rng, 3)
+        d = rng.normal(size=6)
+        cap = wrench_capacity(g, d, Bounds(-3, 3))
+        if cap.status != "optimal":
+            continue
+        s = cap.capacity
+        assert check_existence(g, (s - 1e-5 * abs(s)) * d, Bounds(-3, 3)).feasible
+        assert not check_existence(g, (s + 1e-5 * abs(s) + 1e-9) * d, Bounds(-3, 3)).feasible
+
+
+def test_batch_mode_equals_single_solves():
+    rng = np.random.default_rng(9)
+    solver = NativeSolver()
+    models = ("pcwf", "sfce", "sfcl", "pcwf")
+    grasps = []
+    for _ in range(12):
+        g = random_grasp(rng, 4)
+        from handgrasp import Contact, Grasp
+
+        g = Grasp(tuple(Contact(c.position, c.normal, m, c.mu, 0.05 if m != "pcwf" else None) for c, m in zip(g.contacts, models)))
+        grasps.append(g)
+    problems = [OptimizationProblem(g, Bounds(-4, 4), g.G @ random_interior_force(rng, g)) for g in grasps]
+    batch = solver.optimization_batch(problems)
+    for p, rb in zip(problems, batch):
+        rs = solver.optimization(p)
+        assert rb.status == rs.status == "optimal"
+        assert rb.objective == pytest.approx(rs.objective, rel=1e-10, abs=1e-10)
+        assert np.allclose(rb.force, rs.force, atol=1e-7)
+    fc = solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+    for g, r in zip(grasps, fc):
+        assert r.margin == pytest.approx(solver.force_closure(ForceClosureProblem(g)).margin, abs=1e-9)
+    caps = solver.capacity_batch([CapacityProblem(g, Bounds(-4, 4), np.array([0, 0, 1.0, 0, 0, 0])) for g in grasps])
+    for g, r in zip(grasps, caps):
+        single = solver.capacity(CapacityProblem(g, Bounds(-4, 4), np.array([0, 0, 1.0, 0, 0, 0])))
+        assert r.capacity == pytest.approx(single.capacity, rel=1e-8)
+
+
+def test_answers_do_not_depend_on_the_tangent_axes():
+    rng = np.random.default_rng(12)
+    g = random_grasp(rng, 4)
+    F = g.G @ random_interior_force(rng, g)
+    from handgrasp import Grasp
+
+    r1 = optimize_forces(g, F)
+    g2 = Grasp(tuple(c.with_tangent(rng.normal(size=3)) for c in g.contacts))
+    r2 = optimize_forces(g2, F)
+    assert r1.objective == pytest.approx(r2.objective, rel=1e-9)
+    assert check_force_closure(g).margin == pytest.approx(check_force_closure(g2).margin, abs=1e-9)
