@@ -198,7 +198,8 @@ def test_batch_mode_equals_single_solves():
     caps = solver.capacity_batch([CapacityProblem(g, Bounds(-4, 4), np.array([0, 0, 1.0, 0, 0, 0])) for g in grasps])
     for g, r in zip(grasps, caps):
         single = solver.capacity(CapacityProblem(g, Bounds(-4, 4), np.array([0, 0, 1.0, 0, 0, 0])))
-        assert r.capacity == pytest.approx(single.capacity, rel=1e-8)
+        assert r.status == single.status
+        np.testing.assert_allclose(r.capacity, single.capacity, rtol=1e-8, equal_nan=True)
 
 
 def test_answers_do_not_depend_on_the_tangent_axes():
