@@ -87,6 +87,8 @@ def format_table(analysis: Analysis) -> str:
     lines = []
     title = spec.source or "grasp"
     lines.append(f"{title}  (solver: {analysis.solver})")
+    if spec.description:
+        lines.append(f"  {spec.description}")
     models = ", ".join(g.models)
     lines.append(f"  {g.k} contacts ({models}), m = {g.m}, rank(G) = {g.rank}")
     fc = analysis.force_closure
@@ -115,8 +117,9 @@ def format_table(analysis: Analysis) -> str:
         lines.append(f"  optimization  : {opt.status}  objective = {opt.objective:.10g}   [{opt.iterations} it]")
         if opt.force is not None:
             lines.append("    contact  model   x1 (t1)      x2 (t2)      x3 (normal)  x4 (torsion)")
+            tiny = 1e-12 * float(np.abs(opt.force).max(initial=0.0))
             for i, (c, xi) in enumerate(zip(g.contacts, g.split(opt.force))):
-                cells = "".join(f"{v:12.6g} " for v in xi)
+                cells = "".join(f"{(v if abs(v) > tiny else 0.0):12.6g} " for v in xi)
                 lines.append(f"    {i:<7d}  {c.model:5}  {cells}")
             tau = opt.joint_torques
             if tau is not None:

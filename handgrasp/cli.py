@@ -51,6 +51,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HandgraspError as err:
         print(f"handgrasp: error: {err}", file=sys.stderr)
         return EXIT_INPUT
+    except BrokenPipeError:  # e.g. piped into `head`: not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("handgrasp: interrupted", file=sys.stderr)
         return 130

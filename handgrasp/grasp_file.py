@@ -73,7 +73,8 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
     else:
         spec = spec_from_document(document)
     return GraspSpec(
-        spec.grasp, spec.wrench, spec.bounds, spec.weights, spec.joint_names, spec.matrices, str(path)
+        spec.grasp, spec.wrench, spec.bounds, spec.weights, spec.joint_names, spec.matrices, str(path),
+        str(document.get("description", "")),
     )
 
 

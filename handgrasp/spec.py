@@ -26,3 +26,4 @@ class GraspSpec:
     joint_names: tuple[str, ...] | None = None
     matrices: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    description: str = ""
