@@ -137,6 +137,12 @@ class Grasp:
         F = np.asarray(wrench, dtype=float)
         return F - self.G @ (self.pseudo_inverse @ F)
 
+    def separating_wrench(self, wrench: np.ndarray) -> np.ndarray:
+        """A unit ``y`` with ``G^T y = 0`` and ``y.F > 0`` when ``F`` is not in range(G):
+        ``W^2 (F - G x0)``, orthogonal to range(G) because ``W r`` is orthogonal to range(W G)."""
+        y = self.row_weights**2 * self.wrench_residual(wrench)
+        return y / np.linalg.norm(y)
+
     def in_range(self, wrench: np.ndarray, rtol: float = 1e-9) -> bool:
         """Is ``F`` in range(G), up to ``rtol`` relative to ``|F|`` (row-balanced)?"""
         F = np.asarray(wrench, dtype=float)

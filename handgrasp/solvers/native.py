@@ -445,8 +445,7 @@ class NativeSolver:
         solvable = []
         for i, prob in enumerate(problems):
             if not prob.grasp.in_range(prob.wrench):
-                y = prob.grasp.wrench_residual(prob.wrench)
-                y = y / np.linalg.norm(y)
+                y = prob.grasp.separating_wrench(prob.wrench)
                 nl = len(prob.inequalities[1])
                 results[i] = ExistenceResult(
                     INFEASIBLE, self.name, 0, 0.0, prob, False, -np.inf, None,
