@@ -28,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from handgrasp import (
-    Bounds,
     ExistenceProblem,
     ForceClosureProblem,
     OptimizationProblem,
@@ -136,7 +135,9 @@ def main() -> None:
     say("")
     say("Why: in the equilateral grasp the only fingers that push along +x are those at 120 and")
     say("240 degrees, whose normals are 60 degrees off the x axis; with every component at most 10,")
-    say(f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {2 * bound * (0.5 + mu * np.sin(np.pi / 3)):.2f} < 17.")
+    say(
+        f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {2 * bound * (0.5 + mu * np.sin(np.pi / 3)):.2f} < 17."
+    )
     say("In the antipodal grasp the two fingers at 170 and 190 degrees push almost along +x:")
     say(f"2 * 10 * cos 10 = {2 * bound * np.cos(np.radians(10)):.2f} of normal force alone, enough for 17.")
     cap = {}

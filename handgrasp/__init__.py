@@ -1,7 +1,7 @@
 """handgrasp: exact grasp analysis of multi-fingered hands with friction cones as LMIs."""
 
-from .contacts import MODEL_DIMS, Contact, canonical_tangent
 from .cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
+from .contacts import MODEL_DIMS, Contact, canonical_tangent
 from .exceptions import (
     GraspFileError,
     HandgraspError,

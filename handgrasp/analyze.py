@@ -74,9 +74,7 @@ def analyze(spec: GraspSpec, solver: str | Solver = "native", **options: Any) ->
     if spec.wrench is not None:
         existence = backend.existence(ExistenceProblem(spec.grasp, spec.bounds, spec.wrench))
         if existence.feasible:
-            optimization = backend.optimization(
-                OptimizationProblem(spec.grasp, spec.bounds, spec.wrench, spec.weights)
-            )
+            optimization = backend.optimization(OptimizationProblem(spec.grasp, spec.bounds, spec.wrench, spec.weights))
     return Analysis(spec, backend.name, closure, existence, optimization)
 
 
@@ -108,7 +106,9 @@ def format_table(analysis: Analysis) -> str:
     )
     if ex.certificate is not None and not ex.feasible:
         cert = ex.certificate
-        lines.append(f"  certificate   : y = {_vec(cert.y)}  (verified: {'yes' if ex.verify_certificate(1e-7) else 'NO'})")
+        lines.append(
+            f"  certificate   : y = {_vec(cert.y)}  (verified: {'yes' if ex.verify_certificate(1e-7) else 'NO'})"
+        )
         blocking = cert.active_bounds(spec.bounds, g.m, top=3)
         if blocking:
             lines.append("  blocking bounds: " + ", ".join(f"{label} ({w:.3g})" for label, w in blocking))

@@ -113,10 +113,7 @@ def arrow_pieces(contact: Contact) -> list[ArrowPiece]:
 def cone_margin(contact: Contact, x_i: np.ndarray) -> float:
     """Smallest eigenvalue of ``P_i(x_i)`` in closed form: ``>= 0`` iff ``x_i`` is in the cone."""
     x_i = np.asarray(x_i, dtype=float)
-    return min(
-        float(p.c @ x_i - (np.linalg.norm(p.D @ x_i) if p.q > 1 else 0.0))
-        for p in arrow_pieces(contact)
-    )
+    return min(float(p.c @ x_i - (np.linalg.norm(p.D @ x_i) if p.q > 1 else 0.0)) for p in arrow_pieces(contact))
 
 
 def cone_inequality(contact: Contact, x_i: np.ndarray) -> float:

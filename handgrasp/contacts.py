@@ -80,9 +80,7 @@ class Contact:
             raise InvalidInputError("normal", self.normal, "must be non-zero")
         normal = normal / length
         if self.model not in MODEL_DIMS:
-            raise InvalidInputError(
-                "model", self.model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}"
-            )
+            raise InvalidInputError("model", self.model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}")
         mu = _positive("mu", self.mu)
         mu_t: float | None
         if self.model == "pcwf":

@@ -161,7 +161,6 @@ class Grasp:
     def rotated(self, R: np.ndarray) -> Grasp:
         """The same grasp expressed in a frame rotated by ``R`` (wrenches rotate with it)."""
         contacts = tuple(
-            Contact(R @ c.position, R @ c.normal, c.model, c.mu, c.mu_t, R @ c.tangent1)
-            for c in self.contacts
+            Contact(R @ c.position, R @ c.normal, c.model, c.mu, c.mu_t, R @ c.tangent1) for c in self.contacts
         )
         return Grasp(contacts, self.rank_rtol)

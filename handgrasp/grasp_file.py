@@ -26,8 +26,16 @@ from .problems import Bounds, as_wrench
 from .spec import GraspSpec
 
 PLAIN_FIELDS = {
-    "contacts", "wrench", "force_bounds", "jacobian", "gravity", "effort_bounds", "weights",
-    "joint_names", "name", "description",
+    "contacts",
+    "wrench",
+    "force_bounds",
+    "jacobian",
+    "gravity",
+    "effort_bounds",
+    "weights",
+    "joint_names",
+    "name",
+    "description",
 }
 CONTACT_FIELDS = {"position", "normal", "model", "mu", "mu_t", "t1", "name"}
 
@@ -73,7 +81,13 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
     else:
         spec = spec_from_document(document)
     return GraspSpec(
-        spec.grasp, spec.wrench, spec.bounds, spec.weights, spec.joint_names, spec.matrices, str(path),
+        spec.grasp,
+        spec.wrench,
+        spec.bounds,
+        spec.weights,
+        spec.joint_names,
+        spec.matrices,
+        str(path),
         str(document.get("description", "")),
     )
 
@@ -88,7 +102,9 @@ def _matrix(name: str, value: Any, ndim: int) -> np.ndarray:
     except (TypeError, ValueError):
         raise InvalidInputError(name, value, "must be a rectangular array of numbers") from None
     if array.ndim != ndim:
-        raise InvalidInputError(name, value, f"must be {'a list' if ndim == 1 else 'a matrix (list of rows)'} of numbers")
+        raise InvalidInputError(
+            name, value, f"must be {'a list' if ndim == 1 else 'a matrix (list of rows)'} of numbers"
+        )
     if not np.all(np.isfinite(array)):
         raise InvalidInputError(name, value, "must be finite (no NaN or infinity)")
     return array
@@ -100,14 +116,22 @@ def parse_contact(entry: Any, index: int) -> Contact:
         raise InvalidInputError(where, entry, "must be a mapping with position, normal, model, mu")
     unknown = set(entry) - CONTACT_FIELDS
     if unknown:
-        raise InvalidInputError(f"{where}.{sorted(unknown)[0]}", entry[sorted(unknown)[0]], f"unknown field; known: {', '.join(sorted(CONTACT_FIELDS))}")
+        raise InvalidInputError(
+            f"{where}.{sorted(unknown)[0]}",
+            entry[sorted(unknown)[0]],
+            f"unknown field; known: {', '.join(sorted(CONTACT_FIELDS))}",
+        )
     for required in ("position", "normal"):
         if required not in entry:
             raise InvalidInputError(f"{where}.{required}", None, "is required")
     try:
         return Contact(
-            entry["position"], entry["normal"], entry.get("model", "pcwf"),
-            entry.get("mu", 0.5), entry.get("mu_t"), entry.get("t1"),
+            entry["position"],
+            entry["normal"],
+            entry.get("model", "pcwf"),
+            entry.get("mu", 0.5),
+            entry.get("mu_t"),
+            entry.get("t1"),
         )
     except InvalidInputError as err:
         raise _prefixed(where, err) from None
@@ -139,12 +163,16 @@ def spec_from_document(document: Mapping[str, Any]) -> GraspSpec:
     if document.get("jacobian") is not None:
         J = _matrix("jacobian", document["jacobian"], 2)
         if J.shape[0] != m:
-            raise InvalidInputError("jacobian", f"{J.shape[0]} x {J.shape[1]}", f"must have m = {m} rows, one per contact wrench component")
+            raise InvalidInputError(
+                "jacobian", f"{J.shape[0]} x {J.shape[1]}", f"must have m = {m} rows, one per contact wrench component"
+            )
         n = J.shape[1]
         if document.get("gravity") is not None:
             g = _matrix("gravity", document["gravity"], 1)
             if g.shape != (n,):
-                raise InvalidInputError("gravity", document["gravity"], f"must have n = {n} numbers (the Jacobian's columns)")
+                raise InvalidInputError(
+                    "gravity", document["gravity"], f"must have n = {n} numbers (the Jacobian's columns)"
+                )
         eb = document.get("effort_bounds")
         if eb is not None:
             if not isinstance(eb, list) or len(eb) != 2:

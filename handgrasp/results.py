@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .cones import cone_margin, dual_cone_margin
+from .grasp import Grasp
 from .problems import (
     Bounds,
     CapacityProblem,
@@ -20,7 +21,6 @@ from .problems import (
     ForceClosureProblem,
     OptimizationProblem,
 )
-from .grasp import Grasp
 
 #: Status words shared by every backend.
 OPTIMAL = "optimal"  # solved to tolerance
@@ -92,11 +92,7 @@ class Certificate:
         """Check the certificate independently of the solver that produced it."""
         e = self.evidence(grasp, wrench, bounds)
         norm_s = 1.0 + float(np.linalg.norm(self.y)) + float(np.abs(self.nu).sum())
-        return (
-            e["min_nu"] >= 0.0
-            and e["gap"] > tol * e["scale"]
-            and min(e["dual_cone_margins"]) >= -tol * norm_s
-        )
+        return e["min_nu"] >= 0.0 and e["gap"] > tol * e["scale"] and min(e["dual_cone_margins"]) >= -tol * norm_s
 
     def active_bounds(self, bounds: Bounds, m: int, top: int = 5) -> list[tuple[str, float]]:
         """The bound rows with the largest multipliers: the bounds that block the wrench."""

@@ -48,9 +48,7 @@ def optimize_forces(
     **options: Any,
 ) -> OptimizationResult:
     """The optimal contact wrench: ``min w^T x - ln det P(x)`` s.t. ``G x = F`` and the bounds."""
-    problem = OptimizationProblem(
-        grasp, bounds or NO_BOUNDS, np.asarray(wrench, dtype=float), weights, objective
-    )
+    problem = OptimizationProblem(grasp, bounds or NO_BOUNDS, np.asarray(wrench, dtype=float), weights, objective)
     return get_solver(solver, **options).optimization(problem)
 
 

@@ -73,9 +73,13 @@ def write(tmp_path, name, text):
     return str(path)
 
 
-GOOD = {"contacts": [{"position": [0, 0, 1], "normal": [0, 0, -1], "model": "sfce", "mu": 0.5, "mu_t": 0.1},
-                     {"position": [0, 0, -1], "normal": [0, 0, 1], "model": "sfce", "mu": 0.5, "mu_t": 0.1}],
-        "wrench": [0, 0, 1, 0, 0, 0]}
+GOOD = {
+    "contacts": [
+        {"position": [0, 0, 1], "normal": [0, 0, -1], "model": "sfce", "mu": 0.5, "mu_t": 0.1},
+        {"position": [0, 0, -1], "normal": [0, 0, 1], "model": "sfce", "mu": 0.5, "mu_t": 0.1},
+    ],
+    "wrench": [0, 0, 1, 0, 0, 0],
+}
 
 
 def variant(**changes):
@@ -122,10 +126,19 @@ def test_missing_file(capsys, tmp_path):
 
 
 def test_console_script_runs_in_a_fresh_process(tmp_path):
-    path = write(tmp_path, "g.yaml", "contacts:\n" + "".join(
-        f"  - {{position: {c['position']}, normal: {c['normal']}, model: sfce, mu: 0.5, mu_t: 0.1}}\n" for c in GOOD["contacts"]
-    ) + "wrench: [0, 0, 1, 0, 0, 0]\n")
-    done = subprocess.run([sys.executable, "-m", "handgrasp.cli", "analyze", path, "--json"], capture_output=True, text=True, timeout=120)
+    path = write(
+        tmp_path,
+        "g.yaml",
+        "contacts:\n"
+        + "".join(
+            f"  - {{position: {c['position']}, normal: {c['normal']}, model: sfce, mu: 0.5, mu_t: 0.1}}\n"
+            for c in GOOD["contacts"]
+        )
+        + "wrench: [0, 0, 1, 0, 0, 0]\n",
+    )
+    done = subprocess.run(
+        [sys.executable, "-m", "handgrasp.cli", "analyze", path, "--json"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["force_closure"]["has_force_closure"] is True
 

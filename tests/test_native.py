@@ -103,7 +103,7 @@ def test_existence_certificates_under_box_bounds_verify_independently():
     rng = np.random.default_rng(11)
     solver = NativeSolver()
     checked = 0
-    for trial in range(30):
+    for _ in range(30):
         g = random_grasp(rng, int(rng.integers(2, 6)))
         F = rng.normal(size=6) * 30
         r = solver.existence(ExistenceProblem(g, Bounds(-5, 5), F))
@@ -183,7 +183,12 @@ def test_batch_mode_equals_single_solves():
         g = random_grasp(rng, 4)
         from handgrasp import Contact, Grasp
 
-        g = Grasp(tuple(Contact(c.position, c.normal, m, c.mu, 0.05 if m != "pcwf" else None) for c, m in zip(g.contacts, models)))
+        g = Grasp(
+            tuple(
+                Contact(c.position, c.normal, m, c.mu, 0.05 if m != "pcwf" else None)
+                for c, m in zip(g.contacts, models)
+            )
+        )
         grasps.append(g)
     problems = [OptimizationProblem(g, Bounds(-4, 4), g.G @ random_interior_force(rng, g)) for g in grasps]
     batch = solver.optimization_batch(problems)

@@ -41,9 +41,7 @@ def get_solver(name: str = "native", **options: Any) -> Solver:
     try:
         module_name, class_name, requirement = BACKENDS[name]
     except KeyError:
-        raise UnknownSolverError(
-            f"solver: unknown solver {name!r}; choose one of {', '.join(BACKENDS)}"
-        ) from None
+        raise UnknownSolverError(f"solver: unknown solver {name!r}; choose one of {', '.join(BACKENDS)}") from None
     try:
         module = import_module(module_name)
     except ImportError as err:
