@@ -1,0 +1,578 @@
+"""A hand grasping an object at a posture: contacts, ``G``, ``J``, ``g(q)``, the task wrench.
+
+Everything is expressed in the hand's base frame (the URDF root, Pinocchio's world).
+
+- Contacts: where each chosen fingertip sphere touches the object (:func:`locate_contacts`),
+  with the contact model and friction of :class:`FingerContact`. Contact positions are taken
+  relative to the object's reference point (its frame's origin), so ``G`` maps contact
+  wrenches to the object wrench about that point, in base-frame axes.
+- Hand Jacobian ``J (m x n)``, rows in the order of ``x`` (DESIGN.md): for contact ``i`` with
+  frame ``R_i = [t1 t2 n]`` the rows ``R_i^T J_p`` with ``J_p`` the translational Jacobian
+  (LOCAL_WORLD_ALIGNED) of the contact point taken as a point of the fingertip's link, and for
+  a soft finger the row ``n^T J_w`` (angular Jacobian of that link).
+- ``g_ext = g(q)`` under the chosen gravity vector [m/s^2] (base frame).
+- Task wrench (what the fingers must apply, ``F = G x``): ``wrench - external_wrench`` plus,
+  when the object's mass is known, the wrench that holds it against gravity,
+  ``(-m g, -c x m g)`` with ``c`` the centre of mass relative to the reference point.
+- Joint torques ``tau = J^T x + g_ext`` (:func:`joint_torque_report`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .contact_ik import solve_contact_ik
+from .contacts import MODEL_DIMS, Contact
+from .exceptions import InvalidInputError
+from .grasp import Grasp
+from .hand import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, HandPosture, load_hand
+from .objects import GraspObject, object_from_dict, sphere_contact
+from .problems import Bounds
+from .spec import GraspSpec
+
+#: Largest ``|gap|`` between a fingertip and the object still taken as contact [m].
+DEFAULT_CONTACT_TOLERANCE = 1e-3
+
+
+# ---------------------------------------------------------------------------------------------
+# Contacts
+
+
+@dataclass(frozen=True)
+class FingerContact:
+    """Which finger touches the object and how: contact model, ``mu`` [-], ``mu_t`` [m],
+    optional first tangent ``t1`` (base frame). Validated like :class:`handgrasp.Contact`."""
+
+    finger: str
+    model: str = "pcwf"
+    mu: float = 0.5
+    mu_t: float | None = None
+    t1: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        # a contact with bad parameters never exists: check them on a dummy contact
+        Contact(
+            np.zeros(3),
+            np.array([0.0, 0.0, 1.0]),
+            self.model,
+            self.mu,
+            self.mu_t,
+            None if self.t1 is None else np.array([1.0, 0.0, 0.0]),
+        )
+        if self.t1 is not None:
+            t1 = np.asarray(self.t1, dtype=float)
+            if t1.shape != (3,) or not np.all(np.isfinite(t1)):
+                raise InvalidInputError("t1", self.t1, "must be 3 finite numbers")
+            object.__setattr__(self, "t1", tuple(float(v) for v in t1))
+
+    @property
+    def dim(self) -> int:
+        return MODEL_DIMS[self.model]
+
+
+@dataclass(frozen=True, eq=False)
+class FingertipContact:
+    """Where a fingertip touches the object, base frame.
+
+    point: contact point on the object surface [m]; normal: inward unit normal (direction the
+    finger pushes); gap: signed distance sphere-surface [m]; sphere_center: fingertip centre [m].
+    """
+
+    finger: str
+    frame: str
+    point: np.ndarray
+    normal: np.ndarray
+    gap: float
+    sphere_center: np.ndarray
+
+
+def locate_contacts(
+    posture: HandPosture,
+    obj: GraspObject,
+    fingers: Sequence[str],
+    tolerance: float = DEFAULT_CONTACT_TOLERANCE,
+    field_name: str = "contacts",
+) -> tuple[FingertipContact, ...]:
+    """The contact of each finger's fingertip sphere with ``obj``.
+
+    Raises :class:`InvalidInputError` naming the finger when ``|gap| > tolerance`` [m].
+    """
+    out = []
+    for i, finger in enumerate(fingers):
+        tip = posture.hand.fingertip(finger, f"{field_name}[{i}].finger")
+        center = posture.fingertip_center(tip.finger)
+        sc = sphere_contact(obj, center, tip.radius)
+        if abs(sc.gap) > tolerance:
+            what = "is apart from" if sc.gap > 0 else "penetrates"
+            raise InvalidInputError(
+                f"{field_name}[{i}].finger",
+                tip.finger,
+                f"fingertip {what} the object: gap {sc.gap:.6g} m, beyond the contact tolerance "
+                f"{tolerance:g} m; change the posture or the object pose, or set ik: true",
+            )
+        center.setflags(write=False)
+        out.append(FingertipContact(tip.finger, tip.frame, sc.point, sc.normal, sc.gap, center))
+    return tuple(out)
+
+
+def hand_jacobian(posture: HandPosture, located: Sequence[FingertipContact], contacts: Sequence[Contact]) -> np.ndarray:
+    """``J (m x n)``: ``R_i^T J_p`` per contact (+ ``n^T J_w`` for soft fingers), model order."""
+    rows = []
+    for lc, c in zip(located, contacts):
+        J6 = posture.point_jacobian(lc.frame, lc.point)
+        rows.append(c.frame.T @ J6[:3])
+        if c.is_soft:
+            rows.append((c.normal @ J6[3:])[None, :])
+    return np.vstack(rows)
+
+
+# ---------------------------------------------------------------------------------------------
+# The grasp at a posture
+
+
+def _as_finger_contact(item: FingerContact | Mapping[str, Any] | str, where: str) -> FingerContact:
+    if isinstance(item, FingerContact):
+        return item
+    if isinstance(item, str):
+        return FingerContact(item)
+    if not isinstance(item, Mapping):
+        raise InvalidInputError(where, item, "must be {finger, model, mu, mu_t} or a finger name")
+    unknown = set(item) - {"finger", "model", "mu", "mu_t", "t1"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InvalidInputError(f"{where}.{key}", item[key], "unknown key; use finger, model, mu, mu_t, t1")
+    if "finger" not in item:
+        raise InvalidInputError(f"{where}.finger", None, "is required")
+    try:
+        return FingerContact(
+            str(item["finger"]), item.get("model", "pcwf"), item.get("mu", 0.5), item.get("mu_t"), item.get("t1")
+        )
+    except InvalidInputError as err:
+        raise InvalidInputError(f"{where}.{err.field}", err.value, err.reason) from err
+
+
+def _force_bounds(value: object, m: int, where: str = "force_bounds") -> tuple[Any, Any]:
+    if value is None:
+        return None, None
+    if isinstance(value, Mapping):
+        lo, hi = value.get("lower", -np.inf), value.get("upper", np.inf)
+    elif isinstance(value, (list, tuple)) and len(value) == 2:
+        lo, hi = value
+    else:
+        raise InvalidInputError(where, value, "must be [lower, upper] (numbers or lists of m numbers)")
+    out = []
+    for name, v in (("lower", lo), ("upper", hi)):
+        try:
+            a = np.array(v, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise InvalidInputError(f"{where}.{name}", v, "must be a number or m numbers") from err
+        if a.ndim not in (0, 1) or (a.ndim == 1 and a.shape != (m,)) or np.any(np.isnan(a)):
+            raise InvalidInputError(f"{where}.{name}", v, f"must be a number or {m} numbers")
+        out.append(a)
+    if np.any(out[0] > out[1]):
+        raise InvalidInputError(where, value, "lower > upper")
+    return out[0], out[1]
+
+
+@dataclass(frozen=True, eq=False)
+class HandGrasp:
+    """The grasp of ``object`` by the hand at ``posture``: everything a problem needs.
+
+    grasp: contacts and ``G`` (about the object's reference point, base frame); jacobian:
+    ``J (m x n)``; gravity_torques: ``g(q)`` [N m]; gravity [m/s^2]; wrench: the wrench the
+    fingers must apply [N, N m] (None: none given); effort_limits: ``|tau| <= limit`` [N m].
+    """
+
+    posture: HandPosture
+    object: GraspObject
+    located: tuple[FingertipContact, ...]
+    finger_contacts: tuple[FingerContact, ...]
+    grasp: Grasp
+    jacobian: np.ndarray
+    gravity_torques: np.ndarray
+    gravity: np.ndarray
+    wrench: np.ndarray | None
+    effort_limits: np.ndarray
+    force_lower: Any = None
+    force_upper: Any = None
+    weights: np.ndarray | None = None
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.posture.hand.joint_names
+
+    @property
+    def fingers(self) -> tuple[str, ...]:
+        return tuple(lc.finger for lc in self.located)
+
+    @property
+    def bounds(self) -> Bounds:
+        return Bounds(
+            force_lower=self.force_lower,
+            force_upper=self.force_upper,
+            jacobian=self.jacobian,
+            gravity=self.gravity_torques,
+            effort_lower=-self.effort_limits,
+            effort_upper=self.effort_limits,
+        )
+
+    def matrices(self) -> dict[str, Any]:
+        """JSON-ready: grasp map, Jacobian, gravity torques, contacts, posture."""
+        return {
+            "grasp_map": self.grasp.G.tolist(),
+            "jacobian": self.jacobian.tolist(),
+            "gravity_torques": self.gravity_torques.tolist(),
+            "contacts": [
+                {
+                    "finger": lc.finger,
+                    "point": lc.point.tolist(),
+                    "normal": lc.normal.tolist(),
+                    "frame": c.frame.tolist(),
+                    "gap": float(lc.gap),
+                }
+                for lc, c in zip(self.located, self.grasp.contacts)
+            ],
+            "posture": self.posture.as_dict(),
+        }
+
+    def to_spec(self, source: str = "") -> GraspSpec:
+        return GraspSpec(
+            grasp=self.grasp,
+            wrench=self.wrench,
+            bounds=self.bounds,
+            weights=self.weights,
+            joint_names=self.joint_names,
+            matrices=self.matrices(),
+            source=source,
+        )
+
+
+def grasp_at_posture(
+    posture: HandPosture,
+    obj: GraspObject,
+    contacts: Sequence[FingerContact | Mapping[str, Any] | str],
+    *,
+    gravity: Sequence[float] | np.ndarray = DEFAULT_GRAVITY,
+    wrench: Sequence[float] | np.ndarray | None = None,
+    external_wrench: Sequence[float] | np.ndarray | None = None,
+    effort_limits: object = None,
+    force_bounds: object = None,
+    weights: object = None,
+    tolerance: float = DEFAULT_CONTACT_TOLERANCE,
+    field_name: str = "contacts",
+) -> HandGrasp:
+    """The grasp of ``obj`` by the hand at ``posture`` with the fingers in ``contacts``.
+
+    gravity: [m/s^2], base frame (``g_ext = g(q)`` and the object's weight);
+    wrench: the wrench the fingers must apply, as in grasp files (``F = G x``) [N, N m];
+    external_wrench: a wrench acting on the object (the fingers must apply its negative);
+    the object's weight is added when ``obj.mass`` is set. The task wrench is None when none
+    of these is given. effort_limits: override of the hand's [N m]; force_bounds:
+    ``[lower, upper]`` on every contact-wrench component; tolerance: contact gap [m];
+    field_name: how errors name the contact list.
+    """
+    hand = posture.hand
+    fn = field_name
+    finger_contacts = tuple(_as_finger_contact(c, f"{fn}[{i}]") for i, c in enumerate(contacts))
+    if not finger_contacts:
+        raise InvalidInputError(fn, [], "a grasp needs at least one finger in contact")
+    names = [hand.fingertip(fc.finger, f"{fn}[{i}].finger").finger for i, fc in enumerate(finger_contacts)]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise InvalidInputError(f"{fn}[{i}].finger", name, "the finger is listed twice")
+    located = locate_contacts(posture, obj, names, tolerance, fn)
+    origin = obj.pose.position
+    grasp_contacts = []
+    for i, (fc, lc) in enumerate(zip(finger_contacts, located)):
+        try:
+            grasp_contacts.append(
+                Contact(
+                    lc.point - origin, lc.normal, fc.model, fc.mu, fc.mu_t, None if fc.t1 is None else np.asarray(fc.t1)
+                )
+            )
+        except InvalidInputError as err:
+            raise InvalidInputError(f"{fn}[{i}].{err.field}", err.value, err.reason) from err
+    grasp = Grasp(tuple(grasp_contacts))
+    J = hand_jacobian(posture, located, grasp.contacts)
+    try:
+        g_vec = np.array(gravity, dtype=float).reshape(3)
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError("gravity", gravity, "must be 3 numbers [m/s^2]") from err
+    if not np.all(np.isfinite(g_vec)):
+        raise InvalidInputError("gravity", gravity, "must be finite")
+    g_ext = posture.gravity_torques(g_vec)
+
+    F: np.ndarray | None = None
+    for name, value, sign in (("wrench", wrench, 1.0), ("external_wrench", external_wrench, -1.0)):
+        if value is None:
+            continue
+        try:
+            w = np.array(value, dtype=float).reshape(6)
+        except (TypeError, ValueError) as err:
+            raise InvalidInputError(name, value, "must be 6 numbers (force [N], moment [N m])") from err
+        if not np.all(np.isfinite(w)):
+            raise InvalidInputError(name, value, "must be finite")
+        F = (np.zeros(6) if F is None else F) + sign * w
+    if obj.mass is not None:
+        F = (np.zeros(6) if F is None else F) + obj.holding_wrench(g_vec)
+
+    effort = (
+        hand.effort_limits if effort_limits is None else hand.with_limits(effort_limits=effort_limits).effort_limits
+    )
+    lo, hi = _force_bounds(force_bounds, grasp.m)
+    w_arr = None
+    if weights is not None:
+        try:
+            w_arr = np.array(weights, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise InvalidInputError("weights", weights, "must be numbers, one per contact") from err
+        if w_arr.ndim == 0:
+            w_arr = np.full(grasp.k, float(w_arr))
+        if w_arr.shape != (grasp.k,) or not np.all(np.isfinite(w_arr)) or np.any(w_arr < 0):
+            raise InvalidInputError("weights", weights, f"must be {grasp.k} finite numbers >= 0, one per contact")
+    for a in (J, g_ext, g_vec) + ((F,) if F is not None else ()):
+        a.setflags(write=False)
+    return HandGrasp(
+        posture,
+        obj,
+        located,
+        finger_contacts,
+        grasp,
+        J,
+        g_ext,
+        g_vec,
+        F,
+        np.array(effort),
+        lo,
+        hi,
+        w_arr,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint torques
+
+
+@dataclass(frozen=True)
+class JointTorque:
+    """One joint's torque for a contact wrench: ``tau = (J^T x)_j + g_j`` [N m].
+
+    usage: ``tau / upper`` for ``tau >= 0``, ``tau / lower`` for ``tau < 0`` (``|tau| / limit``
+    for symmetric limits): 1 at the limit, above 1 beyond it, 0 without a limit.
+    """
+
+    joint: str
+    torque: float
+    gravity: float
+    lower: float
+    upper: float
+
+    @property
+    def usage(self) -> float:
+        bound = self.upper if self.torque >= 0 else self.lower
+        if not math.isfinite(bound):
+            return 0.0
+        if bound == 0.0:
+            return 0.0 if self.torque == 0.0 else math.inf
+        return self.torque / bound
+
+    def to_json(self) -> dict[str, Any]:
+        def num(v: float) -> float | str:
+            return v if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+
+        return {
+            "joint": self.joint,
+            "torque": self.torque,
+            "gravity": self.gravity,
+            "lower": num(self.lower),
+            "upper": num(self.upper),
+            "usage": num(self.usage),
+        }
+
+
+def joint_torque_report(spec: GraspSpec | HandGrasp, x: Sequence[float] | np.ndarray) -> tuple[JointTorque, ...]:
+    """Per joint (model order): ``tau = J^T x + g_ext`` for the contact wrench ``x`` and its use
+    of the effort limits. ``spec`` must carry a Jacobian (a hand grasp)."""
+    bounds = spec.bounds
+    if bounds.jacobian is None:
+        raise InvalidInputError("jacobian", None, "joint torques need a hand Jacobian")
+    x = np.asarray(x, dtype=float)
+    if x.shape != (bounds.jacobian.shape[0],):
+        raise InvalidInputError("force", x.tolist(), f"must have {bounds.jacobian.shape[0]} components")
+    tau = bounds.joint_torques(x)
+    assert tau is not None and bounds.gravity is not None
+    assert bounds.effort_lower is not None and bounds.effort_upper is not None
+    names = spec.joint_names or tuple(f"joint[{j}]" for j in range(tau.size))
+    return tuple(
+        JointTorque(
+            names[j],
+            float(tau[j]),
+            float(bounds.gravity[j]),
+            float(bounds.effort_lower[j]),
+            float(bounds.effort_upper[j]),
+        )
+        for j in range(tau.size)
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Hand grasp documents
+
+_DOC_KEYS = {
+    "hand",
+    "posture",
+    "object",
+    "contacts",
+    "fingers",
+    "ik",
+    "wrench",
+    "external_wrench",
+    "gravity",
+    "effort_limits",
+    "force_bounds",
+    "weights",
+    "contact_tolerance",
+    "name",
+    "description",
+}
+
+
+def _hand_from_doc(value: object, base_dir: Path) -> Hand:
+    if isinstance(value, str):
+        if value in KNOWN_HANDS:
+            return load_hand(value)
+        path = Path(value).expanduser()
+        if path.suffix.lower() != ".urdf":
+            raise InvalidInputError(
+                "hand", value, f"unknown hand; known hands: {', '.join(KNOWN_HANDS)}, or a .urdf path"
+            )
+        return Hand(path if path.is_absolute() else base_dir / path, (base_dir,))
+    if not isinstance(value, Mapping):
+        raise InvalidInputError("hand", value, "must be a known hand name or {urdf, package_dirs, fingertips}")
+    unknown = set(value) - {"name", "urdf", "package_dirs", "fingertips", "position_limits"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InvalidInputError(
+            f"hand.{key}", value[key], "unknown key; use name, urdf, package_dirs, fingertips, position_limits"
+        )
+    fingertips = value.get("fingertips")
+    if fingertips is not None and not isinstance(fingertips, Mapping):
+        raise InvalidInputError("hand.fingertips", fingertips, "must be a mapping finger -> {frame, radius}")
+    position_limits = value.get("position_limits")
+    if position_limits is not None and not isinstance(position_limits, Mapping):
+        raise InvalidInputError("hand.position_limits", position_limits, "must be a mapping joint -> [lower, upper]")
+    if "urdf" in value:
+        if "name" in value and value["name"] in KNOWN_HANDS:
+            raise InvalidInputError("hand", dict(value), "give either a known name or a urdf, not both")
+        path = Path(str(value["urdf"])).expanduser()
+        path = path if path.is_absolute() else base_dir / path
+        dirs = value.get("package_dirs", [])
+        if isinstance(dirs, str) or not isinstance(dirs, Sequence):
+            raise InvalidInputError("hand.package_dirs", dirs, "must be a list of folders")
+        package_dirs = [Path(str(d)).expanduser() for d in dirs]
+        package_dirs = [d if d.is_absolute() else base_dir / d for d in package_dirs] or [base_dir]
+        return Hand(path, package_dirs, fingertips=fingertips, position_limits=position_limits, name=value.get("name"))
+    name = value.get("name")
+    if name not in KNOWN_HANDS:
+        raise InvalidInputError(
+            "hand.name", name, f"unknown hand; known hands: {', '.join(KNOWN_HANDS)} (or give urdf)"
+        )
+    return Hand.from_name(str(name), fingertips=fingertips, position_limits=position_limits)
+
+
+def _number(where: str, value: object, positive: bool = True) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError(where, value, "must be a number") from err
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise InvalidInputError(where, value, "must be a finite number" + (" > 0" if positive else ""))
+    return v
+
+
+def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec:
+    """A :class:`GraspSpec` from a hand grasp document (the dict of a YAML/JSON file).
+
+    Keys: ``hand`` (known name, a .urdf path, or ``{urdf, package_dirs, fingertips:
+    {finger: {frame, radius}}, position_limits}``), ``posture`` (joint name -> value, or a
+    list in model order), ``object`` (``{type, radius | size | height | file, position,
+    orientation, mass, center_of_mass}``), ``contacts`` (or ``fingers``: list of ``{finger,
+    model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations}``),
+    ``wrench`` (what the fingers apply, ``F = G x``), ``external_wrench`` (acting on the
+    object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` (number, mapping or
+    list), ``force_bounds`` (``[lower, upper]``), ``weights``, ``contact_tolerance`` [m].
+    Relative paths are taken from ``base_dir``. Every bad input raises
+    :class:`InvalidInputError` naming the field.
+    """
+    if not isinstance(doc, Mapping):
+        raise InvalidInputError("document", type(doc).__name__, "a hand grasp document must be a mapping")
+    base_dir = Path(base_dir)
+    unknown = set(doc) - _DOC_KEYS
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InvalidInputError(
+            key, doc[key], f"unknown key; keys of a hand grasp document: {', '.join(sorted(_DOC_KEYS))}"
+        )
+    for key in ("hand", "posture", "object"):
+        if key not in doc:
+            raise InvalidInputError(key, None, "is required in a hand grasp document")
+    if "contacts" in doc and "fingers" in doc:
+        raise InvalidInputError("fingers", doc["fingers"], "give contacts or fingers, not both")
+    contacts_key = "contacts" if "contacts" in doc else "fingers"
+    contact_items = doc.get(contacts_key)
+    if not isinstance(contact_items, Sequence) or isinstance(contact_items, str) or not contact_items:
+        raise InvalidInputError(contacts_key, contact_items, "must be a non-empty list of {finger, model, mu, mu_t}")
+
+    hand = _hand_from_doc(doc["hand"], base_dir)
+    if doc.get("effort_limits") is not None:
+        hand = hand.with_limits(effort_limits=doc["effort_limits"])
+    obj = object_from_dict(doc["object"], base_dir)
+    finger_contacts = []
+    for i, item in enumerate(contact_items):
+        fc = _as_finger_contact(item, f"{contacts_key}[{i}]")
+        hand.fingertip(fc.finger, f"{contacts_key}[{i}].finger")
+        finger_contacts.append(fc)
+    posture = hand.at(doc["posture"])
+    tolerance = _number("contact_tolerance", doc.get("contact_tolerance", DEFAULT_CONTACT_TOLERANCE))
+
+    ik = doc.get("ik", False)
+    if ik not in (False, None):
+        options: dict[str, Any] = {}
+        if ik is True:
+            fingers = [fc.finger for fc in finger_contacts]
+        elif isinstance(ik, Mapping):
+            unknown_ik = set(ik) - {"fingers", "tolerance", "max_iterations"}
+            if unknown_ik:
+                key = sorted(unknown_ik)[0]
+                raise InvalidInputError(f"ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations")
+            fingers = list(ik.get("fingers", [fc.finger for fc in finger_contacts]))
+            if "tolerance" in ik:
+                options["tolerance"] = _number("ik.tolerance", ik["tolerance"])
+            if "max_iterations" in ik:
+                options["max_iterations"] = int(_number("ik.max_iterations", ik["max_iterations"]))
+        else:
+            raise InvalidInputError("ik", ik, "must be true, false or {fingers, tolerance, max_iterations}")
+        result = solve_contact_ik(hand, posture, obj, fingers, **options)
+        if not result.success:
+            raise InvalidInputError("ik", ik, result.message())
+        posture = result.posture
+
+    grasp = grasp_at_posture(
+        posture,
+        obj,
+        finger_contacts,
+        gravity=doc.get("gravity", DEFAULT_GRAVITY),
+        wrench=doc.get("wrench"),
+        external_wrench=doc.get("external_wrench"),
+        force_bounds=doc.get("force_bounds"),
+        weights=doc.get("weights"),
+        tolerance=tolerance,
+        field_name=contacts_key,
+    )
+    return grasp.to_spec()
