@@ -32,7 +32,33 @@ from .solvers import get_solver
 
 __version__ = "0.1.0"
 
-__all__ = [
+#: Hand-level names, imported on first use so that ``import handgrasp`` stays free of Pinocchio.
+_LAZY = {
+    "Hand": "handgrasp.hand",
+    "HandPosture": "handgrasp.hand",
+    "load_hand": "handgrasp.hand",
+    "Pose": "handgrasp.objects",
+    "Sphere": "handgrasp.objects",
+    "Box": "handgrasp.objects",
+    "Cylinder": "handgrasp.objects",
+    "solve_contact_ik": "handgrasp.contact_ik",
+    "FingerContact": "handgrasp.hand_grasp",
+    "grasp_at_posture": "handgrasp.hand_grasp",
+    "joint_torque_report": "handgrasp.hand_grasp",
+    "spec_from_hand_document": "handgrasp.hand_grasp",
+    "load_grasp_file": "handgrasp.grasp_file",
+    "analyze": "handgrasp.analyze",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from importlib import import_module
+
+        return getattr(import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'handgrasp' has no attribute {name!r}")
+
+__all__ = [*_LAZY,
     "MODEL_DIMS",
     "Bounds",
     "CapacityProblem",
