@@ -11,9 +11,15 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from importlib import import_module
 from pathlib import Path
 
 from .exceptions import GraspFileError, HandgraspError, InvalidInputError
+
+#: Modules that add subcommands: each has ``register(subparsers)``, which adds its parsers and
+#: sets ``handler=`` (a function of the parsed arguments returning the exit status). Their
+#: top level imports only the standard library, so that ``handgrasp --help`` stays fast.
+COMMAND_MODULES = ("handgrasp.viz.command", "handgrasp.sweep.command")
 
 EXIT_INTERNAL = 1
 EXIT_INPUT = 2
@@ -33,12 +39,22 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
     d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
     d.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    for module_name in COMMAND_MODULES:
+        try:
+            module = import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name != module_name:  # the module exists but its import failed: say so
+                raise
+            continue
+        module.register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if getattr(args, "handler", None) is not None:
+            return int(args.handler(args))
         if args.command == "analyze":
             return _analyze(args)
         if args.command == "demo":
