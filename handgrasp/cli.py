@@ -43,7 +43,7 @@ def _parser() -> argparse.ArgumentParser:
         try:
             module = import_module(module_name)
         except ModuleNotFoundError as err:
-            if err.name != module_name:  # the module exists but its import failed: say so
+            if err.name is None or not module_name.startswith(err.name):  # a failing import inside it
                 raise
             continue
         module.register(sub)
