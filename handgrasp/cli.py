@@ -62,10 +62,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InvalidInputError, GraspFileError) as err:
         where = getattr(args, "file", "")
         prefix = f"{where}: " if where and not str(err).startswith(str(where)) else ""
-        print(f"handgrasp: error: {prefix}{err}", file=sys.stderr)
+        print(f"handgrasp: error: {prefix}{_one_line(err)}", file=sys.stderr)
         return EXIT_INPUT
     except HandgraspError as err:
-        print(f"handgrasp: error: {err}", file=sys.stderr)
+        print(f"handgrasp: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_INPUT
     except BrokenPipeError:  # e.g. piped into `head`: not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -77,12 +77,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if os.environ.get("HANDGRASP_DEBUG"):
             raise
         print(
-            f"handgrasp: internal error: {type(err).__name__}: {err} "
+            f"handgrasp: internal error: {type(err).__name__}: {_one_line(err)} "
             "(set HANDGRASP_DEBUG=1 for the traceback, and please report it)",
             file=sys.stderr,
         )
         return EXIT_INTERNAL
     return 0
+
+
+def _one_line(err: BaseException) -> str:
+    """The message on one line (YAML and URDF parsers write several)."""
+    return " ".join(str(err).split())
 
 
 def _analyze(args: argparse.Namespace) -> int:
