@@ -21,8 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _maxdet
+from ..exceptions import InvalidInputError
 from ..grasp import Grasp
 from ..problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ._maxdet import scale_of as _scale_of
 from ..results import (
     INFEASIBLE,
     MAX_ITERATIONS,
@@ -37,6 +40,8 @@ from ..results import (
     OptimizationResult,
 )
 
+#: MAXDET methods of NativeSolver.
+MAXDET_METHODS = ("primal-dual", "barrier")
 #: Relative accuracy of margins and capacities (duality gap / scale).
 GAP_TOL = 1e-10
 #: Newton decrement ``lambda^2 / 2`` at which a centering stops.
@@ -344,24 +349,33 @@ def _dual_certificates(
     return s_x, nu
 
 
-def _scale_of(*arrays: np.ndarray) -> float:
-    values = [np.max(np.abs(a[np.isfinite(a)])) for a in arrays if a.size and np.any(np.isfinite(a))]
-    scale = max(values, default=0.0)
-    return scale if scale > 0 else 1.0
-
-
 class NativeSolver:
     """Damped Newton barrier methods on the closed-form arrow-block log determinants.
 
-    gap_tol: relative accuracy of margins and capacities; max_iter: Newton steps per centering.
+    gap_tol: relative accuracy of margins and capacities; max_iter: Newton steps per centering;
+    kernel: ``auto`` (numba when installed), ``numba`` or ``numpy`` for the MAXDET fast path
+    (both give the same answers); maxdet: ``primal-dual`` (the fast path of ``_maxdet.py``,
+    falling back to the barrier method where it does not converge) or ``barrier`` (phase I,
+    then path following: the original method, kept as the reference and the fallback).
     """
 
     name = "native"
 
-    def __init__(self, gap_tol: float = GAP_TOL, newton_tol: float = NEWTON_TOL, max_iter: int = 100):
+    def __init__(
+        self,
+        gap_tol: float = GAP_TOL,
+        newton_tol: float = NEWTON_TOL,
+        max_iter: int = 100,
+        kernel: str = "auto",
+        maxdet: str = "primal-dual",
+    ):
         self.gap_tol = gap_tol
         self.newton_tol = newton_tol
         self.max_iter = max_iter
+        self.kernel = _maxdet.resolve_kernel(kernel)
+        if maxdet not in MAXDET_METHODS:
+            raise InvalidInputError("maxdet", maxdet, f"choose one of {', '.join(MAXDET_METHODS)}")
+        self.maxdet = maxdet
 
     # ---------------------------------------------------------------- single problems
     def force_closure(self, problem: ForceClosureProblem) -> ForceClosureResult:
@@ -370,8 +384,13 @@ class NativeSolver:
     def existence(self, problem: ExistenceProblem) -> ExistenceResult:
         return self.existence_batch([problem])[0]
 
-    def optimization(self, problem: OptimizationProblem) -> OptimizationResult:
-        return self.optimization_batch([problem], record_history=True)[0]
+    def optimization(
+        self, problem: OptimizationProblem, warm_start: np.ndarray | None = None
+    ) -> OptimizationResult:
+        """MAXDET (or the linear objective); ``warm_start``: a previous force ``x`` to start from
+        (used when strictly inside the cones, e.g. the last answer of a control loop)."""
+        warm = None if warm_start is None else [warm_start]
+        return self.optimization_batch([problem], record_history=True, warm_start=warm)[0]
 
     def capacity(self, problem: CapacityProblem) -> CapacityResult:
         return self.capacity_batch([problem])[0]
@@ -387,12 +406,26 @@ class NativeSolver:
         )
 
     def optimization_batch(
-        self, problems: Sequence[OptimizationProblem], record_history: bool = False
+        self,
+        problems: Sequence[OptimizationProblem],
+        record_history: bool = False,
+        warm_start: Sequence[np.ndarray | None] | np.ndarray | None = None,
     ) -> list[OptimizationResult]:
+        """Force optimization of many grasps; ``warm_start``: one previous force (or None) per
+        problem."""
+        if warm_start is None:
+            return _grouped(
+                problems,
+                lambda group: self._optimization_group(group, record_history),
+                lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]), p.objective),
+            )
+        if len(warm_start) != len(problems):
+            raise InvalidInputError("warm_start", len(warm_start), f"needs one entry per problem ({len(problems)})")
+        pairs = list(zip(problems, warm_start))
         return _grouped(
-            problems,
-            lambda group: self._optimization_group(group, record_history),
-            lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]), p.objective),
+            pairs,
+            lambda group: self._optimization_group([g[0] for g in group], record_history, [g[1] for g in group]),
+            lambda pair: (pair[0].grasp.models, pair[0].grasp.rank, len(pair[0].inequalities[1]), pair[0].objective),
         )
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
@@ -521,8 +554,41 @@ class NativeSolver:
 
     # ---------------------------------------------------------------- optimization
     def _optimization_group(
+        self,
+        problems: Sequence[OptimizationProblem],
+        record_history: bool,
+        warm_start: Sequence[np.ndarray | None] | None = None,
+    ) -> list[OptimizationResult]:
+        if self.maxdet == "barrier" or problems[0].objective != "maxdet":
+            return self._optimization_barrier(problems, record_history)
+        start = time.perf_counter()
+        B = len(problems)
+        results: list[OptimizationResult | None] = [None] * B
+        todo = [i for i, p in enumerate(problems) if p.grasp.in_range(p.wrench)]
+        rest = [i for i in range(B) if i not in set(todo)]
+        if todo:
+            warm = None if warm_start is None else [warm_start[i] for i in todo]
+            fast = _maxdet.solve_problems([problems[i] for i in todo], self.kernel, record_history, warm)
+            elapsed = (time.perf_counter() - start) / B
+            for i, out in zip(todo, fast):
+                if out is None:
+                    rest.append(i)
+                    continue
+                x, iterations, history = out
+                prob = problems[i]
+                results[i] = OptimizationResult(
+                    OPTIMAL, self.name, iterations, elapsed, prob, objective_value(prob, x), x, history
+                )
+        if rest:
+            rest.sort()
+            for i, r in zip(rest, self._optimization_barrier([problems[i] for i in rest], record_history)):
+                results[i] = r
+        return results  # type: ignore[return-value]
+
+    def _optimization_barrier(
         self, problems: Sequence[OptimizationProblem], record_history: bool
     ) -> list[OptimizationResult]:
+        """Phase I, then Newton on ``w.x - ln det P`` (bounds as a vanishing barrier)."""
         start = time.perf_counter()
         B = len(problems)
         existence = [ExistenceProblem(p.grasp, p.bounds, p.wrench) for p in problems]
