@@ -124,12 +124,125 @@ if AVAILABLE:
         return best
 
     @njit(cache=True, error_model="numpy")
+    def start_one(L, q, pc, pad, w, lo, hi, Ag, bg, x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g, mode, warm_floor):
+        """The starting point (``_maxdet.start``): 0 cold, 1 from ``x``, 2 from the whole state."""
+        npc = q.shape[0]
+        n = x.shape[0]
+        k = n // 4
+        ng = bg.shape[0]
+        inside = False
+        if mode > 0:
+            size = 0.0
+            finite = True
+            for i in range(n):
+                if not np.isfinite(x[i]):
+                    finite = False
+                size = max(size, abs(x[i]))
+            inside = finite
+            if finite:
+                for j in range(npc):
+                    c = pc[j]
+                    y0 = 0.0
+                    uu = 0.0
+                    for a in range(4):
+                        t = 0.0
+                        for b in range(4):
+                            t += L[j, a, b] * x[4 * c + b]
+                        if a == 0:
+                            y0 = t
+                        else:
+                            uu += t * t
+                    margin = y0 if q[j] == 1.0 else y0 - math.sqrt(uu)
+                    if not margin > 1e-9 * max(size, 1e-300):
+                        inside = False
+        if mode == 2 and inside:
+            for i in range(n):
+                if np.isfinite(hi[i]):
+                    s_hi[i] = max(s_hi[i], warm_floor)
+                    z_hi[i] = max(z_hi[i], warm_floor)
+                else:
+                    s_hi[i] = 1.0
+                    z_hi[i] = 0.0
+                if np.isfinite(lo[i]):
+                    s_lo[i] = max(s_lo[i], warm_floor)
+                    z_lo[i] = max(z_lo[i], warm_floor)
+                else:
+                    s_lo[i] = 1.0
+                    z_lo[i] = 0.0
+            for e in range(ng):
+                s_g[e] = max(s_g[e], warm_floor)
+                z_g[e] = max(z_g[e], warm_floor)
+            return
+        if not inside:
+            for c in range(k):
+                deg = 0.0
+                for j in range(npc):
+                    if pc[j] == c:
+                        deg += q[j]
+                wn = w[4 * c + 2]
+                x3 = deg / wn if wn > 0.0 else 1.0
+                h3 = hi[4 * c + 2]
+                l3 = lo[4 * c + 2]
+                if np.isfinite(h3) and h3 > 0.0:
+                    x3 = min(x3, 0.5 * h3)
+                if np.isfinite(l3) and l3 > 0.0:
+                    x3 = max(x3, 1.5 * l3)
+                for a in range(4):
+                    x[4 * c + a] = 0.0
+                x[4 * c + 2] = x3
+        floor = 1e-2
+        for i in range(n):
+            if np.isfinite(hi[i]):
+                s_hi[i] = max(hi[i] - x[i], floor)
+                z_hi[i] = 1.0 / s_hi[i]
+            else:
+                s_hi[i] = 1.0
+                z_hi[i] = 0.0
+            if np.isfinite(lo[i]):
+                s_lo[i] = max(x[i] - lo[i], floor)
+                z_lo[i] = 1.0 / s_lo[i]
+            else:
+                s_lo[i] = 1.0
+                z_lo[i] = 0.0
+        for e in range(ng):
+            t = bg[e]
+            for i in range(n):
+                t -= Ag[e, i] * x[i]
+            s_g[e] = max(t, floor)
+            z_g[e] = 1.0 / s_g[e]
+        for e in range(nu.shape[0]):
+            nu[e] = 0.0
+
+    @njit(cache=True, error_model="numpy")
+    def objective_one(L, q, pc, w, x):
+        """``w.x - sum_j [(q_j - 2) ln s_j + ln(s_j^2 - |u_j|^2)]`` (scaled units)."""
+        value = 0.0
+        for i in range(x.shape[0]):
+            value += w[i] * x[i]
+        for j in range(q.shape[0]):
+            c = pc[j]
+            y0 = 0.0
+            uu = 0.0
+            for a in range(4):
+                t = 0.0
+                for b in range(4):
+                    t += L[j, a, b] * x[4 * c + b]
+                if a == 0:
+                    y0 = t
+                else:
+                    uu += t * t
+            value -= (q[j] - 2.0) * math.log(y0) + math.log(y0 * y0 - uu)
+        return value
+
+    @njit(cache=True, error_model="numpy")
     def maxdet_one(
         L, q, pc, pad, w, Gr, Fr, lo, hi, Ag, bg,
         x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g,
-        max_iter, res_tol, mu_tol, fraction, divergence, hist, record,
+        mode, warm_floor, max_iter, res_tol, mu_tol, fraction, divergence, hist, record,
     ):
-        """One MAXDET problem from the given state (updated in place): (iterations, code)."""
+        """One MAXDET problem from the start of ``mode`` (``start_one``); the state is updated in
+        place. Returns (iterations, code, scaled objective)."""
+        start_one(L, q, pc, pad, w, lo, hi, Ag, bg, x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g, mode, warm_floor)
         npc = q.shape[0]
         n = x.shape[0]
         k = n // 4
@@ -205,7 +318,6 @@ if AVAILABLE:
         rc_hi = np.empty(n)
         rc_lo = np.empty(n)
         rc_g = np.empty(ng)
-        xc = np.empty(4)
         iterations = 0
         code = MAX_ITER
         for it in range(max_iter + 1):
@@ -491,25 +603,27 @@ if AVAILABLE:
             if record:
                 for i in range(n):
                     hist[it, i] = x[i]
-        return iterations, code
+        objective = objective_one(L, q, pc, w, x) if code == CONVERGED else np.nan
+        return iterations, code, objective
 
     @njit(cache=True, error_model="numpy", parallel=True)
     def maxdet_batch(
         L, q, pc, pad, w, Gr, Fr, lo, hi, Ag, bg,
         x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g,
-        max_iter, res_tol, mu_tol, fraction, divergence, iterations, codes,
+        modes, warm_floor, max_iter, res_tol, mu_tol, fraction, divergence, iterations, codes, objectives,
     ):
         """``maxdet_one`` on every problem of a batch, in parallel; state updated in place."""
         B = x.shape[0]
         hist = np.empty((1, 1))
         for b in prange(B):
-            it, code = maxdet_one(
+            it, code, obj = maxdet_one(
                 L[b], q, pc, pad, w[b], Gr[b], Fr[b], lo[b], hi[b], Ag[b], bg[b],
                 x[b], nu[b], s_hi[b], z_hi[b], s_lo[b], z_lo[b], s_g[b], z_g[b],
-                max_iter, res_tol, mu_tol, fraction, divergence, hist, False,
+                modes[b], warm_floor, max_iter, res_tol, mu_tol, fraction, divergence, hist, False,
             )
             iterations[b] = it
             codes[b] = code
+            objectives[b] = obj
 
     def set_threads(n: int) -> None:
         """Threads used by the parallel batch kernel."""

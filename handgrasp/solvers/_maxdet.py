@@ -108,27 +108,47 @@ def reduced_wrench(grasp: Grasp, wrench: np.ndarray) -> np.ndarray:
     return U.T @ (grasp.row_weights * np.asarray(wrench, dtype=float))
 
 
-def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):
-    """Rows ``A x <= b`` as a box ``lo <= x <= hi`` (padded layout) and the general rest."""
-    hi = np.full(n, np.inf)
-    lo = np.full(n, -np.inf)
-    general = []
-    for row, rhs in zip(A, b):
+@dataclass(frozen=True, eq=False)
+class BoundLayout:
+    """Where each row of ``A x <= b`` goes: the box (``x_j <= b_i`` or ``-x_j <= b_i``, ``j`` in
+    the padded layout) or the general rows ``Ag x <= bg``."""
+
+    n: int
+    hi_rows: np.ndarray
+    hi_at: np.ndarray
+    lo_rows: np.ndarray
+    lo_at: np.ndarray
+    general_rows: np.ndarray
+    Ag: np.ndarray  # (ng, n)
+
+    def split(self, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``lo, hi`` (n,) with infinities where unbounded, ``Ag``, ``bg`` for the rows' ``b``."""
+        hi = np.full(self.n, np.inf)
+        lo = np.full(self.n, -np.inf)
+        np.minimum.at(hi, self.hi_at, b[self.hi_rows])
+        np.maximum.at(lo, self.lo_at, -b[self.lo_rows])
+        return lo, hi, self.Ag, b[self.general_rows]
+
+
+def bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
+    hi_rows, hi_at, lo_rows, lo_at, general = [], [], [], [], []
+    for i, row in enumerate(A):
         nz = np.flatnonzero(row)
         if nz.size == 1 and abs(row[nz[0]]) == 1.0:
-            j = index[nz[0]]
-            if row[nz[0]] > 0:
-                hi[j] = min(hi[j], rhs)
-            else:
-                lo[j] = max(lo[j], -rhs)
+            (hi_rows if row[nz[0]] > 0 else lo_rows).append(i)
+            (hi_at if row[nz[0]] > 0 else lo_at).append(index[nz[0]])
         else:
-            general.append((row, rhs))
+            general.append(i)
     Ag = np.zeros((len(general), n))
-    bg = np.zeros(len(general))
-    for r, (row, rhs) in enumerate(general):
-        Ag[r, index] = row
-        bg[r] = rhs
-    return lo, hi, Ag, bg
+    if general:
+        Ag[:, index] = A[general]
+    ints = lambda v: np.array(v, dtype=int)  # noqa: E731
+    return BoundLayout(n, ints(hi_rows), ints(hi_at), ints(lo_rows), ints(lo_at), ints(general), Ag)
+
+
+def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):
+    """Rows ``A x <= b`` as a box ``lo <= x <= hi`` (padded layout) and the general rest."""
+    return bound_layout(A, index, n).split(np.asarray(b, dtype=float))
 
 
 @dataclass(eq=False)
@@ -206,6 +226,46 @@ def initial_state(batch: MaxdetBatch, x: np.ndarray) -> MaxdetState:
     z_g = 1.0 / s_g
     nu = np.zeros(batch.Fr.shape)
     return MaxdetState(x.copy(), nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g)
+
+
+#: Start modes: on the cones' axes; from a given ``x``; from a whole previous state.
+COLD, WARM_X, WARM_STATE = 0, 1, 2
+#: Slacks and duals of a whole-state warm start are lifted to at least this (scaled units).
+WARM_FLOOR = 1e-8
+
+
+def start(batch: MaxdetBatch, state: MaxdetState, modes: np.ndarray) -> MaxdetState:
+    """The starting point of each problem: ``COLD`` (``axis_point``, ``initial_state``);
+    ``WARM_X`` (``state.x`` if strictly inside the cones, slacks as ``initial_state``);
+    ``WARM_STATE`` (the whole state, slacks and duals lifted to ``WARM_FLOOR``). A warm ``x``
+    outside the open cones falls back to the cold start."""
+    inside = (modes > COLD) & strictly_inside(batch, state.x)
+    x = np.where(inside[:, None], state.x, axis_point(batch))
+    out = initial_state(batch, x)
+    keep = inside & (modes == WARM_STATE)
+    if np.any(keep):
+        fin_hi, fin_lo = np.isfinite(batch.hi), np.isfinite(batch.lo)
+        lifted = (
+            np.where(fin_hi, np.maximum(state.s_hi, WARM_FLOOR), 1.0),
+            np.where(fin_hi, np.maximum(state.z_hi, WARM_FLOOR), 0.0),
+            np.where(fin_lo, np.maximum(state.s_lo, WARM_FLOOR), 1.0),
+            np.where(fin_lo, np.maximum(state.z_lo, WARM_FLOOR), 0.0),
+            np.maximum(state.s_g, WARM_FLOOR),
+            np.maximum(state.z_g, WARM_FLOOR),
+        )
+        for name, value in zip(("s_hi", "z_hi", "s_lo", "z_lo", "s_g", "z_g"), lifted):
+            getattr(out, name)[keep] = value[keep]
+        out.nu[keep] = state.nu[keep]
+    return out
+
+
+def objective(batch: MaxdetBatch, x: np.ndarray) -> np.ndarray:
+    """Scaled objective ``w.x - sum_j ln det_j`` per problem (``nan`` outside the cones)."""
+    y = _pieces(batch, x)
+    s = y[..., 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        logdet = (batch.shape.q - 2) * np.log(s) + np.log(s * s - np.sum(y[..., 1:] ** 2, axis=-1))
+    return np.einsum("bn,bn->b", batch.w, x) - logdet.sum(axis=1)
 
 
 # ---------------------------------------------------------------------- NumPy implementation
@@ -522,20 +582,17 @@ def solve_problems(problems, kernel: str, record_history: bool = False, warm_sta
         sub = [problems[i] for i in idx]
         sc = scales[idx]
         batch = build_batch(sub, sc, [splits[i] for i in idx])
-        x = axis_point(batch)
+        x = np.zeros((len(idx), n))
+        modes = np.full(len(idx), COLD)
         if warm_start is not None:
-            xw = np.zeros((len(idx), n))
-            given = np.zeros(len(idx), dtype=bool)
             for j, i in enumerate(idx):
                 if warm_start[i] is not None:
                     xi = np.asarray(warm_start[i], dtype=float).reshape(-1)
                     if xi.shape == (shape.index.size,):
-                        xw[j, shape.index] = xi / sc[j]
-                        given[j] = True
-            use = given & strictly_inside(batch, xw)
-            x[use] = xw[use]
+                        x[j, shape.index] = xi / sc[j]
+                        modes[j] = WARM_X
         history: list[np.ndarray] | None = [] if (record_history and len(idx) == 1) else None
-        state, iterations, codes = solve(batch, initial_state(batch, x), kernel, history=history)
+        state, iterations, codes, _ = solve(batch, initial_state(batch, x), kernel, modes, history=history)
         for j, i in enumerate(idx):
             if codes[j] != CONVERGED:
                 continue
@@ -577,33 +634,43 @@ def solve(
     batch: MaxdetBatch,
     state: MaxdetState,
     kernel: str = "numpy",
+    modes: np.ndarray | int = COLD,
     max_iter: int = MAX_ITERATIONS,
     history: list[np.ndarray] | None = None,
-) -> tuple[MaxdetState, np.ndarray, np.ndarray]:
-    """Run the method with the chosen implementation (``numba`` or ``numpy``)."""
+) -> tuple[MaxdetState, np.ndarray, np.ndarray, np.ndarray]:
+    """Start (``modes``: one per problem, or one for all) and run the method with the chosen
+    implementation. Returns the final state, iterations, outcome codes and scaled objectives
+    (``nan`` where not converged). ``state`` is not modified."""
+    B = batch.size
+    modes = np.broadcast_to(np.asarray(modes, dtype=np.int64), (B,))
     if kernel == "numpy":
-        return solve_numpy(batch, state, max_iter, history)
+        st, iterations, codes = solve_numpy(batch, start(batch, state, modes), max_iter, history)
+        obj = np.where(codes == CONVERGED, objective(batch, st.x), np.nan)
+        return st, iterations, codes, obj
     from . import _kernels
 
     st = state.copy()
-    B = batch.size
     sh = batch.shape
     pad = sh.pad.reshape(-1)
-    if history is not None and B == 1:
-        hist = np.empty((max_iter + 1, batch.w.shape[1]))
-        it, code = _kernels.maxdet_one(
+    if B == 1:
+        record = history is not None
+        hist = np.empty((max_iter + 1, batch.w.shape[1]) if record else (1, 1))
+        it, code, obj = _kernels.maxdet_one(
             batch.L[0], sh.q, sh.piece_contact, pad, batch.w[0], batch.Gr[0], batch.Fr[0],
             batch.lo[0], batch.hi[0], batch.Ag[0], batch.bg[0],
             st.x[0], st.nu[0], st.s_hi[0], st.z_hi[0], st.s_lo[0], st.z_lo[0], st.s_g[0], st.z_g[0],
-            max_iter, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE, hist, True,
+            int(modes[0]), WARM_FLOOR, max_iter, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE, hist, record,
         )
-        history.extend(hist[i][None] for i in range(it))
-        return st, np.array([it]), np.array([code])
+        if record:
+            history.extend(hist[i][None] for i in range(it))  # type: ignore[union-attr]
+        return st, np.array([it]), np.array([code]), np.array([obj])
     iterations = np.zeros(B, dtype=np.int64)
     codes = np.zeros(B, dtype=np.int64)
+    objectives = np.zeros(B)
     _kernels.maxdet_batch(
         batch.L, sh.q, sh.piece_contact, pad, batch.w, batch.Gr, batch.Fr, batch.lo, batch.hi,
         batch.Ag, batch.bg, st.x, st.nu, st.s_hi, st.z_hi, st.s_lo, st.z_lo, st.s_g, st.z_g,
-        max_iter, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE, iterations, codes,
+        np.ascontiguousarray(modes), WARM_FLOOR, max_iter, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE,
+        iterations, codes, objectives,
     )
-    return st, iterations, codes
+    return st, iterations, codes, objectives

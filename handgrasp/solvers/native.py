@@ -15,6 +15,7 @@ Newton steps, vectorized over a batch of problems of the same shape:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ import numpy as np
 from . import _maxdet
 from ..exceptions import InvalidInputError
 from ..grasp import Grasp
-from ..problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ._maxdet import scale_of as _scale_of
 from ..results import (
     INFEASIBLE,
@@ -395,6 +396,10 @@ class NativeSolver:
     def capacity(self, problem: CapacityProblem) -> CapacityResult:
         return self.capacity_batch([problem])[0]
 
+    def parametrized_maxdet(self, problem: OptimizationProblem, warm_start: bool = True) -> MaxdetSolver:
+        """A reusable MAXDET model for ``problem``'s grasp, rows and weights (``MaxdetSolver``)."""
+        return MaxdetSolver(problem, kernel=self.kernel, warm_start=warm_start, solver=self)
+
     # ---------------------------------------------------------------- batches
     def force_closure_batch(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
         """Force closure of many grasps; grasps of one shape are solved together."""
@@ -756,6 +761,142 @@ class NativeSolver:
                 "the direction is not in the range of G: only one s is possible",
             )
         return CapacityResult(INFEASIBLE, self.name, ex.iterations, ex.solve_time, prob, np.nan, None, ex.message)
+
+
+class MaxdetSolver:
+    """MAXDET for one grasp, built once and solved many times (a control loop, a sweep).
+
+    ``min w^T x - ln det P(x)`` s.t. ``G x = F``, ``A x <= b``: the grasp, the bound rows ``A``
+    (of ``template.bounds``) and the weights are fixed; ``solve`` takes a new wrench ``F`` and,
+    optionally, new bounds with the same rows. The arrays of the primal-dual method are built
+    once; with ``warm_start`` each solve starts from the last one's primal-dual point (its slacks
+    and duals lifted off the boundary), which saves about half the iterations when ``F`` moves
+    little. A solve that does not converge is handed to ``NativeSolver.optimization``, which
+    classifies it (infeasible, no interior, unbounded). Same API as the cvxpy backend's
+    ``ParametrizedMaxdet``.
+    """
+
+    def __init__(
+        self,
+        template: OptimizationProblem,
+        kernel: str = "auto",
+        warm_start: bool = True,
+        solver: NativeSolver | None = None,
+    ) -> None:
+        if template.objective != "maxdet":
+            raise InvalidInputError("objective", template.objective, "MaxdetSolver needs 'maxdet'")
+        self.template = template
+        self.kernel = _maxdet.resolve_kernel(kernel)
+        self.warm_start = bool(warm_start)
+        self.solver = solver or NativeSolver(kernel=self.kernel)
+        g = template.grasp
+        A, b, _ = template.inequalities
+        self.A = A
+        self._b = np.array(b, dtype=float)
+        shape = _maxdet.grasp_shape(g)
+        self._shape = shape
+        n = 4 * g.k
+        self._layout = _maxdet.bound_layout(A, shape.index, n)
+        self._U_W = g._svd[0][:, : g.rank].T * g.row_weights[None, :]
+        self._w = np.zeros(n)
+        self._w[shape.index] = template.weight_vector
+        self._set_b(self._b)
+        self._pinv = g.pseudo_inverse
+        self._degree = float(g.cones.degree)
+        self._batch = _maxdet.build_batch([template], np.ones(1), [self._split])
+        self._cold = _maxdet.initial_state(self._batch, np.zeros_like(self._batch.w))
+        self._state: _maxdet.MaxdetState | None = None
+        self._state_scale = 1.0
+        self.message = ""
+
+    @property
+    def n_rows(self) -> int:
+        """Number of bound rows (the length of ``b``)."""
+        return int(self.A.shape[0])
+
+    def _set_b(self, b: np.ndarray) -> None:
+        self._b = np.array(b, dtype=float)
+        self._split = self._layout.split(self._b)
+        finite = np.abs(self._b[np.isfinite(self._b)])
+        self._bmax = float(finite.max()) if finite.size else 0.0
+
+    def reset(self) -> None:
+        """Forget the last solution: the next solve starts cold."""
+        self._state = None
+
+    def solve_arrays(
+        self, wrench: np.ndarray, b: np.ndarray | None = None
+    ) -> tuple[str, np.ndarray | None, float, int]:
+        """Solve for raw arrays: ``(status, x or None, objective, iterations)``."""
+        F = np.asarray(wrench, dtype=float).reshape(6)
+        g = self.template.grasp
+        if b is not None:
+            b = np.asarray(b, dtype=float)
+            if b.shape != (self.n_rows,):
+                raise InvalidInputError("b", b.shape, f"must have {self.n_rows} entries")
+            if not np.array_equal(b, self._b):
+                self._set_b(b)
+        self.message = ""
+        if not g.in_range(F):
+            self.message = "the wrench is not in the range of G"
+            return INFEASIBLE, None, np.nan, 0
+        x0 = self._pinv @ F
+        scale = max(float(np.abs(x0).max()), self._bmax) or 1.0
+        batch = self._batch
+        lo, hi, _, bg = self._split
+        batch.w[0] = self._w * scale
+        batch.Fr[0] = (self._U_W @ F) / scale
+        batch.lo[0] = lo / scale
+        batch.hi[0] = hi / scale
+        batch.bg[0] = bg / scale
+        mode = _maxdet.COLD
+        state = self._state
+        if self.warm_start and state is not None:
+            ratio = self._state_scale / scale  # primal values scale by ratio, duals by 1 / ratio
+            if ratio != 1.0:
+                for a in (state.x, state.s_hi, state.s_lo, state.s_g):
+                    a *= ratio
+                for a in (state.nu, state.z_hi, state.z_lo, state.z_g):
+                    a /= ratio
+            mode = _maxdet.WARM_STATE
+        else:
+            state = self._cold
+        state, iterations, codes, obj = _maxdet.solve(batch, state, self.kernel, mode)
+        if codes[0] == _maxdet.CONVERGED:
+            self._state, self._state_scale = state, scale
+            x = state.x[0, self._shape.index] * scale
+            # ln det P(scale x~) = ln det P(x~) + degree ln(scale)
+            return OPTIMAL, x, float(obj[0]) - self._degree * math.log(scale), int(iterations[0])
+        self._state = None
+        r = self.solver.optimization(self._problem(F, self._b))
+        self.message = r.message
+        return r.status, r.force, r.objective, int(iterations[0]) + r.iterations
+
+    def _problem(self, wrench: np.ndarray, b: np.ndarray) -> OptimizationProblem:
+        """The problem with the template's rows ``A`` and this ``b`` (set as its inequalities)."""
+        t = self.template
+        problem = OptimizationProblem(t.grasp, t.bounds, wrench, t.weights, "maxdet")
+        A, b0, labels = t.inequalities
+        if not np.array_equal(b, b0):
+            problem.__dict__["inequalities"] = (A, np.array(b, dtype=float), labels)
+        return problem
+
+    def solve(self, wrench: np.ndarray, bounds: Bounds | None = None) -> OptimizationResult:
+        """Solve for ``wrench`` and, optionally, new ``bounds`` with the same rows ``A``."""
+        started = time.perf_counter()
+        t = self.template
+        problem = OptimizationProblem(
+            t.grasp, t.bounds if bounds is None else bounds, np.asarray(wrench, dtype=float), t.weights, "maxdet"
+        )
+        A, b, _ = problem.inequalities
+        if bounds is not None and (A.shape != self.A.shape or not np.array_equal(A, self.A)):
+            raise InvalidInputError(
+                "bounds", "...", "must have the same rows A x <= b as the template; build a new MaxdetSolver"
+            )
+        status, x, objective, iterations = self.solve_arrays(problem.wrench, b)
+        return OptimizationResult(
+            status, self.solver.name, iterations, time.perf_counter() - started, problem, objective, x, None, self.message
+        )
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
