@@ -161,6 +161,26 @@ def dual_cone_margin(contact: Contact, s_i: np.ndarray) -> float:
     return float(s_i[2] - max(contact.mu * st, contact.mu_t * abs(s_i[3])))
 
 
+def dual_arrow_pieces(contact: Contact) -> list[ArrowPiece]:
+    """The dual cone ``K_i*`` as arrow pieces ``c . s >= |D s|`` (see :func:`dual_cone_margin`).
+
+    pcwf ``s3 >= mu |s_t|``; sfce ``s3 >= |(mu s1, mu s2, mu_t s4)|``; sfcl both
+    ``s3 >= mu |s_t|`` and ``s3 >= mu_t |s4|``.
+    """
+    mu = contact.mu
+    if contact.model == "pcwf":
+        return [ArrowPiece(np.array([0, 0, 1.0]), mu * np.array([[1.0, 0, 0], [0, 1, 0]]), 3)]
+    mu_t = contact.mu_t
+    assert mu_t is not None
+    if contact.model == "sfce":
+        D = np.array([[mu, 0, 0, 0], [0, mu, 0, 0], [0, 0, 0, mu_t]])
+        return [ArrowPiece(np.array([0, 0, 1.0, 0]), D, 4)]
+    return [
+        ArrowPiece(np.array([0, 0, 1.0, 0]), mu * np.array([[1.0, 0, 0, 0], [0, 1, 0, 0]]), 3),
+        ArrowPiece(np.array([0, 0, 1.0, 0]), np.array([[0, 0, 0, mu_t]]), 2),
+    ]
+
+
 @dataclass(frozen=True, eq=False)
 class ConeStructure:
     """All arrow pieces of a grasp, stacked for vectorized work.
@@ -180,12 +200,14 @@ class ConeStructure:
         return int(self.q.sum())
 
 
-def stack_cone_pieces(contacts: Sequence[Contact]) -> ConeStructure:
+def stack_cone_pieces(contacts: Sequence[Contact], dual: bool = False) -> ConeStructure:
+    """The arrow pieces of every contact (of the dual cones with ``dual=True``), stacked."""
+    pieces_of = dual_arrow_pieces if dual else arrow_pieces
     m = sum(c.dim for c in contacts)
     rows_c, rows_d, qs, owner = [], [], [], []
     at = 0
     for index, contact in enumerate(contacts):
-        for piece in arrow_pieces(contact):
+        for piece in pieces_of(contact):
             c = np.zeros(m)
             c[at : at + contact.dim] = piece.c
             D = np.zeros((3, m))

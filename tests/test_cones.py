@@ -155,3 +155,15 @@ def test_invalid_contacts_name_the_field(kwargs, field):
         Contact(**kwargs)
     assert info.value.field == field
     assert field in str(info.value)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_dual_arrow_pieces_describe_the_dual_cone(model):
+    from handgrasp.cones import dual_arrow_pieces
+
+    c = make(model)
+    rng = np.random.default_rng(6)
+    for _ in range(500):
+        s = rng.normal(size=c.dim)
+        inside = all(p.c @ s - np.linalg.norm(p.D @ s) >= 0 for p in dual_arrow_pieces(c))
+        assert inside == (dual_cone_margin(c, s) >= 0)
