@@ -1,0 +1,426 @@
+"""The per-sample kinematics of a sweep, kept small: one Pinocchio ``Data`` reused sample after
+sample, the fingertip geometry of every finger at once, and the grasp built in one pass.
+
+This is the same computation as :func:`handgrasp.contact_ik.solve_contact_ik` followed by
+:func:`handgrasp.hand_grasp.grasp_at_posture` (the tests check both against it), without the
+per-call overheads that dominate at thousands of samples per second:
+
+- :class:`HandWorkspace` runs ``computeJointJacobians`` + ``updateFramePlacements`` once per
+  evaluation on a reused ``Data`` (``Hand.at`` builds a new ``Data`` and runs three passes),
+  and ``computeGeneralizedGravity`` on a model kept per gravity vector (``gravity_torques``
+  copies the model on every call);
+- the signed distances of all fingertips to a sphere, box or cylinder are computed together
+  (:func:`closest_surfaces`), other objects use their own ``closest_surface``;
+- :func:`make_grasp` builds the :class:`~handgrasp.Contact` frames and the grasp map ``G`` of
+  all contacts with array operations. The contacts and grasp it returns are the ordinary
+  frozen dataclasses, holding exactly what their constructors would compute (checked by the
+  tests); their inputs were validated when the sweep was (unit normals from the geometry,
+  friction parameters checked per parameter value).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..contacts import MODEL_DIMS, Contact
+from ..exceptions import InvalidInputError
+from ..grasp import RANK_RTOL, Grasp
+from ..hand import Hand
+from ..objects import Box, Cylinder, GraspObject, Sphere
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+# ---------------------------------------------------------------------------------------------
+# Geometry of several points at once
+
+
+def closest_surfaces(obj: GraspObject, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Signed distance (k,), closest surface point (k, 3) and outward normal (k, 3) of each
+    point (k, 3), base frame, as ``obj.closest_surface`` gives them one by one."""
+    R = obj.pose.rotation
+    p = (points - obj.pose.position) @ R  # R^T (p - o), row by row
+    if isinstance(obj, Sphere):
+        d, q, n = _sphere_local(obj, p)
+    elif isinstance(obj, Box):
+        d, q, n = _box_local(obj, p)
+    elif isinstance(obj, Cylinder):
+        d, q, n = _cylinder_local(obj, p)
+    else:
+        out = [obj.closest_surface(c) for c in points]
+        return (
+            np.array([s.distance for s in out]),
+            np.array([s.point for s in out]),
+            np.array([s.normal for s in out]),
+        )
+    return d, q @ R.T + obj.pose.position, n @ R.T
+
+
+def _sphere_local(obj: Sphere, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r = np.sqrt(np.einsum("ki,ki->k", p, p))
+    small = r <= 1e-15
+    n = np.where(small[:, None], np.array([0.0, 0.0, 1.0]), p / np.where(small, 1.0, r)[:, None])
+    return r - obj.radius, obj.radius * n, n
+
+
+def _box_local(obj: Box, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    h = obj.size / 2
+    excess = np.abs(p) - h
+    outside = np.any(excess > 0, axis=1)
+    # outside: the clipped point
+    q_out = np.clip(p, -h, h)
+    diff = p - q_out
+    d_out = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+    n_out = diff / np.where(outside, d_out, 1.0)[:, None]
+    # inside: the nearest face
+    k = np.argmax(excess, axis=1)
+    rows = np.arange(p.shape[0])
+    sign = np.where(p[rows, k] >= 0, 1.0, -1.0)
+    q_in = p.copy()
+    q_in[rows, k] = sign * h[k]
+    n_in = np.zeros_like(p)
+    n_in[rows, k] = sign
+    d_in = excess[rows, k]
+    o = outside[:, None]
+    return np.where(outside, d_out, d_in), np.where(o, q_out, q_in), np.where(o, n_out, n_in)
+
+
+def _cylinder_local(obj: Cylinder, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    R, hz = obj.radius, obj.height / 2
+    rho = np.hypot(p[:, 0], p[:, 1])
+    axis = rho <= 1e-15
+    safe = np.where(axis, 1.0, rho)
+    u = np.where(axis[:, None], np.array([1.0, 0.0, 0.0]), np.stack([p[:, 0] / safe, p[:, 1] / safe, 0 * rho], 1))
+    d_side, d_cap = rho - R, np.abs(p[:, 2]) - hz
+    sz = np.where(p[:, 2] >= 0, 1.0, -1.0)
+    outside = (d_side > 0) | (d_cap > 0)
+    rho_c, z_c = np.minimum(rho, R), np.clip(p[:, 2], -hz, hz)
+    q_out = rho_c[:, None] * u + np.stack([0 * rho, 0 * rho, z_c], 1)
+    diff = p - q_out
+    d_out = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+    n_out = diff / np.where(outside, d_out, 1.0)[:, None]
+    side = d_side > d_cap
+    q_side = R * u + np.stack([0 * rho, 0 * rho, p[:, 2]], 1)
+    q_cap = np.stack([p[:, 0], p[:, 1], sz * hz], 1)
+    n_cap = np.stack([0 * rho, 0 * rho, sz], 1)
+    d_in = np.where(side, d_side, d_cap)
+    q_in = np.where(side[:, None], q_side, q_cap)
+    n_in = np.where(side[:, None], u, n_cap)
+    o = outside[:, None]
+    return np.where(outside, d_out, d_in), np.where(o, q_out, q_in), np.where(o, n_out, n_in)
+
+
+# ---------------------------------------------------------------------------------------------
+# The hand's kinematics, reused
+
+
+def _skew_rows(r: np.ndarray) -> np.ndarray:
+    """Skew matrices (k, 3, 3) of the rows of ``r`` (k, 3)."""
+    S = np.zeros(r.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -r[..., 2], r[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = r[..., 2], -r[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -r[..., 1], r[..., 0]
+    return S
+
+
+class HandWorkspace:
+    """One hand's Pinocchio model and a reused ``Data``: fingertip centres, point Jacobians and
+    gravity torques at joint values given one per joint in model order (``Hand.joint_names``).
+
+    ``update(values, jacobians)`` computes the kinematics once; the queries after it read them.
+    """
+
+    def __init__(self, hand: Hand) -> None:
+        self.hand = hand
+        self.model = hand.model
+        self.data = self.model.createData()
+        self._one_dof = all(self.model.joints[j].nq == 1 for j in range(1, self.model.njoints))
+        self._gravity: dict[tuple[float, float, float], tuple[pin.Model, pin.Data]] = {}
+        self._values: np.ndarray | None = None
+        self._jacobians = False
+
+    def tips(self, fingers: Sequence[str]) -> FingerSet:
+        return FingerSet(self.hand, fingers)
+
+    def config(self, values: np.ndarray) -> np.ndarray:
+        return np.array(values, dtype=float) if self._one_dof else self.hand.config(values)
+
+    def update(self, values: np.ndarray, jacobians: bool = True) -> None:
+        """Forward kinematics (and the joint Jacobians) at ``values``; skipped when current."""
+        if self._values is not None and (self._jacobians or not jacobians) and np.array_equal(values, self._values):
+            return
+        q = self.config(values)
+        if jacobians:
+            pin.computeJointJacobians(self.model, self.data, q)
+        else:
+            pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        self._values = np.array(values, dtype=float)
+        self._jacobians = jacobians
+
+    def centers(self, tips: FingerSet) -> np.ndarray:
+        """Fingertip sphere centres (k, 3) [m], base frame."""
+        oMf = self.data.oMf
+        return np.array([oMf[f].rotation @ c + oMf[f].translation for f, c in zip(tips.frame_ids, tips.centers)])
+
+    def point_jacobians(self, tips: FingerSet, points: np.ndarray) -> np.ndarray:
+        """``(k, 6, n)``: for each tip, the Jacobian of ``points[i]`` taken as fixed on the tip's
+        link (linear rows 0-2, angular rows 3-5, base-frame axes), as ``HandPosture.point_jacobian``."""
+        assert self._jacobians, "update(values, jacobians=True) first"
+        J = np.array([pin.getFrameJacobian(self.model, self.data, f, _LWA) for f in tips.frame_ids])
+        origins = np.array([self.data.oMf[f].translation for f in tips.frame_ids])
+        J[:, :3] -= np.einsum("kab,kbn->kan", _skew_rows(points - origins), J[:, 3:])
+        return J
+
+    def gravity_torques(self, values: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+        """``g(q)`` [N m] under ``gravity`` [m/s^2] (base frame)."""
+        key = (float(gravity[0]), float(gravity[1]), float(gravity[2]))
+        if key not in self._gravity:
+            model = pin.Model(self.model)
+            model.gravity = pin.Motion(np.array(key), np.zeros(3))
+            self._gravity[key] = (model, model.createData())
+        model, data = self._gravity[key]
+        return pin.computeGeneralizedGravity(model, data, self.config(values)).copy()
+
+
+class FingerSet:
+    """Fingers in a fixed order: their tip frames, sphere radii [m] and centres (tip frame),
+    and the joints that move them (``movable``, a mask over the model's joints)."""
+
+    def __init__(self, hand: Hand, fingers: Sequence[str]) -> None:
+        tips = [hand.fingertip(f) for f in fingers]
+        self.fingers = tuple(t.finger for t in tips)
+        self.frames = tuple(t.frame for t in tips)
+        self.frame_ids = tuple(hand.model.getFrameId(t.frame) for t in tips)
+        self.radii = np.array([t.radius for t in tips])
+        self.centers = tuple(np.asarray(t.center, dtype=float) for t in tips)
+        movable = np.zeros(hand.n, dtype=bool)
+        for f in self.fingers:
+            for j in hand.finger_joints(f):
+                movable[hand.joint_index(j)] = True
+        self.movable = movable
+
+
+# ---------------------------------------------------------------------------------------------
+# Contact IK
+
+
+@dataclass(frozen=True, eq=False)
+class IKOutcome:
+    """Final joint values (model order), gaps per finger [m], iterations, success."""
+
+    values: np.ndarray
+    gaps: np.ndarray
+    iterations: int
+    success: bool
+
+
+def _gaps(ws: HandWorkspace, tips: FingerSet, obj: GraspObject, values: np.ndarray, gradients: bool):
+    ws.update(values, jacobians=gradients)
+    c = ws.centers(tips)
+    d, _, n = closest_surfaces(obj, c)
+    e = d - tips.radii
+    if not gradients:
+        return e, None
+    J = ws.point_jacobians(tips, c)
+    return e, np.einsum("ka,kan->kn", n, J[:, :3])
+
+
+def contact_ik(
+    ws: HandWorkspace,
+    tips: FingerSet,
+    start: np.ndarray,
+    obj: GraspObject,
+    *,
+    tolerance: float = 1e-6,
+    max_iterations: int = 200,
+    damping: float = 1e-3,
+    max_step: float = 0.2,
+    stall_window: int = 20,
+    stall_ratio: float = 1e-3,
+) -> IKOutcome:
+    """Bring the fingertips of ``tips`` onto ``obj`` from the joint values ``start``.
+
+    The algorithm of :func:`handgrasp.contact_ik.solve_contact_ik` (damped least squares on the
+    gaps ``e_i = d(c_i) - r_i``, steps limited to ``max_step`` [rad], halved until the gaps
+    decrease, projected onto the joint limits, joints pushed against a limit frozen), with one
+    addition: it gives up when the sum of squared gaps has shrunk by less than ``stall_ratio``
+    over the last ``stall_window`` iterations (a finger out of reach creeps along its limits
+    for hundreds of tiny steps; a finger that reaches converges quadratically).
+    """
+    hand = ws.hand
+    lower, upper = hand.lower_limits, hand.upper_limits
+    values = np.clip(np.asarray(start, dtype=float), lower, upper)
+    movable = tips.movable
+    k = len(tips.fingers)
+    reg = damping**2 * np.eye(k)
+    e, A = _gaps(ws, tips, obj, values, True)
+    iterations = 0
+    merits = [float(e @ e)]
+    while iterations < max_iterations:
+        if np.all(np.abs(e) <= tolerance):
+            break
+        if iterations >= stall_window and merits[-1] > (1.0 - stall_ratio) * merits[-1 - stall_window]:
+            break
+        assert A is not None
+        free = movable.copy()
+        dq = np.zeros(hand.n)
+        for _ in range(hand.n + 1):
+            Aa = A[:, free]
+            dq = np.zeros(hand.n)
+            dq[free] = -Aa.T @ np.linalg.solve(Aa @ Aa.T + reg, e)
+            blocked = free & (((values <= lower + 1e-12) & (dq < 0)) | ((values >= upper - 1e-12) & (dq > 0)))
+            if not np.any(blocked):
+                break
+            free &= ~blocked
+            if not np.any(free):
+                dq[:] = 0.0
+                break
+        biggest = float(np.max(np.abs(dq)))
+        if biggest == 0.0:
+            break
+        if biggest > max_step:
+            dq *= max_step / biggest
+        merit = float(e @ e)
+        step, accepted = 1.0, False
+        trial = values
+        while step > 1e-6:
+            trial = np.clip(values + step * dq, lower, upper)
+            e_trial, _ = _gaps(ws, tips, obj, trial, False)
+            if float(e_trial @ e_trial) < merit:
+                accepted = True
+                break
+            step /= 2
+        if not accepted:
+            break
+        iterations += 1
+        values = trial
+        e, A = _gaps(ws, tips, obj, values, True)
+        merits.append(float(e @ e))
+    return IKOutcome(values, e, iterations, bool(np.all(np.abs(e) <= tolerance)))
+
+
+def fingertip_gaps(ws: HandWorkspace, tips: FingerSet, values: np.ndarray, obj: GraspObject) -> np.ndarray:
+    """Gaps [m] of the fingertips at ``values`` (no IK)."""
+    return _gaps(ws, tips, obj, values, False)[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# The grasp at the final posture
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` with broadcasting (the formula of ``np.cross``, without its overhead)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def contact_frames(normals: np.ndarray, t1: Sequence[np.ndarray | None]) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (k, 3) and frames ``[t1 t2 n]`` (k, 3, 3) as :class:`Contact` builds them:
+    the canonical ``t1`` (DESIGN.md) unless one is given, projected and normalized."""
+    n = normals / np.linalg.norm(normals, axis=1)[:, None]
+    k = n.shape[0]
+    rows = np.arange(k)
+    axis = np.argmin(np.abs(n), axis=1)
+    e = np.zeros((k, 3))
+    e[rows, axis] = 1.0
+    for i, given in enumerate(t1):
+        if given is not None:
+            e[i] = given
+    t = e - np.einsum("ki,ki->k", e, n)[:, None] * n
+    length = np.linalg.norm(t, axis=1)
+    for i, given in enumerate(t1):
+        if given is not None and length[i] < 1e-9 * max(1.0, float(np.linalg.norm(given))):
+            raise InvalidInputError(f"contacts[{i}].t1", list(given), "must not be parallel to the normal")
+    t = t / length[:, None]
+    t2 = _cross(n, t)
+    return n, np.stack([t, t2, n], axis=2)
+
+
+def make_contacts(
+    positions: np.ndarray,
+    normals: np.ndarray,
+    models: Sequence[str],
+    mu: Sequence[float],
+    mu_t: Sequence[float | None],
+    t1: Sequence[np.ndarray | None],
+) -> tuple[Contact, ...]:
+    """The contacts, built at once (validated inputs: finite, unit-able normals, ``mu > 0``,
+    ``mu_t > 0`` for soft fingers, ``t1`` not along the normal)."""
+    n, frames = contact_frames(normals, t1)
+    out = []
+    for i in range(len(models)):
+        c = object.__new__(Contact)
+        p = np.array(positions[i], dtype=float)
+        ni = n[i].copy()
+        fi = frames[i].copy()
+        given = None if t1[i] is None else np.array(t1[i], dtype=float)
+        for a in (p, ni, fi) + ((given,) if given is not None else ()):
+            a.setflags(write=False)
+        for name, value in (
+            ("position", p),
+            ("normal", ni),
+            ("model", models[i]),
+            ("mu", float(mu[i])),
+            ("mu_t", None if mu_t[i] is None else float(mu_t[i])),
+            ("t1", given),
+            ("frame", fi),
+        ):
+            object.__setattr__(c, name, value)
+        out.append(c)
+    return tuple(out)
+
+
+def make_grasp(contacts: tuple[Contact, ...], G: np.ndarray | None = None) -> Grasp:
+    """The :class:`Grasp` of ``contacts``, ``G`` computed with array operations (or reused:
+    ``G`` does not depend on friction)."""
+    if G is None:
+        P = np.array([c.position for c in contacts])
+        F = np.array([c.frame for c in contacts])  # (k, 3, 3), columns t1 t2 n
+        D = np.swapaxes(F, 1, 2)  # rows t1 t2 n
+        M = _cross(P[:, None, :], D)  # p x d
+        columns = []
+        for i, c in enumerate(contacts):
+            for axis in range(3):
+                columns.append(np.concatenate([D[i, axis], M[i, axis]]))
+            if c.model != "pcwf":
+                columns.append(np.concatenate([np.zeros(3), c.normal]))
+        G = np.array(columns).T
+    G = np.array(G, dtype=float)
+    G.setflags(write=False)
+    grasp = object.__new__(Grasp)
+    object.__setattr__(grasp, "contacts", contacts)
+    object.__setattr__(grasp, "rank_rtol", RANK_RTOL)
+    object.__setattr__(grasp, "G", G)
+    return grasp
+
+
+def with_friction(grasp: Grasp, mu: float) -> Grasp:
+    """The same grasp with friction coefficient ``mu`` at every contact (``G`` is shared)."""
+    contacts = []
+    for c in grasp.contacts:
+        d = object.__new__(Contact)
+        for name in ("position", "normal", "model", "mu_t", "t1", "frame"):
+            object.__setattr__(d, name, getattr(c, name))
+        object.__setattr__(d, "mu", float(mu))
+        contacts.append(d)
+    return make_grasp(tuple(contacts), grasp.G)
+
+
+def hand_jacobian(
+    ws: HandWorkspace, tips: FingerSet, points: np.ndarray, contacts: Sequence[Contact]
+) -> np.ndarray:
+    """``J (m x n)``: ``R_i^T J_p`` per contact (+ ``n^T J_w`` for soft fingers), the rows of
+    :func:`handgrasp.hand_grasp.hand_jacobian`."""
+    J6 = ws.point_jacobians(tips, points)
+    rows = []
+    for i, c in enumerate(contacts):
+        rows.append(c.frame.T @ J6[i, :3])
+        if MODEL_DIMS[c.model] == 4:
+            rows.append((c.normal @ J6[i, 3:])[None, :])
+    return np.vstack(rows)

@@ -1,0 +1,391 @@
+"""One chunk of a sweep: its samples brought into contact one after the other, then analyzed
+in batches. A chunk's result depends only on the spec and the chunk: the same on any worker.
+
+For each sample, in order: its document is parsed (:mod:`.samples`); the contact IK starts
+from the posture of the nearest sample already in contact in this chunk (or the document's
+posture) and brings the fingertips onto the object (:mod:`.kinematics`); the grasp at the
+final posture is assembled (contacts, ``G``, ``J``, ``g(q)``, bounds, task wrench). Then every
+analysis runs once over all samples in contact (:mod:`.analyses`).
+
+Row status: ``ok``; ``ik_failed`` (some finger could not reach the object); ``not_in_contact``
+(no IK, and a fingertip is farther than ``contact_tolerance``); ``invalid`` (the sample's
+document is not valid, the message says why); ``error`` (something raised while computing
+the sample, or its worker died: the message says what). The analyses of a failed sample are
+left empty (NaN / null) with status ``skipped``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+from ..problems import Bounds
+from .analyses import Assembled, Rows, analysis_columns, run_analyses
+from .kinematics import (
+    FingerSet,
+    HandWorkspace,
+    closest_surfaces,
+    contact_ik,
+    hand_jacobian,
+    make_contacts,
+    make_grasp,
+)
+from .samples import SampleBuilder, SampleSetup
+from .spec import SweepSpec
+
+#: Environment variable for tests: ``raise:3,8`` makes samples 3 and 8 raise, ``exit:5`` makes
+#: the worker process computing sample 5 die (in the main process it raises instead).
+FAULT_ENV = "HANDGRASP_SWEEP_FAULT"
+
+STATUS_OK = "ok"
+STATUS_IK_FAILED = "ik_failed"
+STATUS_NOT_IN_CONTACT = "not_in_contact"
+STATUS_INVALID = "invalid"
+STATUS_ERROR = "error"
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkTask:
+    """What a worker needs to compute a chunk: the spec (payload and hash), the chunk's index,
+    its samples' ids, parameter values and normalized coordinates."""
+
+    spec_hash: str
+    payload: dict[str, Any]
+    chunk: int
+    samples: tuple[int, ...]
+    values: tuple[tuple[Any, ...], ...]
+    coords: tuple[tuple[float, ...], ...]
+    isolated: bool = False  # one sample of a chunk whose worker died, computed alone
+
+    def single(self, k: int) -> ChunkTask:
+        """The ``k``-th sample alone (no warm start from its chunk)."""
+        return ChunkTask(
+            self.spec_hash, self.payload, self.chunk, self.samples[k : k + 1], self.values[k : k + 1],
+            self.coords[k : k + 1], True,
+        )
+
+
+def chunk_task(spec: SweepSpec, spec_hash: str, chunk: int, payload: dict[str, Any] | None = None) -> ChunkTask:
+    samples = spec.samples
+    ids = tuple(spec.chunk_range(chunk))
+    return ChunkTask(
+        spec_hash,
+        payload if payload is not None else spec.to_payload(),
+        chunk,
+        ids,
+        tuple(samples.values[i] for i in ids),
+        tuple(tuple(float(c) for c in samples.coords[i]) for i in ids),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Per-process context
+
+
+@dataclass(eq=False)
+class Context:
+    """A sweep's hand, kinematics workspace, document parser, columns and solver, built once
+    per process and reused for all its chunks."""
+
+    spec: SweepSpec
+    hand: Any
+    workspace: HandWorkspace
+    builder: SampleBuilder
+    contact_tips: FingerSet
+    ik_tips: FingerSet | None
+    ik_in_contacts: np.ndarray  # index of each IK finger among the contact fingers (or -1)
+    columns: list[tuple[str, str]]
+    solver: Any
+    fingers: tuple[str, ...] = field(default=())
+
+
+_CONTEXTS: dict[str, Context] = {}
+
+
+def load_spec_hand(spec: SweepSpec) -> Any:
+    """The sweep's hand, as the base document names it (``hand`` and ``effort_limits`` aside)."""
+    from pathlib import Path
+
+    from ..hand_grasp import _hand_from_doc
+
+    return _hand_from_doc(spec.base["hand"], Path(spec.base_dir))
+
+
+def make_context(spec: SweepSpec, hand: Any = None) -> Context:
+    from ..solvers.native import NativeSolver
+
+    hand = hand if hand is not None else load_spec_hand(spec)
+    ws = HandWorkspace(hand)
+    fingers = tuple(hand.fingertip(f).finger for f in spec.contact_fingers)
+    contact_tips = FingerSet(hand, fingers)
+    ik_tips = None if spec.ik.fingers is None else FingerSet(hand, spec.ik.fingers)
+    where = np.array([fingers.index(f) if f in fingers else -1 for f in (ik_tips.fingers if ik_tips else ())])
+    return Context(
+        spec, hand, ws, SampleBuilder(spec, hand), contact_tips, ik_tips, where,
+        table_columns(spec, hand), NativeSolver(), fingers,
+    )
+
+
+def context(task: ChunkTask) -> Context:
+    ctx = _CONTEXTS.get(task.spec_hash)
+    if ctx is None:
+        if len(_CONTEXTS) > 2:
+            _CONTEXTS.clear()
+        ctx = make_context(SweepSpec.from_payload(task.payload))
+        _CONTEXTS[task.spec_hash] = ctx
+    return ctx
+
+
+def table_columns(spec: SweepSpec, hand: Any) -> list[tuple[str, str]]:
+    """Every column of the table, in order, with its kind (``float``, ``int``, ``bool``, ``str``).
+
+    ``sample``; one per parameter (named by its path); ``status``, ``error``; the IK:
+    ``ik.success``, ``ik.iterations``, ``ik.start`` (the sample warm-started from, -1 for the
+    document's posture), ``ik.max_gap`` and ``ik.gap.<finger>`` [m] for each finger in contact,
+    ``ik.time`` [s]; ``q.<joint>`` the final posture [rad]; ``kinematics.time`` [s] (grasp at
+    the posture: contacts, G, J, g); then the analyses' columns.
+    """
+    fingers = tuple(hand.fingertip(f).finger for f in spec.contact_fingers)
+    cols: list[tuple[str, str]] = [("sample", "int")]
+    cols += [(p.path, "str" if p.kind == "json" else p.kind) for p in spec.parameters]
+    cols += [("status", "str"), ("error", "str")]
+    cols += [("ik.success", "bool"), ("ik.iterations", "int"), ("ik.start", "int"), ("ik.max_gap", "float")]
+    cols += [(f"ik.gap.{f}", "float") for f in fingers]
+    cols += [("ik.time", "float")]
+    cols += [(f"q.{j}", "float") for j in hand.joint_names]
+    cols += [("kinematics.time", "float")]
+    cols += analysis_columns(spec.analyses, fingers, hand.joint_names)
+    return cols
+
+
+# ---------------------------------------------------------------------------------------------
+# Faults (tests)
+
+
+def _faults() -> dict[int, str]:
+    text = os.environ.get(FAULT_ENV, "")
+    out: dict[int, str] = {}
+    for part in text.split(";"):
+        kind, _, ids = part.partition(":")
+        for i in ids.split(","):
+            if i.strip():
+                out[int(i)] = kind.strip()
+    return out
+
+
+def _inject(sample: int, faults: dict[int, str]) -> None:
+    kind = faults.get(sample)
+    if kind is None:
+        return
+    if kind == "exit" and multiprocessing.parent_process() is not None:
+        os._exit(70)
+    raise RuntimeError(f"injected fault at sample {sample}")
+
+
+# ---------------------------------------------------------------------------------------------
+# The chunk
+
+
+class _NotInContact(Exception):
+    pass
+
+
+def _nearest_done(coords: np.ndarray, done: list[int], r: int) -> int:
+    """The row among ``done`` nearest to row ``r`` (squared distance; ties: the latest)."""
+    c = coords[done]
+    d = np.einsum("ij,ij->i", c - coords[r], c - coords[r])
+    k = len(d) - 1 - int(np.argmin(d[::-1]))
+    return done[k]
+
+
+def _assemble(ctx: Context, setup: SampleSetup, values: np.ndarray, row: int) -> tuple[Assembled, np.ndarray]:
+    ws, tips, obj = ctx.workspace, ctx.contact_tips, setup.object
+    ws.update(values, jacobians=True)
+    centers = ws.centers(tips)
+    d, points, outward = closest_surfaces(obj, centers)
+    gaps = d - tips.radii
+    if np.any(np.abs(gaps) > setup.tolerance):
+        return None, gaps  # type: ignore[return-value]
+    fcs = setup.contacts
+    contacts = make_contacts(
+        points - obj.pose.position,
+        -outward,
+        [fc.model for fc in fcs],
+        [fc.mu for fc in fcs],
+        [fc.mu_t for fc in fcs],
+        [None if fc.t1 is None else np.asarray(fc.t1, dtype=float) for fc in fcs],
+    )
+    grasp = make_grasp(contacts)
+    J = hand_jacobian(ws, tips, points, contacts)
+    g = ws.gravity_torques(values, setup.gravity)
+    bounds = Bounds(
+        force_lower=setup.force_lower,
+        force_upper=setup.force_upper,
+        jacobian=J,
+        gravity=g,
+        effort_lower=-setup.effort,
+        effort_upper=setup.effort,
+    )
+    return Assembled(row, grasp, bounds, setup.task_wrench, setup.gravity, setup.weights), gaps
+
+
+def compute_chunk(task: ChunkTask) -> Any:
+    """The chunk's rows as a ``pyarrow.Table`` (schema :func:`table_columns`), with the spec
+    hash, the chunk index and its timing in the table's metadata."""
+    t_start = time.perf_counter()
+    ctx = context(task)
+    spec = ctx.spec
+    n = len(task.samples)
+    rows = Rows(ctx.columns, n)
+    coords = np.array(task.coords, dtype=float).reshape(n, len(spec.parameters))
+    faults = _faults()
+    hand = ctx.hand
+    items: list[Assembled] = []
+    finals: dict[int, np.ndarray] = {}
+    done: list[int] = []
+    totals = {"setup": 0.0, "ik": 0.0, "kinematics": 0.0}
+    for r in range(n):
+        sample = task.samples[r]
+        rows.set(r, "sample", sample)
+        for p, v in zip(spec.parameters, task.values[r]):
+            rows.set(r, p.path, json.dumps(v, sort_keys=True) if p.kind == "json" else v)
+        rows.set(r, "status", STATUS_OK)
+        rows.set(r, "error", "")
+        try:
+            _inject(sample, faults)
+            t0 = time.perf_counter()
+            setup = ctx.builder.build(task.values[r])
+            t1 = time.perf_counter()
+            values, start, ik_ok = _posture(ctx, setup, rows, r, coords, done, finals)
+            t2 = time.perf_counter()
+            totals["setup"] += t1 - t0
+            totals["ik"] += t2 - t1
+            rows.set(r, "ik.time", t2 - t1)
+            for j, name in enumerate(hand.joint_names):
+                rows.set(r, f"q.{name}", values[j])
+            if not ik_ok:
+                rows.set(r, "status", STATUS_IK_FAILED)
+                rows.set(r, "error", _gap_message(ctx, rows, r))
+                continue
+            item, gaps = _assemble(ctx, setup, values, r)
+            for f, gap in zip(ctx.fingers, gaps):
+                rows.set(r, f"ik.gap.{f}", gap)
+            rows.set(r, "ik.max_gap", float(np.max(np.abs(gaps))))
+            t3 = time.perf_counter()
+            totals["kinematics"] += t3 - t2
+            rows.set(r, "kinematics.time", t3 - t2)
+            if item is None:
+                rows.set(r, "status", STATUS_NOT_IN_CONTACT)
+                rows.set(r, "error", _gap_message(ctx, rows, r, setup.tolerance))
+                continue
+            items.append(item)
+        except InvalidInputError as err:
+            rows.set(r, "status", STATUS_INVALID)
+            rows.set(r, "error", str(err))
+        except Exception as err:  # noqa: BLE001 - a sample that fails is a row, the sweep goes on
+            rows.fail(r, f"{type(err).__name__}: {err}")
+    t_an = time.perf_counter()
+    run_analyses(spec.analyses, rows, items, ctx.fingers, hand.joint_names, ctx.solver)
+    t_end = time.perf_counter()
+    solver_time = sum(
+        v for name, kind in ctx.columns if name.endswith(".time") and name not in ("ik.time", "kinematics.time")
+        for v in rows.data[name] if v is not None and not math.isnan(v)
+    )
+    _mark_skipped(rows, ctx.columns)
+    timing = dict(totals, analyses=t_end - t_an, solver=solver_time, total=t_end - t_start, samples=n)
+    from .storage import rows_to_table
+
+    return rows_to_table(rows, ctx.columns, task.spec_hash, task.chunk, timing)
+
+
+def _posture(
+    ctx: Context, setup: SampleSetup, rows: Rows, r: int, coords: np.ndarray, done: list[int],
+    finals: dict[int, np.ndarray],
+) -> tuple[np.ndarray, int, bool]:
+    """Contact IK for row ``r`` (warm-started); returns the final joint values, the row it
+    started from (-1: the document's posture) and whether every IK finger reached the object."""
+    spec = ctx.spec
+    tips = ctx.ik_tips
+    base = np.array(setup.posture, dtype=float)
+    if tips is None:
+        rows.set(r, "ik.success", True)
+        rows.set(r, "ik.iterations", 0)
+        rows.set(r, "ik.start", -1)
+        return base, -1, True
+    kw = {"tolerance": spec.ik.tolerance, "max_iterations": spec.ik.max_iterations}
+    start_row = -1
+    start = base
+    if spec.ik.warm_start and done:
+        start_row = _nearest_done(coords, done, r)
+        start = base.copy()
+        keep = tips.movable & ~ctx.builder.swept_joints
+        start[keep] = finals[start_row][keep]
+    out = contact_ik(ctx.workspace, tips, start, setup.object, **kw)
+    iterations = out.iterations
+    if not out.success and start_row >= 0 and spec.ik.retry:
+        again = contact_ik(ctx.workspace, tips, base, setup.object, **kw)
+        iterations += again.iterations
+        if again.success or np.max(np.abs(again.gaps)) < np.max(np.abs(out.gaps)):
+            out, start_row = again, -1
+    rows.set(r, "ik.success", out.success)
+    rows.set(r, "ik.iterations", iterations)
+    rows.set(r, "ik.start", -1 if start_row < 0 else ctx_sample(rows, start_row))
+    for f, gap in zip(tips.fingers, out.gaps):
+        if f in ctx.fingers:
+            rows.set(r, f"ik.gap.{f}", gap)
+    rows.set(r, "ik.max_gap", float(np.max(np.abs(out.gaps))))
+    if out.success:
+        finals[r] = out.values
+        done.append(r)
+    return out.values, start_row, out.success
+
+
+def ctx_sample(rows: Rows, row: int) -> int:
+    return int(rows.get(row, "sample"))
+
+
+def _gap_message(ctx: Context, rows: Rows, r: int, tolerance: float | None = None) -> str:
+    gaps = [(f, rows.get(r, f"ik.gap.{f}")) for f in ctx.fingers]
+    if tolerance is None:
+        assert ctx.ik_tips is not None
+        bad = [(f, g) for f, g in gaps if f in ctx.ik_tips.fingers and abs(g) > ctx.spec.ik.tolerance]
+        return "fingers that could not reach the object: " + ", ".join(f"{f} (gap {g:.4g} m)" for f, g in bad)
+    bad = [(f, g) for f, g in gaps if abs(g) > tolerance]
+    return f"fingertips beyond the contact tolerance {tolerance:g} m: " + ", ".join(
+        f"{f} (gap {g:.4g} m)" for f, g in bad
+    )
+
+
+def _mark_skipped(rows: Rows, columns: Sequence[tuple[str, str]]) -> None:
+    statuses = [name for name, _ in columns if name.endswith(".status")]
+    for r in range(rows.n):
+        for name in statuses:
+            if rows.data[name][r] is None:
+                rows.data[name][r] = "skipped"
+
+
+def failed_table(task: ChunkTask, message: str) -> Any:
+    """Rows for samples that could not be computed at all (their worker died)."""
+    ctx = context(task)
+    spec = ctx.spec
+    n = len(task.samples)
+    rows = Rows(ctx.columns, n)
+    for r in range(n):
+        rows.set(r, "sample", task.samples[r])
+        for p, v in zip(spec.parameters, task.values[r]):
+            rows.set(r, p.path, json.dumps(v, sort_keys=True) if p.kind == "json" else v)
+        rows.set(r, "status", STATUS_ERROR)
+        rows.set(r, "error", message)
+    _mark_skipped(rows, ctx.columns)
+    from .storage import rows_to_table
+
+    return rows_to_table(rows, ctx.columns, task.spec_hash, task.chunk, {"samples": n})

@@ -1,0 +1,914 @@
+"""Sweep specs: a hand grasp document, the parameters to vary in it, and the analyses to run.
+
+A sweep spec is a YAML (or JSON) file::
+
+    name: allegro_spheres                  # optional; name and description do not affect results
+    description: spheres of several radii at several places in the palm
+    base: ../allegro_sphere.yaml           # a hand grasp document: a path (relative to this file) or inline
+    parameters:                            # path in the base document -> values
+      object.radius: [0.035, 0.04, 0.045]                  # a list of values
+      object.position[0]: {from: 0.07, to: 0.09, num: 5}   # evenly spaced, both ends included
+      object.position[2]: {from: 0.05, to: 0.07, step: 0.01}
+      contacts[*].mu: {from: 0.2, to: 1.0, num: 3, log: true}  # geometric spacing
+    sampling: grid                         # or {random: 500, seed: 1}
+    contact_ik: {warm_start: true}         # how each sample is brought into contact
+    analyses:
+      force_closure: true
+      optimization: {wrench: document, joint_torques: true}
+      existence: {hold: document, shake: [0, 0, 5, 0, 0, 0]}
+      capacity: {payload: {direction: payload, base: document, limiting: true}}
+      min_friction: {lower: 0.05, upper: 2.0, tolerance: 0.002}
+    chunk_size: 64
+
+**base** is a hand grasp document (``handgrasp.hand_grasp.spec_from_hand_document``): ``hand``,
+``posture``, ``object``, ``contacts``, ``ik``, ``wrench``, ``external_wrench``, ``gravity``,
+``effort_limits``, ``force_bounds``, ``weights``, ``contact_tolerance``. Each sample is that
+document with the parameter values put in.
+
+**parameters** maps a *path* to its values. A path names one place in the base document:
+keys joined by dots (``object.radius``; keys may contain dots themselves, as joint names do:
+``posture.joint_1.0``), list items by index (``object.position[0]``, ``contacts[1].mu``) or all
+items at once (``contacts[*].mu``, ``contacts[*].model``). The last key may be absent from the
+base (``object.mass``, ``effort_limits``): it is added. The hand and the list of fingers in
+contact are fixed for a sweep (``hand``, ``contacts[i].finger``, ``ik`` cannot be swept).
+Values are a list (numbers, strings such as contact models, or whole sub-documents), or a
+range ``{from, to, num}`` / ``{from, to, step}`` (``log: true`` for geometric spacing).
+
+**sampling**: ``grid`` (default) is the Cartesian product, in the order the parameters are
+listed, the last one varying fastest; ``{random: N, seed: S}`` draws N samples, each parameter
+independently: a range without ``num``/``step`` uniformly in ``[from, to]`` (log-uniformly with
+``log: true``), a list or a range with ``num``/``step`` by uniform choice. Samples are numbered
+from 0 in that order; the table has one row per sample.
+
+**contact_ik**: the base document's ``ik`` (``true`` or ``{fingers, tolerance,
+max_iterations}``) says which fingers the contact IK moves; ``contact_ik`` adds
+``warm_start`` (default true: start from the solved posture of the nearest sample already
+done in the same chunk, in normalized parameter coordinates, else from the document's
+posture; swept posture joints keep their sample's value) and ``retry`` (default true: when a
+warm start fails, try again from the document's posture). ``contact_ik: false`` turns the IK
+off: the fingertips must touch the object at the document's posture (within
+``contact_tolerance``). Without ``ik`` in the base and without ``contact_ik``, no IK runs.
+
+**analyses** (any subset):
+
+- ``force_closure: true``: has force closure, margin ``t*``, rank.
+- ``optimization: true | {wrench, joint_torques, objective}``: the optimal contact forces for
+  ``wrench`` (``document``, the default: the document's task wrench, the object's weight
+  included; or 6 numbers); normal forces per finger, the largest share of a joint's effort
+  limit used and the joint; ``joint_torques: true`` adds each joint's torque and share.
+- ``existence: {NAME: WRENCH, ...}``: can the fingers apply WRENCH (``document`` or 6 numbers)
+  within the cones and bounds; when not, the bounds that block it (dual certificate).
+- ``capacity: {NAME: {direction, base, limiting, factor}}``: the largest ``s`` such that
+  ``base + s direction`` can be applied; ``direction: payload`` is ``(-g, 0)`` per kg at the
+  object's reference point (capacity in kg); ``base``: ``document`` (default) or ``zero`` or 6
+  numbers; ``limiting: true`` names the bounds that block the wrench ``factor`` (default 1.01)
+  times the capacity, from the existence certificate.
+- ``min_friction: true | {lower, upper, tolerance}``: the least friction coefficient (the same
+  ``mu`` at every contact) with force closure, by bisection on the force-closure margin;
+  ``upper`` when even ``upper`` does not give closure is reported as NaN.
+
+**chunk_size** (default 64): samples are computed in chunks of consecutive samples; a chunk is
+one batch for the solver and one warm-start chain for the IK, and one file of results. The
+chunks are part of the spec: results depend on them, not on where or in which order they run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import GraspFileError, InvalidInputError
+
+#: Keys of a sweep spec.
+SPEC_KEYS = ("name", "description", "base", "parameters", "sampling", "contact_ik", "analyses", "chunk_size")
+#: Keys of a hand grasp document (``handgrasp.hand_grasp``); checked against it by the tests.
+DOCUMENT_KEYS = (
+    "hand",
+    "posture",
+    "object",
+    "contacts",
+    "fingers",
+    "ik",
+    "wrench",
+    "external_wrench",
+    "gravity",
+    "effort_limits",
+    "force_bounds",
+    "weights",
+    "contact_tolerance",
+    "name",
+    "description",
+)
+#: Parts of the base document a sweep cannot vary.
+FIXED_KEYS = ("hand", "ik", "fingers", "name", "description")
+ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction")
+DEFAULT_CHUNK_SIZE = 64
+FORMAT_VERSION = 1
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+
+
+class SweepSpecError(InvalidInputError):
+    """A sweep spec that cannot run; ``field`` names the part at fault."""
+
+
+def _fail(where: str, value: Any, reason: str) -> SweepSpecError:
+    return SweepSpecError(where, value, reason)
+
+
+# ---------------------------------------------------------------------------------------------
+# Paths
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a resolved path: a mapping key, a list index, or every list item (``*``)."""
+
+    key: str | None = None
+    index: int | None = None
+    every: bool = False
+
+    def text(self) -> str:
+        if self.key is not None:
+            return self.key
+        return "[*]" if self.every else f"[{self.index}]"
+
+
+_TOKEN = re.compile(r"\[(\*|-?\d+)\]|([^.\[\]]+)|(\.)")
+
+
+@dataclass(frozen=True)
+class _Token:
+    name: str | None = None  # a key (or part of a dotted key)
+    index: int | None = None  # a list index
+    every: bool = False  # [*]
+
+
+def _tokens(path: str) -> list[_Token]:
+    """``'contacts[*].mu'`` -> name ``contacts``, every item, name ``mu``."""
+    where = f"parameters.{path}"
+    out: list[_Token] = []
+    pos = 0
+    after_dot = True  # a name must come next (at the start, or after a '.')
+    while pos < len(path):
+        m = _TOKEN.match(path, pos)
+        if m is None:
+            raise _fail(where, path, f"cannot read the path at character {pos + 1}")
+        index, name, _dot = m.groups()
+        if name is not None:
+            if not after_dot:
+                raise _fail(where, path, "put a '.' between a ']' and the next key")
+            out.append(_Token(name=name))
+            after_dot = False
+        elif index is not None:
+            if after_dot:
+                raise _fail(where, path, "an index [i] must follow a key")
+            out.append(_Token(every=True) if index == "*" else _Token(index=int(index)))
+        else:
+            if after_dot:
+                raise _fail(where, path, "empty key (two dots, or a leading dot)")
+            after_dot = True
+        pos = m.end()
+    if not out or after_dot:
+        raise _fail(where, path, "empty path or a trailing dot")
+    return out
+
+
+def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
+    """The steps of ``path`` in ``doc``. Keys may contain dots (joint names): at a mapping the
+    longest run of dotted names that is one of its keys is taken; a key not in the mapping
+    (one the sweep adds) takes every name up to the end and must be the last step."""
+    tokens = _tokens(path)
+    where = f"parameters.{path}"
+    steps: list[Step] = []
+    node: Any = doc
+    i = 0
+
+    def done(extra: Step | None = None) -> str:
+        return path_text(steps + ([extra] if extra else [])) or "the document"
+
+    while i < len(tokens):
+        tok = tokens[i]
+        if tok.name is not None:
+            if not isinstance(node, Mapping):
+                raise _fail(where, path, f"{done()} is not a mapping in the base document, it has no key {tok.name!r}")
+            j = i
+            while j < len(tokens) and tokens[j].name is not None:
+                j += 1
+            names = [str(t.name) for t in tokens[i:j]]
+            key, used = None, 0
+            for end in range(len(names), 0, -1):
+                candidate = ".".join(names[:end])
+                if candidate in node:
+                    key, used = candidate, end
+                    break
+            if key is None:
+                key, used = ".".join(names), len(names)
+                if j < len(tokens):
+                    raise _fail(
+                        where,
+                        path,
+                        f"{done(Step(key=key))} is not in the base document, so nothing inside it can be swept; "
+                        "sweep the whole value or add it to the base",
+                    )
+            steps.append(Step(key=key))
+            node = node.get(key)
+            i += used
+        else:
+            if not isinstance(node, list):
+                item = "[*]" if tok.every else f"[{tok.index}]"
+                raise _fail(where, path, f"{done()} is not a list in the base document, it has no item {item}")
+            if tok.every:
+                steps.append(Step(every=True))
+                node = node[0] if node else None
+            else:
+                n = len(node)
+                assert tok.index is not None
+                if not -n <= tok.index < n:
+                    raise _fail(where, path, f"index {tok.index} is out of range: {done()} has {n} items")
+                steps.append(Step(index=tok.index % n))
+                node = node[tok.index % n]
+            i += 1
+    top = steps[0].key
+    if top not in DOCUMENT_KEYS:
+        raise _fail(
+            where, path, f"unknown key {top!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}"
+        )
+    if top in FIXED_KEYS:
+        raise _fail(where, path, f"{top!r} is fixed for a sweep (the hand and the fingers in contact do not vary)")
+    if top == "contacts" and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == "finger")):
+        raise _fail(where, path, "the fingers in contact are fixed for a sweep; sweep their model, mu, mu_t or t1")
+    return tuple(steps)
+
+
+def assign(doc: Any, steps: Sequence[Step], value: Any) -> Any:
+    """A copy of ``doc`` with ``value`` at ``steps``; only the containers on the path are copied."""
+    if not steps:
+        return value
+    step, rest = steps[0], steps[1:]
+    if step.key is not None:
+        out = dict(doc)
+        out[step.key] = assign(doc.get(step.key), rest, value)
+        return out
+    items = list(doc)
+    if step.every:
+        return [assign(item, rest, value) for item in items]
+    items[step.index] = assign(items[step.index], rest, value)  # type: ignore[index]
+    return items
+
+
+def path_text(steps: Sequence[Step]) -> str:
+    out = ""
+    for s in steps:
+        if s.key is not None:
+            out += ("." if out else "") + s.key
+        else:
+            out += s.text()
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameters and sampling
+
+
+@dataclass(frozen=True, eq=False)
+class Parameter:
+    """One swept parameter: its path, and either a finite list of values or a range.
+
+    values: the grid points / choices (None for a continuous range in random sampling);
+    low, high, log: the continuous range; kind: ``float``, ``int``, ``bool``, ``str`` or
+    ``json`` (other values: lists, mappings), which fixes the table column's type.
+    """
+
+    path: str
+    steps: tuple[Step, ...]
+    values: tuple[Any, ...] | None
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    kind: str = "float"
+    source: Any = None
+
+    @property
+    def top(self) -> str:
+        assert self.steps[0].key is not None
+        return self.steps[0].key
+
+    @property
+    def joint(self) -> str | None:
+        """The joint name for ``posture.<joint>``, else None."""
+        if self.top == "posture" and len(self.steps) == 2 and self.steps[1].key is not None:
+            return self.steps[1].key
+        return None
+
+    def endpoints(self) -> list[Any]:
+        if self.values is not None:
+            return list(self.values)
+        return [self.low, self.high]
+
+
+def _number(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(where, value, "must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise _fail(where, value, "must be finite")
+    return v
+
+
+def _kind(values: Sequence[Any]) -> str:
+    if all(isinstance(v, bool) for v in values):
+        return "bool"
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return "int"
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return "float"
+    if all(isinstance(v, str) for v in values):
+        return "str"
+    return "json"
+
+
+def _range_points(where: str, spec: Mapping[str, Any]) -> tuple[float, float, list[float] | None, bool]:
+    unknown = set(spec) - {"from", "to", "num", "step", "log", "values"}
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _fail(f"{where}.{key}", spec[key], "unknown key; a range has from, to, num or step, log")
+    if "values" in spec:
+        if set(spec) != {"values"}:
+            raise _fail(where, dict(spec), "give values, or a range {from, to, num | step}, not both")
+        return 0.0, 0.0, None, False
+    for key in ("from", "to"):
+        if key not in spec:
+            raise _fail(f"{where}.{key}", None, "is required for a range {from, to, num | step}")
+    lo, hi = _number(f"{where}.from", spec["from"]), _number(f"{where}.to", spec["to"])
+    log = spec.get("log", False)
+    if not isinstance(log, bool):
+        raise _fail(f"{where}.log", log, "must be true or false")
+    if log and (lo <= 0 or hi <= 0):
+        raise _fail(where, dict(spec), "a log range needs from > 0 and to > 0")
+    if "num" in spec and "step" in spec:
+        raise _fail(where, dict(spec), "give num or step, not both")
+    points: list[float] | None = None
+    if "num" in spec:
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int):
+            raise _fail(f"{where}.num", num, "must be a whole number")
+        if num < 1:
+            raise _fail(f"{where}.num", num, "empty range: num must be >= 1")
+        if num == 1:
+            points = [lo]
+        else:
+            points = (np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num)).tolist()
+    elif "step" in spec:
+        if log:
+            raise _fail(f"{where}.step", spec["step"], "a log range takes num, not step")
+        step = _number(f"{where}.step", spec["step"])
+        if step == 0 or (hi - lo) * step < 0:
+            raise _fail(f"{where}.step", step, f"empty range: no step of {step:g} goes from {lo:g} to {hi:g}")
+        count = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
+        points = [lo + k * step for k in range(count)]
+    elif lo == hi:
+        points = [lo]
+    return lo, hi, points, log
+
+
+def parse_parameter(path: str, spec: Any, base: Mapping[str, Any], random: bool) -> Parameter:
+    where = f"parameters.{path}"
+    steps = resolve_path(base, path)
+    if isinstance(spec, Mapping) and "values" in spec and set(spec) == {"values"}:
+        spec = spec["values"]
+    if isinstance(spec, list):
+        if not spec:
+            raise _fail(where, spec, "empty list of values")
+        return Parameter(path, steps, tuple(spec), kind=_kind(spec), source=spec)
+    if isinstance(spec, Mapping):
+        lo, hi, points, log = _range_points(where, spec)
+        if points is not None:
+            return Parameter(path, steps, tuple(points), lo, hi, log, "float", dict(spec))
+        if not random:
+            raise _fail(where, dict(spec), "a grid needs num or step in a range {from, to, num | step}")
+        return Parameter(path, steps, None, lo, hi, log, "float", dict(spec))
+    raise _fail(where, spec, "must be a list of values or a range {from, to, num | step}")
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """``grid`` or ``random`` (``samples``, ``seed``)."""
+
+    mode: str = "grid"
+    samples: int = 0
+    seed: int = 0
+
+    def to_json(self) -> Any:
+        return "grid" if self.mode == "grid" else {"random": self.samples, "seed": self.seed}
+
+
+def parse_sampling(value: Any) -> Sampling:
+    if value is None or value == "grid":
+        return Sampling()
+    if isinstance(value, Mapping) and set(value) <= {"random", "seed"} and "random" in value:
+        n, seed = value["random"], value.get("seed", 0)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise _fail("sampling.random", n, "empty sample: the number of random samples must be a whole number >= 1")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise _fail("sampling.seed", seed, "must be a whole number >= 0")
+        return Sampling("random", n, seed)
+    raise _fail("sampling", value, "must be 'grid' or {random: N, seed: S}")
+
+
+@dataclass(frozen=True, eq=False)
+class Samples:
+    """The samples of a sweep: one tuple of parameter values per sample, and their normalized
+    coordinates (N, d) in [0, 1] used to find the nearest sample for a warm start."""
+
+    values: list[tuple[Any, ...]]
+    coords: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
+def make_samples(parameters: Sequence[Parameter], sampling: Sampling) -> Samples:
+    d = len(parameters)
+    if sampling.mode == "grid":
+        sizes = [len(p.values or ()) for p in parameters]
+        n = int(np.prod(sizes)) if sizes else 1
+        index = np.indices(sizes).reshape(d, -1).T if d else np.zeros((1, 0), dtype=int)
+        values = [tuple(p.values[k] for p, k in zip(parameters, row)) for row in index]  # type: ignore[index]
+        scale = np.array([max(s - 1, 1) for s in sizes], dtype=float)
+        coords = index / scale if d else np.zeros((n, 0))
+        return Samples(values, np.asarray(coords, dtype=float))
+    rng = np.random.Generator(np.random.PCG64(sampling.seed))
+    n = sampling.samples
+    columns: list[list[Any]] = []
+    coords = np.zeros((n, d))
+    for j, p in enumerate(parameters):
+        if p.values is not None:
+            k = rng.integers(0, len(p.values), size=n)
+            columns.append([p.values[i] for i in k])
+            coords[:, j] = k / max(len(p.values) - 1, 1)
+        else:
+            assert p.low is not None and p.high is not None
+            u = rng.random(n)
+            if p.log:
+                v = np.exp(np.log(p.low) + u * (np.log(p.high) - np.log(p.low)))
+            else:
+                v = p.low + u * (p.high - p.low)
+            columns.append(v.tolist())
+            coords[:, j] = u
+    values = [tuple(col[i] for col in columns) for i in range(n)]
+    return Samples(values, coords)
+
+
+# ---------------------------------------------------------------------------------------------
+# Analyses
+
+
+@dataclass(frozen=True)
+class CapacitySpec:
+    direction: tuple[float, ...] | str  # 6 numbers or "payload"
+    base: tuple[float, ...] | str  # 6 numbers, "document" or "zero"
+    limiting: bool = False
+    factor: float = 1.01
+
+
+@dataclass(frozen=True)
+class Analyses:
+    """What to compute for every sample (see the module docstring)."""
+
+    force_closure: bool = False
+    optimization: bool = False
+    optimization_wrench: tuple[float, ...] | str = "document"
+    joint_torques: bool = False
+    objective: str = "maxdet"
+    existence: tuple[tuple[str, tuple[float, ...] | str], ...] = ()
+    capacity: tuple[tuple[str, CapacitySpec], ...] = ()
+    min_friction: bool = False
+    friction_lower: float = 0.01
+    friction_upper: float = 2.0
+    friction_tolerance: float = 1e-3
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if self.force_closure:
+            out["force_closure"] = True
+        if self.optimization:
+            out["optimization"] = {
+                "wrench": _wrench_json(self.optimization_wrench),
+                "joint_torques": self.joint_torques,
+                "objective": self.objective,
+            }
+        if self.existence:
+            out["existence"] = {name: _wrench_json(w) for name, w in self.existence}
+        if self.capacity:
+            out["capacity"] = {
+                name: {
+                    "direction": _wrench_json(c.direction),
+                    "base": _wrench_json(c.base),
+                    "limiting": c.limiting,
+                    "factor": c.factor,
+                }
+                for name, c in self.capacity
+            }
+        if self.min_friction:
+            out["min_friction"] = {
+                "lower": self.friction_lower,
+                "upper": self.friction_upper,
+                "tolerance": self.friction_tolerance,
+            }
+        return out
+
+
+def _wrench_json(w: tuple[float, ...] | str) -> Any:
+    return w if isinstance(w, str) else list(w)
+
+
+def _wrench(where: str, value: Any, words: Sequence[str]) -> tuple[float, ...] | str:
+    if isinstance(value, str):
+        if value in words:
+            return value
+        raise _fail(where, value, f"must be 6 numbers or one of {', '.join(words)}")
+    if not isinstance(value, (list, tuple)) or len(value) != 6:
+        raise _fail(where, value, f"must be 6 numbers (force [N], moment [N m]) or one of {', '.join(words)}")
+    return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
+
+
+def _flag(where: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise _fail(where, value, "must be true or false")
+    return value
+
+
+def _options(where: str, value: Any, keys: Sequence[str]) -> Mapping[str, Any]:
+    if value is True:
+        return {}
+    if not isinstance(value, Mapping):
+        raise _fail(where, value, f"must be true or a mapping with {', '.join(keys)}")
+    unknown = set(value) - set(keys)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _fail(f"{where}.{key}", value[key], f"unknown key; use {', '.join(keys)}")
+    return value
+
+
+def _named(where: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping) or not value:
+        raise _fail(where, value, "must be a non-empty mapping NAME -> ...")
+    for name in value:
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise _fail(f"{where}.{name}", name, "names are letters, digits, '_' and '-', starting with a letter")
+    return value
+
+
+def parse_analyses(value: Any) -> Analyses:
+    if not isinstance(value, Mapping) or not value:
+        raise _fail("analyses", value, f"must be a non-empty mapping; analyses: {', '.join(ANALYSES)}")
+    unknown = set(value) - set(ANALYSES)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _fail(f"analyses.{key}", value[key], f"unknown analysis; analyses: {', '.join(ANALYSES)}")
+    kw: dict[str, Any] = {}
+    if value.get("force_closure") is not None:
+        kw["force_closure"] = _flag("analyses.force_closure", value["force_closure"])
+    opt = value.get("optimization")
+    if opt not in (None, False):
+        o = _options("analyses.optimization", opt, ("wrench", "joint_torques", "objective"))
+        kw["optimization"] = True
+        kw["optimization_wrench"] = _wrench("analyses.optimization.wrench", o.get("wrench", "document"), ["document"])
+        kw["joint_torques"] = _flag("analyses.optimization.joint_torques", o.get("joint_torques", False))
+        objective = o.get("objective", "maxdet")
+        if objective not in ("maxdet", "linear"):
+            raise _fail("analyses.optimization.objective", objective, "must be maxdet or linear")
+        kw["objective"] = objective
+    if value.get("existence") is not None:
+        named = _named("analyses.existence", value["existence"])
+        kw["existence"] = tuple(
+            (name, _wrench(f"analyses.existence.{name}", w, ["document"])) for name, w in named.items()
+        )
+    if value.get("capacity") is not None:
+        named = _named("analyses.capacity", value["capacity"])
+        caps = []
+        for name, c in named.items():
+            where = f"analyses.capacity.{name}"
+            if not isinstance(c, Mapping) or "direction" not in c:
+                raise _fail(where, c, "must be {direction: 6 numbers | payload, base, limiting, factor}")
+            o = _options(where, c, ("direction", "base", "limiting", "factor"))
+            direction = _wrench(f"{where}.direction", o["direction"], ["payload"])
+            if not isinstance(direction, str) and not any(direction):
+                raise _fail(f"{where}.direction", list(direction), "must be non-zero")
+            factor = _number(f"{where}.factor", o.get("factor", 1.01))
+            if factor <= 1.0:
+                raise _fail(f"{where}.factor", factor, "must be > 1 (a wrench just above the capacity)")
+            caps.append(
+                (
+                    name,
+                    CapacitySpec(
+                        direction,
+                        _wrench(f"{where}.base", o.get("base", "document"), ["document", "zero"]),
+                        _flag(f"{where}.limiting", o.get("limiting", False)),
+                        factor,
+                    ),
+                )
+            )
+        kw["capacity"] = tuple(caps)
+    mf = value.get("min_friction")
+    if mf not in (None, False):
+        o = _options("analyses.min_friction", mf, ("lower", "upper", "tolerance"))
+        lo = _number("analyses.min_friction.lower", o.get("lower", 0.01))
+        hi = _number("analyses.min_friction.upper", o.get("upper", 2.0))
+        tol = _number("analyses.min_friction.tolerance", o.get("tolerance", 1e-3))
+        if not 0 < lo < hi:
+            raise _fail("analyses.min_friction", dict(o), "needs 0 < lower < upper")
+        if tol <= 0:
+            raise _fail("analyses.min_friction.tolerance", tol, "must be > 0")
+        kw.update(min_friction=True, friction_lower=lo, friction_upper=hi, friction_tolerance=tol)
+    analyses = Analyses(**kw)
+    if not (
+        analyses.force_closure or analyses.optimization or analyses.existence or analyses.capacity
+        or analyses.min_friction
+    ):
+        raise _fail("analyses", dict(value), "every analysis is turned off")
+    return analyses
+
+
+# ---------------------------------------------------------------------------------------------
+# Contact IK settings
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Contact IK of a sweep: which fingers it moves (None: no IK), tolerance [m], iterations."""
+
+    fingers: tuple[str, ...] | None
+    tolerance: float = 1e-6
+    max_iterations: int = 200
+    warm_start: bool = True
+    retry: bool = True
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "fingers": None if self.fingers is None else list(self.fingers),
+            "tolerance": self.tolerance,
+            "max_iterations": self.max_iterations,
+            "warm_start": self.warm_start,
+            "retry": self.retry,
+        }
+
+
+def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]) -> IKSettings:
+    ik = base.get("ik", False)
+    if value is False:
+        return IKSettings(None)
+    options = _options("contact_ik", value, ("warm_start", "retry")) if value not in (None, True) else {}
+    warm = _flag("contact_ik.warm_start", options.get("warm_start", True))
+    retry = _flag("contact_ik.retry", options.get("retry", True))
+    if ik in (False, None) and value is None:
+        return IKSettings(None)
+    fingers: list[str] = list(contact_fingers)
+    tol, iters = 1e-6, 200
+    if isinstance(ik, Mapping):
+        unknown = set(ik) - {"fingers", "tolerance", "max_iterations"}
+        if unknown:
+            key = sorted(unknown)[0]
+            raise _fail(f"base.ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations")
+        if "fingers" in ik:
+            if not isinstance(ik["fingers"], list) or not ik["fingers"]:
+                raise _fail("base.ik.fingers", ik["fingers"], "must be a non-empty list of fingers")
+            fingers = [str(f) for f in ik["fingers"]]
+        if "tolerance" in ik:
+            tol = _number("base.ik.tolerance", ik["tolerance"])
+            if tol <= 0:
+                raise _fail("base.ik.tolerance", tol, "must be > 0 [m]")
+        if "max_iterations" in ik:
+            m = ik["max_iterations"]
+            if isinstance(m, bool) or not isinstance(m, int) or m < 0:
+                raise _fail("base.ik.max_iterations", m, "must be a whole number >= 0")
+            iters = m
+    elif ik not in (True, False, None):
+        raise _fail("base.ik", ik, "must be true, false or {fingers, tolerance, max_iterations}")
+    return IKSettings(tuple(fingers), tol, iters, warm, retry)
+
+
+# ---------------------------------------------------------------------------------------------
+# The spec
+
+
+@dataclass(frozen=True, eq=False)
+class SweepSpec:
+    """A parsed sweep spec (see the module docstring). ``base`` is the resolved hand grasp
+    document, ``base_dir`` the folder its relative paths are taken from."""
+
+    base: dict[str, Any]
+    base_dir: str
+    parameters: tuple[Parameter, ...]
+    sampling: Sampling
+    ik: IKSettings
+    analyses: Analyses
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    name: str = ""
+    description: str = ""
+    source: str = ""
+    _samples: list[Samples] = field(default_factory=list, repr=False)
+
+    @property
+    def contact_fingers(self) -> tuple[str, ...]:
+        items = self.base.get("contacts", self.base.get("fingers", []))
+        return tuple(str(c["finger"]) if isinstance(c, Mapping) else str(c) for c in items)
+
+    @property
+    def samples(self) -> Samples:
+        if not self._samples:
+            self._samples.append(make_samples(self.parameters, self.sampling))
+        return self._samples[0]
+
+    @property
+    def n_samples(self) -> int:
+        if self.sampling.mode == "random":
+            return self.sampling.samples
+        return int(np.prod([len(p.values or ()) for p in self.parameters])) if self.parameters else 1
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_samples // self.chunk_size)
+
+    def chunk_range(self, chunk: int) -> range:
+        return range(chunk * self.chunk_size, min((chunk + 1) * self.chunk_size, self.n_samples))
+
+    def sample_document(self, values: Sequence[Any]) -> dict[str, Any]:
+        """The hand grasp document of one sample."""
+        doc: Any = self.base
+        for p, v in zip(self.parameters, values):
+            doc = assign(doc, p.steps, v)
+        return doc
+
+    def to_payload(self) -> dict[str, Any]:
+        """Everything that fixes the results, JSON-ready (what workers receive and the hash covers)."""
+        return {
+            "format": FORMAT_VERSION,
+            "base": self.base,
+            "base_dir": self.base_dir,
+            "parameters": {p.path: p.source for p in self.parameters},
+            "sampling": self.sampling.to_json(),
+            "contact_ik": self.ik.to_json(),
+            "analyses": self.analyses.to_json(),
+            "chunk_size": self.chunk_size,
+        }
+
+    @classmethod
+    def from_payload(cls, payload: Mapping[str, Any]) -> SweepSpec:
+        return _build(
+            payload["base"],
+            Path(payload["base_dir"]),
+            payload["parameters"],
+            payload["sampling"],
+            None,
+            payload["analyses"],
+            payload["chunk_size"],
+            ik_settings=payload["contact_ik"],
+        )
+
+    def spec_hash(self, extra: Mapping[str, Any] | None = None) -> str:
+        """SHA-256 of what fixes the results: the payload (``base_dir`` left out, so a moved
+        folder still resumes), the handgrasp version, and ``extra`` (e.g. the URDF's hash)."""
+        from .. import __version__
+
+        payload = dict(self.to_payload())
+        payload.pop("base_dir")
+        payload["handgrasp"] = __version__
+        payload["extra"] = dict(extra or {})
+        text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=_json_default)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _build(
+    base: Mapping[str, Any],
+    base_dir: Path,
+    parameters: Any,
+    sampling: Any,
+    contact_ik: Any,
+    analyses: Any,
+    chunk_size: Any,
+    name: str = "",
+    description: str = "",
+    source: str = "",
+    ik_settings: Mapping[str, Any] | None = None,
+) -> SweepSpec:
+    if not isinstance(base, Mapping):
+        raise _fail("base", base, "must be a hand grasp document (a mapping) or the path of one")
+    for key in ("hand", "posture", "object"):
+        if key not in base:
+            raise _fail(f"base.{key}", None, "is required in the base hand grasp document")
+    unknown = set(base) - set(DOCUMENT_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _fail(f"base.{key}", base[key], f"unknown key; keys of a hand grasp document: {', '.join(DOCUMENT_KEYS)}")
+    contacts = base.get("contacts", base.get("fingers"))
+    if not isinstance(contacts, list) or not contacts:
+        raise _fail("base.contacts", contacts, "must be a non-empty list of {finger, model, mu, mu_t}")
+    for i, c in enumerate(contacts):
+        if not (isinstance(c, str) or (isinstance(c, Mapping) and "finger" in c)):
+            raise _fail(f"base.contacts[{i}]", c, "must be a finger name or {finger, model, mu, mu_t}")
+    samp = parse_sampling(sampling)
+    if parameters is None:
+        parameters = {}
+    if not isinstance(parameters, Mapping):
+        raise _fail("parameters", parameters, "must be a mapping path -> values")
+    params = tuple(parse_parameter(str(path), v, base, samp.mode == "random") for path, v in parameters.items())
+    seen: dict[tuple[Step, ...], str] = {}
+    for p in params:
+        if p.steps in seen:
+            raise _fail(f"parameters.{p.path}", p.path, f"names the same place as {seen[p.steps]!r}")
+        seen[p.steps] = p.path
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise _fail("chunk_size", chunk_size, "must be a whole number >= 1")
+    fingers = [str(c["finger"]) if isinstance(c, Mapping) else str(c) for c in contacts]
+    if ik_settings is not None:
+        ik = IKSettings(
+            None if ik_settings["fingers"] is None else tuple(ik_settings["fingers"]),
+            float(ik_settings["tolerance"]),
+            int(ik_settings["max_iterations"]),
+            bool(ik_settings["warm_start"]),
+            bool(ik_settings["retry"]),
+        )
+    else:
+        ik = parse_ik(base, contact_ik, fingers)
+    return SweepSpec(
+        dict(base),
+        str(base_dir),
+        params,
+        samp,
+        ik,
+        parse_analyses(analyses),
+        chunk_size,
+        name,
+        description,
+        source,
+    )
+
+
+def _read(path: Path, what: str) -> dict[str, Any]:
+    from ..grasp_file import read_document
+
+    try:
+        return read_document(path)
+    except GraspFileError as err:
+        raise _fail(what, str(path), str(err)) from None
+
+
+def parse_sweep_spec(doc: Mapping[str, Any], base_dir: str | Path, source: str = "") -> SweepSpec:
+    """A :class:`SweepSpec` from the mapping of a sweep spec file (relative paths from ``base_dir``)."""
+    if not isinstance(doc, Mapping):
+        raise _fail("spec", doc, "a sweep spec must be a mapping")
+    unknown = set(doc) - set(SPEC_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise _fail(key, doc[key], f"unknown key; keys of a sweep spec: {', '.join(SPEC_KEYS)}")
+    for key in ("base", "analyses"):
+        if key not in doc:
+            raise _fail(key, None, "is required in a sweep spec")
+    base_dir = Path(base_dir).resolve()
+    base = doc["base"]
+    doc_dir = base_dir
+    if isinstance(base, str):
+        path = Path(base).expanduser()
+        path = path if path.is_absolute() else base_dir / path
+        base = _read(path, "base")
+        doc_dir = path.resolve().parent
+    return _build(
+        base,
+        doc_dir,
+        doc.get("parameters"),
+        doc.get("sampling"),
+        doc.get("contact_ik"),
+        doc["analyses"],
+        doc.get("chunk_size", DEFAULT_CHUNK_SIZE),
+        str(doc.get("name", "")),
+        str(doc.get("description", "")),
+        source,
+    )
+
+
+def load_sweep_spec(path: str | Path, chunk_size: int | None = None) -> SweepSpec:
+    """Read a sweep spec file; ``chunk_size`` overrides the file's."""
+    path = Path(path)
+    doc = _read(path, "spec")
+    if chunk_size is not None:
+        doc = dict(doc)
+        doc["chunk_size"] = chunk_size
+    return parse_sweep_spec(doc, path.parent, str(path))
