@@ -80,6 +80,24 @@ if AVAILABLE:
                 t -= Lc[p, i] * v[p]
             v[i] = t / Lc[i, i]
 
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _forward(Lc, n, v):
+        """``v <- L^-1 v``."""
+        for i in range(n):
+            t = v[i]
+            for p in range(i):
+                t -= Lc[i, p] * v[p]
+            v[i] = t / Lc[i, i]
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _backward(Lc, n, v):
+        """``v <- L^-T v``."""
+        for i in range(n - 1, -1, -1):
+            t = v[i]
+            for p in range(i + 1, n):
+                t -= Lc[p, i] * v[p]
+            v[i] = t / Lc[i, i]
+
     @njit(cache=True, error_model="numpy")
     def _cone_alpha(y, dy, q, npc):
         """Largest step keeping every piece strictly inside its cone (``_maxdet._cone_step``)."""
@@ -300,7 +318,7 @@ if AVAILABLE:
             Kl = np.empty((1, 1))
         Kb = np.empty((k, 4, 4))
         Kbl = np.empty((k, 4, 4))
-        KiG = np.empty((n, r))
+        KiG = np.empty((n, r))  # M = L^-1 Gr^T
         S = np.empty((r, r))
         Sl = np.empty((r, r))
         col = np.empty(n)
@@ -469,23 +487,24 @@ if AVAILABLE:
             if not ok:
                 code = NUMERICAL
                 break
-            # K^-1 Gr^T and the Schur complement
+            # M = L^-1 Gr^T (K = L L^T) and the Schur complement S = Gr K^-1 Gr^T = M^T M
             for e in range(r):
                 for i in range(n):
                     col[i] = Gr[e, i]
                 if dense:
-                    _cho_solve(Kl, n, col)
+                    _forward(Kl, n, col)
                 else:
                     for c in range(k):
-                        _cho_solve(Kbl[c], 4, col[4 * c : 4 * c + 4])
+                        _forward(Kbl[c], 4, col[4 * c : 4 * c + 4])
                 for i in range(n):
                     KiG[i, e] = col[i]
             for e in range(r):
-                for f in range(r):
+                for f in range(e + 1):
                     t = 0.0
                     for i in range(n):
-                        t += Gr[e, i] * KiG[i, f]
+                        t += KiG[i, e] * KiG[i, f]
                     S[e, f] = t
+                    S[f, e] = t
             if r > 0 and not _factor(S, r, Sl):
                 code = NUMERICAL
                 break
@@ -525,16 +544,16 @@ if AVAILABLE:
                 for i in range(n):
                     if pad[i]:
                         g[i] = 0.0
+                # h = L^-1 g; dnu = S^-1 (M^T h + r_e); dx = L^-T (h - M dnu)
                 if dense:
-                    _cho_solve(Kl, n, g)
+                    _forward(Kl, n, g)
                 else:
                     for c in range(k):
-                        _cho_solve(Kbl[c], 4, g[4 * c : 4 * c + 4])
-                # g now holds K^-1 g
+                        _forward(Kbl[c], 4, g[4 * c : 4 * c + 4])
                 for e in range(r):
                     t = r_e[e]
                     for i in range(n):
-                        t += Gr[e, i] * g[i]
+                        t += KiG[i, e] * g[i]
                     rhs[e] = t
                 if r > 0:
                     _cho_solve(Sl, r, rhs)
@@ -545,6 +564,13 @@ if AVAILABLE:
                     for e in range(r):
                         t -= KiG[i, e] * dnu[e]
                     dx[i] = t
+                if dense:
+                    _backward(Kl, n, dx)
+                else:
+                    for c in range(k):
+                        _backward(Kbl[c], 4, dx[4 * c : 4 * c + 4])
+                for i in range(n):
+                    t = dx[i]
                     ds_hi[i] = fin_hi[i] * (-r_hi[i] - t)
                     ds_lo[i] = fin_lo[i] * (-r_lo[i] + t)
                     dz_hi[i] = fin_hi[i] * (rc_hi[i] - z_hi[i] * ds_hi[i]) / s_hi[i] if fin_hi[i] > 0.0 else 0.0

@@ -38,9 +38,9 @@ from ..grasp import Grasp
 #: Run outcome codes.
 CONVERGED, MAX_ITER, DIVERGED, NUMERICAL = 0, 1, 2, 3
 #: Relative KKT residual (equilibrium, bounds, stationarity) at which a run stops.
-RESIDUAL_TOL = 1e-11
+RESIDUAL_TOL = 1e-10
 #: Mean complementarity ``s.z / n_rows`` (scaled objective units) at which a run stops.
-MU_TOL = 1e-13
+MU_TOL = 1e-12
 #: Iteration limit of one run.
 MAX_ITERATIONS = 80
 #: Fraction of the step to the boundary that is taken.

@@ -899,6 +899,133 @@ class MaxdetSolver:
         )
 
 
+class MaxdetBatchSolver:
+    """MAXDET for many grasps of one shape (models, rank, bound layout), built once.
+
+    ``solve_arrays(wrenches)`` solves all of them in one call of the kernel (in parallel over the
+    problems with numba): the throughput case (a sweep over postures, many objects, a policy's
+    batch). Problems that the primal-dual method does not settle go to
+    ``NativeSolver.optimization_batch``, which classifies them.
+    """
+
+    def __init__(
+        self,
+        templates: Sequence[OptimizationProblem],
+        kernel: str = "auto",
+        warm_start: bool = False,
+        solver: NativeSolver | None = None,
+    ) -> None:
+        templates = list(templates)
+        if not templates:
+            raise InvalidInputError("templates", [], "needs at least one problem")
+        keys = {_maxdet_key(t) for t in templates}
+        if len(keys) != 1:
+            raise InvalidInputError(
+                "templates", len(keys), "must share contact models, rank of G and bound layout"
+            )
+        if templates[0].objective != "maxdet":
+            raise InvalidInputError("objective", templates[0].objective, "MaxdetBatchSolver needs 'maxdet'")
+        self.templates = templates
+        self.kernel = _maxdet.resolve_kernel(kernel)
+        self.warm_start = bool(warm_start)
+        self.solver = solver or NativeSolver(kernel=self.kernel)
+        g0 = templates[0].grasp
+        shape = _maxdet.grasp_shape(g0)
+        self._shape = shape
+        n = 4 * g0.k
+        B = len(templates)
+        self._A = [t.inequalities[0] for t in templates]
+        self._b = np.array([t.inequalities[1] for t in templates]).reshape(B, -1)
+        self._layouts = [_maxdet.bound_layout(A, shape.index, n) for A in self._A]
+        self._splits = [lay.split(b) for lay, b in zip(self._layouts, self._b)]
+        finite = np.where(np.isfinite(self._b), np.abs(self._b), 0.0)
+        self._bmax = finite.max(axis=1, initial=0.0)
+        self._pinv = np.array([t.grasp.pseudo_inverse for t in templates])
+        self._G = np.array([t.grasp.G for t in templates])
+        self._rw = np.array([t.grasp.row_weights for t in templates])
+        self._U_W = np.array([t.grasp._svd[0][:, : g0.rank].T * t.grasp.row_weights[None, :] for t in templates])
+        self._w = np.zeros((B, n))
+        self._w[:, shape.index] = np.array([t.weight_vector for t in templates])
+        self._degree = np.array([float(t.grasp.cones.degree) for t in templates])
+        self._batch = _maxdet.build_batch(templates, np.ones(B), self._splits)
+        self._lo = self._batch.lo.copy()
+        self._hi = self._batch.hi.copy()
+        self._bg = self._batch.bg.copy()
+        self._cold = _maxdet.initial_state(self._batch, np.zeros_like(self._batch.w))
+        self._state: _maxdet.MaxdetState | None = None
+        self._state_scale = np.ones(B)
+
+    @property
+    def size(self) -> int:
+        return len(self.templates)
+
+    def solve_arrays(
+        self, wrenches: np.ndarray, b: np.ndarray | None = None
+    ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Solve every problem for its wrench (``(B, 6)``) and optional new ``b`` (``(B, rows)``):
+        ``(statuses, X (B, m) with NaN rows where no force, objectives, iterations)``."""
+        B = self.size
+        F = np.asarray(wrenches, dtype=float).reshape(B, 6)
+        batch = self._batch
+        if b is not None:
+            b = np.asarray(b, dtype=float).reshape(self._b.shape)
+            for i in np.flatnonzero(np.any(b != self._b, axis=1)):
+                self._b[i] = b[i]
+                lo, hi, _, bg = self._layouts[i].split(b[i])
+                self._lo[i], self._hi[i], self._bg[i] = lo, hi, bg
+            finite = np.where(np.isfinite(self._b), np.abs(self._b), 0.0)
+            self._bmax = finite.max(axis=1, initial=0.0)
+        X0 = np.einsum("bmk,bk->bm", self._pinv, F)
+        residual = self._rw * (F - np.einsum("bkm,bm->bk", self._G, X0))
+        in_range = np.linalg.norm(residual, axis=1) <= 1e-9 * np.maximum(np.linalg.norm(self._rw * F, axis=1), 1e-300)
+        scale = np.maximum(np.abs(X0).max(axis=1), self._bmax)
+        scale = np.where(scale > 0, scale, 1.0)
+        batch.w[:] = self._w * scale[:, None]
+        batch.Fr[:] = np.einsum("brk,bk->br", self._U_W, F) / scale[:, None]
+        batch.lo[:] = self._lo / scale[:, None]
+        batch.hi[:] = self._hi / scale[:, None]
+        batch.bg[:] = self._bg / scale[:, None]
+        if self.warm_start and self._state is not None:
+            state = self._state
+            ratio = self._state_scale / scale
+            for a in (state.x, state.s_hi, state.s_lo, state.s_g):
+                a *= ratio[:, None]
+            for a in (state.nu, state.z_hi, state.z_lo, state.z_g):
+                a /= ratio[:, None]
+            modes = np.where(self._converged, _maxdet.WARM_STATE, _maxdet.COLD)
+        else:
+            state = self._cold
+            modes = _maxdet.COLD
+        state, iterations, codes, obj = _maxdet.solve(batch, state, self.kernel, modes)
+        converged = (codes == _maxdet.CONVERGED) & in_range
+        self._state, self._state_scale, self._converged = state, scale, converged
+        X = state.x[:, self._shape.index] * scale[:, None]
+        objective = obj - self._degree * np.log(scale)
+        statuses = [OPTIMAL] * B
+        rest = np.flatnonzero(~converged)
+        if rest.size:
+            problems = []
+            for i in rest:
+                t = self.templates[i]
+                p = OptimizationProblem(t.grasp, t.bounds, F[i], t.weights, "maxdet")
+                if not np.array_equal(self._b[i], t.inequalities[1]):
+                    p.__dict__["inequalities"] = (t.inequalities[0], self._b[i].copy(), t.inequalities[2])
+                problems.append(p)
+            for i, r in zip(rest, self.solver.optimization_batch(problems)):
+                statuses[i] = r.status
+                X[i] = np.nan if r.force is None else r.force
+                objective[i] = r.objective
+                iterations[i] += r.iterations
+        return statuses, X, objective, iterations
+
+
+def _maxdet_key(p: OptimizationProblem) -> tuple:
+    A, _, _ = p.inequalities
+    box = (A != 0).sum(axis=1) == 1
+    box &= np.abs(A).max(axis=1, initial=0.0) == 1.0
+    return (p.grasp.models, p.grasp.rank, A.shape[0], int((~box).sum()))
+
+
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
     """``w^T x - ln det P(x)`` (maxdet) or ``w^T x`` (linear), from the closed forms."""
     from ..cones import log_det_block

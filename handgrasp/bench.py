@@ -1,0 +1,602 @@
+"""``handgrasp bench``: the native solver side by side with cvxpy + Clarabel and ProxSuite.
+
+Problem sets: random but seeded grasps of 2, 3, 4, 5, 8, 12 and 20 contacts on the unit
+sphere, one contact model each (pcwf, sfce, sfcl), without bounds and with a contact-force box;
+the wrench is made by forces strictly inside the cones, so every problem is feasible. On every
+set, in one run:
+
+MAXDET (``min w.x - ln det P(x)`` s.t. ``G x = F``, bounds):
+- ``native``: ``MaxdetSolver`` (the model built once, each call a cold start), single solves;
+- ``native warm``: the same model in a control loop, the wrench moving by about 1 % per call,
+  each solve warm-started from the last;
+- ``native API``: ``NativeSolver().optimization(problem)``, problem preparation included;
+- ``native batch B``: ``MaxdetBatchSolver`` over B problems (the set's problems repeated),
+  one kernel call, time per problem;
+- ``cvxpy``: ``CvxpySolver(form="soc").optimization``, cvxpy + Clarabel, built and solved each
+  time as a user writes it (the SOC form, cvxpy's faster one);
+- ``cvxpy DPP``: ``ParametrizedMaxdet`` built once and re-solved for the wrench;
+- ``Clarabel solve``: Clarabel's own reported solve time of those re-solves;
+- ``linearized``: the inscribed-pyramid baseline on ProxSuite (``LinearizedSolver``; a linear
+  objective over pyramids, so no accuracy column).
+
+Margins (phase I): force closure and existence margins by ``native`` (single and batched API),
+``cvxpy`` and ``linearized``.
+
+Accuracy is measured against cvxpy + Clarabel at tolerance 1e-10 (SOC form): the relative
+objective difference and the largest force difference relative to ``max(1, |x|_inf)``.
+Timings are medians over repeats with the 25th-75th percentiles; the machine is reported
+(BLAS, threads). Speed is measured here, never asserted in tests.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .contacts import Contact
+from .grasp import Grasp
+from .problems import Bounds, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+
+CONTACTS = (2, 3, 4, 5, 8, 12, 20)
+MODELS = ("pcwf", "sfce", "sfcl")
+BOUNDS = ("none", "box")
+#: Contact-force box of the bounded sets [N].
+BOX = 4.0
+#: Tolerance of the cvxpy reference used for the accuracy columns.
+REFERENCE_TOL = 1e-10
+
+MAXDET_METHODS = (
+    "native",
+    "native warm",
+    "native API",
+    "cvxpy",
+    "cvxpy DPP",
+    "Clarabel solve",
+    "linearized",
+)
+MARGIN_METHODS = ("native", "native batch", "cvxpy", "linearized")
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What a bench run covers; ``sets`` are ``(contacts, model, bounds)`` triples."""
+
+    sets: tuple[tuple[int, str, str], ...]
+    problems: int = 5  # distinct problems per set
+    repeats: int = 3  # timed calls per problem for the reference backends
+    native_repeats: int = 30  # timed calls per problem for the native single solve
+    batch_sizes: tuple[int, ...] = (1, 100, 10_000)
+    margin_problems: int = 3
+    margins: bool = True
+    plot: bool = True
+    seed: int = 0
+
+    @staticmethod
+    def full() -> BenchConfig:
+        sets = tuple((k, m, b) for k in CONTACTS for m in MODELS for b in BOUNDS)
+        return BenchConfig(sets, problems=5, repeats=3, native_repeats=30, batch_sizes=(1, 100, 10_000))
+
+    @staticmethod
+    def quick() -> BenchConfig:
+        sets = tuple((k, "pcwf", b) for k in CONTACTS for b in BOUNDS) + tuple(
+            (4, m, b) for m in ("sfce", "sfcl") for b in BOUNDS
+        )
+        return BenchConfig(
+            sets, problems=2, repeats=2, native_repeats=20, batch_sizes=(1, 100, 1000), margin_problems=2
+        )
+
+
+# ---------------------------------------------------------------------- problem sets
+def random_grasp(rng: np.random.Generator, k: int, model: str) -> Grasp:
+    """``k`` contacts on the unit sphere, inward normals, ``mu`` in [0.3, 1], ``mu_t`` in
+    [0.01, 0.2] [m], random first tangents."""
+    contacts = []
+    for _ in range(k):
+        p = rng.normal(size=3)
+        p /= np.linalg.norm(p)
+        mu, mu_t = rng.uniform(0.3, 1.0), rng.uniform(0.01, 0.2)
+        contacts.append(Contact(p, -p, model, mu, None if model == "pcwf" else mu_t, rng.normal(size=3)))
+    return Grasp(tuple(contacts))
+
+
+def interior_force(rng: np.random.Generator, grasp: Grasp, fill: float = 0.3) -> np.ndarray:
+    """A contact wrench strictly inside every cone (``fill`` of the allowed radius), normal
+    components in [0.2, 0.6] [N]."""
+    parts = []
+    for c in grasp.contacts:
+        x3 = rng.uniform(0.2, 0.6)
+        r = fill * rng.uniform(0.0, 1.0)
+        angle = rng.uniform(0, 2 * np.pi)
+        if c.model == "pcwf":
+            parts.append([c.mu * r * x3 * np.cos(angle), c.mu * r * x3 * np.sin(angle), x3])
+        elif c.model == "sfce":
+            v = rng.normal(size=3)
+            v *= r / np.linalg.norm(v)
+            parts.append([c.mu * x3 * v[0], c.mu * x3 * v[1], x3, c.mu_t * x3 * v[2]])  # type: ignore[operator]
+        else:
+            share = rng.uniform(0, 1)
+            xt = c.mu * share * r * x3
+            x4 = c.mu_t * (1 - share) * r * x3 * rng.choice([-1.0, 1.0])  # type: ignore[operator]
+            parts.append([xt * np.cos(angle), xt * np.sin(angle), x3, x4])
+    return np.concatenate(parts)
+
+
+def make_problems(k: int, model: str, bounds: str, count: int, seed: int = 0) -> list[OptimizationProblem]:
+    """``count`` seeded MAXDET problems of one set (feasible by construction)."""
+    rng = np.random.default_rng([seed, k, MODELS.index(model), BOUNDS.index(bounds)])
+    out = []
+    for _ in range(count):
+        g = random_grasp(rng, k, model)
+        F = g.G @ interior_force(rng, g)
+        box = Bounds(-BOX, BOX) if bounds == "box" else Bounds()
+        out.append(OptimizationProblem(g, box, F, rng.uniform(0.5, 2.0, k)))
+    return out
+
+
+# ---------------------------------------------------------------------- timing helpers
+def _time_calls(fn: Callable[[], Any], repeats: int) -> list[float]:
+    out = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t)
+    return out
+
+
+def _summary(samples: Sequence[float]) -> dict[str, float | int]:
+    a = np.asarray(samples, dtype=float)
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return {"median_s": float("nan"), "p25_s": float("nan"), "p75_s": float("nan"), "samples": 0}
+    return {
+        "median_s": float(np.median(a)),
+        "p25_s": float(np.percentile(a, 25)),
+        "p75_s": float(np.percentile(a, 75)),
+        "samples": int(a.size),
+    }
+
+
+def machine_info() -> dict[str, Any]:
+    """Python, NumPy, BLAS (threadpoolctl if installed, else numpy's config), numba, threads."""
+    info: dict[str, Any] = {
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "numpy": np.__version__,
+        "env_threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")},
+    }
+    try:
+        from threadpoolctl import threadpool_info
+
+        info["blas"] = [
+            {k: p.get(k) for k in ("internal_api", "version", "num_threads", "threading_layer", "architecture")}
+            for p in threadpool_info()
+        ]
+    except ImportError:
+        try:
+            cfg = np.show_config(mode="dicts")  # type: ignore[call-arg]
+            deps = cfg.get("Build Dependencies", {}) if isinstance(cfg, dict) else {}
+            info["blas"] = [{"internal_api": v.get("name"), "version": v.get("version")} for v in deps.values()]
+        except Exception:  # an older NumPy: no dict form
+            info["blas"] = "unknown (install threadpoolctl)"
+    from .solvers import _maxdet
+
+    info["native_kernel"] = _maxdet.resolve_kernel("auto")
+    try:
+        import numba
+
+        info["numba"] = numba.__version__
+        info["numba_threads"] = numba.get_num_threads()
+    except ImportError:
+        info["numba"] = None
+    for name in ("cvxpy", "clarabel", "proxsuite"):
+        try:
+            module = __import__(name)
+            info[name] = getattr(module, "__version__", "installed")
+        except ImportError:
+            info[name] = None
+    return info
+
+
+# ---------------------------------------------------------------------- the run
+@dataclass
+class _SetResult:
+    contacts: int
+    model: str
+    bounds: str
+    m: int
+    rows: int
+    times: dict[str, dict[str, float | int]] = field(default_factory=dict)
+    iterations: float = float("nan")
+    accuracy: dict[str, Any] = field(default_factory=dict)
+
+
+def _accuracy(native: list[tuple[np.ndarray | None, float]], reference: list[Any]) -> dict[str, Any]:
+    obj, force, statuses = [], [], []
+    for (x, f), ref in zip(native, reference):
+        statuses.append(ref.status)
+        if ref.status != "optimal" or ref.force is None or x is None:
+            continue
+        obj.append(abs(f - ref.objective) / max(1.0, abs(ref.objective)))
+        force.append(float(np.abs(x - ref.force).max()) / max(1.0, float(np.abs(ref.force).max())))
+    return {
+        "objective_rel": max(obj) if obj else float("nan"),
+        "force": max(force) if force else float("nan"),
+        "compared": len(obj),
+        "reference_status": sorted(set(statuses)),
+    }
+
+
+def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Callable[[str], None]) -> _SetResult:
+    from .solvers.cvxpy_backend import CvxpySolver, ParametrizedMaxdet
+    from .solvers.linearized import LinearizedSolver
+    from .solvers.native import MaxdetBatchSolver, MaxdetSolver, NativeSolver
+
+    problems = make_problems(k, model, bounds, cfg.problems, cfg.seed)
+    out = _SetResult(k, model, bounds, problems[0].grasp.m, len(problems[0].inequalities[1]))
+    native = NativeSolver()
+    reference = CvxpySolver(form="soc", tol=REFERENCE_TOL)
+    cvx = CvxpySolver(form="soc")
+    lin = LinearizedSolver()
+    samples: dict[str, list[float]] = {name: [] for name in MAXDET_METHODS}
+    answers, refs, iterations = [], [], []
+    for p in problems:
+        model_ = MaxdetSolver(p, warm_start=False, solver=native)
+        status, x, f, it = model_.solve_arrays(p.wrench)  # warm-up (and the compile, once)
+        answers.append((x if status == "optimal" else None, f))
+        iterations.append(it)
+        samples["native"] += _time_calls(lambda m=model_, F=p.wrench: m.solve_arrays(F), cfg.native_repeats)
+        loop = MaxdetSolver(p, warm_start=True, solver=native)
+        rng = np.random.default_rng(1)
+        wrenches = [p.wrench * (1.0 + 0.01 * np.sin(0.1 * i) + 0.001 * rng.normal(size=6)) for i in range(cfg.native_repeats + 1)]
+        loop.solve_arrays(wrenches[0])
+        for F in wrenches[1:]:
+            t = time.perf_counter()
+            loop.solve_arrays(F)
+            samples["native warm"].append(time.perf_counter() - t)
+        native.optimization(p)
+        samples["native API"] += _time_calls(lambda p=p: native.optimization(p), max(3, cfg.native_repeats // 3))
+        refs.append(reference.optimization(p))
+        samples["cvxpy"] += _time_calls(lambda p=p: cvx.optimization(p), cfg.repeats)
+        dpp = ParametrizedMaxdet(p, form="soc")
+        dpp.solve_arrays(p.wrench)
+        for _ in range(cfg.repeats):
+            t = time.perf_counter()
+            dpp.solve_arrays(p.wrench)
+            samples["cvxpy DPP"].append(time.perf_counter() - t)
+            stats = dpp.problem.solver_stats
+            samples["Clarabel solve"].append(
+                float(stats.solve_time) if stats is not None and stats.solve_time is not None else float("nan")
+            )
+        lin.optimization(p)
+        samples["linearized"] += _time_calls(lambda p=p: lin.optimization(p), cfg.repeats)
+    for B in cfg.batch_sizes:
+        templates = [problems[i % len(problems)] for i in range(B)]
+        batch = MaxdetBatchSolver(templates, solver=native)
+        F = np.array([t.wrench for t in templates])
+        batch.solve_arrays(F)
+        reps = max(3, min(20, int(2e4 // max(B, 1))))
+        samples[f"native batch {B}"] = [t / B for t in _time_calls(lambda: batch.solve_arrays(F), reps)]
+    out.times = {name: _summary(v) for name, v in samples.items()}
+    out.iterations = float(np.mean(iterations))
+    out.accuracy = _accuracy(answers, refs)
+    say(
+        f"maxdet k={k:2d} {model} {bounds:4s}: native {out.times['native']['median_s'] * 1e6:8.1f} us, "
+        f"cvxpy {out.times['cvxpy']['median_s'] * 1e3:7.2f} ms, obj {out.accuracy['objective_rel']:.1e}, "
+        f"force {out.accuracy['force']:.1e}"
+    )
+    return out
+
+
+def _bench_margin_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Callable[[str], None]) -> dict[str, Any]:
+    from .solvers.cvxpy_backend import CvxpySolver
+    from .solvers.linearized import LinearizedSolver
+    from .solvers.native import NativeSolver
+
+    problems = make_problems(k, model, bounds, cfg.margin_problems, cfg.seed + 1)
+    native = NativeSolver()
+    reference = CvxpySolver(form="soc", tol=REFERENCE_TOL)
+    cvx = CvxpySolver(form="soc")
+    lin = LinearizedSolver()
+    out: dict[str, Any] = {"contacts": k, "model": model, "bounds": bounds}
+    for question in ("force_closure", "existence"):
+        if question == "force_closure":
+            qs = [ForceClosureProblem(p.grasp) for p in problems]
+            call = "force_closure"
+        else:
+            qs = [ExistenceProblem(p.grasp, p.bounds, p.wrench) for p in problems]
+            call = "existence"
+        samples: dict[str, list[float]] = {name: [] for name in MARGIN_METHODS}
+        diffs, agree = [], []
+        for q in qs:
+            a = getattr(native, call)(q)
+            samples["native"] += _time_calls(lambda q=q: getattr(native, call)(q), max(2, cfg.repeats))
+            b = getattr(reference, call)(q)
+            samples["cvxpy"] += _time_calls(lambda q=q: getattr(cvx, call)(q), cfg.repeats)
+            getattr(lin, call)(q)
+            samples["linearized"] += _time_calls(lambda q=q: getattr(lin, call)(q), cfg.repeats)
+            if np.isfinite(a.margin) and np.isfinite(b.margin):
+                diffs.append(abs(a.margin - b.margin))
+            yes = (lambda r: r.has_force_closure) if question == "force_closure" else (lambda r: r.feasible)
+            agree.append(bool(yes(a) == yes(b)))
+        batch = getattr(native, f"{call}_batch")
+        B = 100
+        tiled = [qs[i % len(qs)] for i in range(B)]
+        batch(tiled[:2])
+        samples["native batch"] = [t / B for t in _time_calls(lambda: batch(tiled), 2)]
+        out[question] = {
+            "times": {name: _summary(v) for name, v in samples.items()},
+            "margin_abs_diff": max(diffs) if diffs else float("nan"),
+            "same_answer": all(agree),
+        }
+    say(
+        f"margins k={k:2d} {model} {bounds:4s}: closure native "
+        f"{out['force_closure']['times']['native']['median_s'] * 1e3:.2f} ms, existence native "
+        f"{out['existence']['times']['native']['median_s'] * 1e3:.2f} ms"
+    )
+    return out
+
+
+def run_bench(quick: bool = False, config: BenchConfig | None = None, progress: Callable[[str], None] | None = None) -> dict:
+    """Run the benchmark (``quick``: the short set of ``BenchConfig.quick``) and return the
+    results as a JSON-ready dict: machine, settings, per-set times and accuracies, targets."""
+    cfg = config or (BenchConfig.quick() if quick else BenchConfig.full())
+    say = progress or (lambda _msg: None)
+    started = time.perf_counter()
+    result: dict[str, Any] = {"machine": machine_info(), "config": asdict(cfg), "quick": bool(quick)}
+    maxdet = [_bench_maxdet_set(k, m, b, cfg, say) for k, m, b in cfg.sets]
+    result["maxdet"] = [asdict(r) for r in maxdet]
+    for r in result["maxdet"]:
+        base = r["times"]["native"]["median_s"]
+        r["ratio_to_native"] = {name: t["median_s"] / base for name, t in r["times"].items()}
+    if cfg.margins:
+        margin_sets = [s for s in cfg.sets if s[1] == "pcwf" or s[0] == 4]
+        result["margins"] = [_bench_margin_set(k, m, b, cfg, say) for k, m, b in margin_sets]
+    else:
+        result["margins"] = []
+    result["targets"] = evaluate_targets(result)
+    result["seconds"] = time.perf_counter() - started
+    return result
+
+
+def _slope(points: list[tuple[int, float]]) -> float:
+    """Exponent of ``time ~ contacts^e`` by least squares on logs."""
+    pts = [(k, t) for k, t in points if np.isfinite(t) and t > 0]
+    if len(pts) < 2:
+        return float("nan")
+    x = np.log([p[0] for p in pts])
+    y = np.log([p[1] for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def evaluate_targets(result: dict) -> dict[str, Any]:
+    """The issue's targets, judged from the measured medians."""
+    sets = result["maxdet"]
+    biggest = max(result["config"]["batch_sizes"])
+    out: dict[str, Any] = {}
+    four = [r for r in sets if r["contacts"] == 4 and r["bounds"] == "box"]
+    if four:
+        t = max(r["times"]["native"]["median_s"] for r in four)
+        out["single_4_contact_box_us"] = {"value": t * 1e6, "target": 100.0, "stretch": 20.0, "met": t <= 100e-6}
+        tb = [r["times"].get(f"native batch {biggest}", {}).get("median_s", np.nan) for r in four]
+        rate = 1.0 / max(tb)
+        out["batch_4_contact_box_per_s"] = {
+            "value": rate, "target": 1e5, "stretch": 5e5, "met": bool(rate >= 1e5), "batch": biggest,
+        }
+    upto12 = [r for r in sets if r["contacts"] <= 12]
+    if upto12:
+        ratios = [r["times"]["cvxpy"]["median_s"] / r["times"]["native"]["median_s"] for r in upto12]
+        clar = [r["times"]["Clarabel solve"]["median_s"] / r["times"]["native"]["median_s"] for r in upto12]
+        out["speedup_vs_cvxpy_min"] = {"value": min(ratios), "target": 100.0, "met": bool(min(ratios) >= 100)}
+        out["speedup_vs_clarabel_solve_min"] = {"value": min(clar), "target": 1.0, "met": bool(min(clar) > 1)}
+    slopes = {}
+    for model in MODELS:
+        for bounds in BOUNDS:
+            pts = [(r["contacts"], r["times"]["native"]["median_s"]) for r in sets if r["model"] == model and r["bounds"] == bounds]
+            pts_b = [
+                (r["contacts"], r["times"].get(f"native batch {biggest}", {}).get("median_s", np.nan))
+                for r in sets
+                if r["model"] == model and r["bounds"] == bounds
+            ]
+            if len(pts) >= 3:
+                slopes[f"{model}/{bounds}"] = {"single": _slope(pts), "batch": _slope(pts_b)}
+    if slopes:
+        worst = max(max(v["single"], v["batch"]) for v in slopes.values())
+        out["growth_exponent"] = {"value": worst, "target": 1.0, "met": bool(worst <= 1.0), "per_set": slopes}
+    obj = [r["accuracy"]["objective_rel"] for r in sets]
+    force = [r["accuracy"]["force"] for r in sets]
+    obj_f = [v for v in obj if np.isfinite(v)]
+    force_f = [v for v in force if np.isfinite(v)]
+    out["accuracy_objective_rel_max"] = {
+        "value": max(obj_f, default=float("nan")), "target": 1e-6,
+        "met": bool(obj_f and max(obj_f) <= 1e-6 and len(obj_f) == len(obj)),
+    }
+    out["accuracy_force_max"] = {
+        "value": max(force_f, default=float("nan")), "target": 1e-5,
+        "met": bool(force_f and max(force_f) <= 1e-5 and len(force_f) == len(force)),
+    }
+    return out
+
+
+# ---------------------------------------------------------------------- output
+def _fmt_time(t: float) -> str:
+    if not np.isfinite(t):
+        return "n/a"
+    if t < 1e-3:
+        return f"{t * 1e6:.1f} us"
+    if t < 1.0:
+        return f"{t * 1e3:.2f} ms"
+    return f"{t:.2f} s"
+
+
+def format_report(result: dict) -> str:
+    """The result as Markdown: machine, targets, the MAXDET table, the margin table."""
+    mi = result["machine"]
+    lines = ["# handgrasp bench", ""]
+    blas = mi.get("blas")
+    if isinstance(blas, list):
+        blas_text = "; ".join(f"{b.get('internal_api')} {b.get('version')} ({b.get('num_threads')} threads)" for b in blas)
+    else:
+        blas_text = str(blas)
+    lines += [
+        f"Machine: {mi['processor']}, {mi['cpu_count']} CPUs, Python {mi['python']}, NumPy {mi['numpy']}, "
+        f"BLAS {blas_text}; native kernel `{mi['native_kernel']}` (numba {mi.get('numba')}, "
+        f"{mi.get('numba_threads')} threads); cvxpy {mi.get('cvxpy')}, Clarabel {mi.get('clarabel')}, "
+        f"ProxSuite {mi.get('proxsuite')}. Run: {'quick' if result['quick'] else 'full'}, "
+        f"{result['seconds']:.0f} s.",
+        "",
+        "Times: median over repeats [25th-75th percentile]; ratio = method / native single solve. "
+        "Accuracy against cvxpy + Clarabel at 1e-10: objective relative difference, force difference "
+        "relative to max(1, |x|).",
+        "",
+        "## Targets",
+        "",
+        "| target | measured | goal | met |",
+        "|---|---|---|---|",
+    ]
+    names = {
+        "single_4_contact_box_us": ("native single solve, 4 contacts with box [us]", "<= 100 (stretch 20)"),
+        "batch_4_contact_box_per_s": ("native batched, 4 contacts with box [problems/s]", ">= 1e5 (stretch 5e5)"),
+        "speedup_vs_cvxpy_min": ("speed-up over cvxpy build+solve, worst set <= 12 contacts", ">= 100"),
+        "speedup_vs_clarabel_solve_min": ("speed-up over Clarabel's own solve time, worst set <= 12", "> 1"),
+        "growth_exponent": ("time ~ contacts^e, worst e (single and batch)", "<= 1"),
+        "accuracy_objective_rel_max": ("objective vs cvxpy, worst relative", "<= 1e-6"),
+        "accuracy_force_max": ("forces vs cvxpy, worst", "<= 1e-5"),
+    }
+    for key, (label, goal) in names.items():
+        if key in result["targets"]:
+            t = result["targets"][key]
+            v = t["value"]
+            text = f"{v:.3g}" if isinstance(v, float) else str(v)
+            lines.append(f"| {label} | {text} | {goal} | {'yes' if t['met'] else 'no'} |")
+    batch_names = [f"native batch {B}" for B in result["config"]["batch_sizes"]]
+    cols = ["native", "native warm", "native API", *batch_names, "cvxpy", "cvxpy DPP", "Clarabel solve", "linearized"]
+    lines += ["", "## MAXDET, time per problem", ""]
+    lines.append("| k | model | bounds | " + " | ".join(cols) + " | iters | obj diff | force diff |")
+    lines.append("|" + "---|" * (len(cols) + 6))
+    for r in result["maxdet"]:
+        cells = []
+        for c in cols:
+            t = r["times"].get(c)
+            if t is None:
+                cells.append("")
+                continue
+            cell = _fmt_time(t["median_s"])
+            if c != "native":
+                cell += f" (x{r['ratio_to_native'][c]:.3g})"
+            else:
+                cell += f" [{_fmt_time(t['p25_s'])}-{_fmt_time(t['p75_s'])}]"
+            cells.append(cell)
+        acc = r["accuracy"]
+        lines.append(
+            f"| {r['contacts']} | {r['model']} | {r['bounds']} | " + " | ".join(cells)
+            + f" | {r['iterations']:.1f} | {acc['objective_rel']:.1e} | {acc['force']:.1e} |"
+        )
+    if result.get("margins"):
+        lines += ["", "## Margins (phase I), time per problem", ""]
+        mcols = list(MARGIN_METHODS)
+        lines.append("| k | model | bounds | question | " + " | ".join(mcols) + " | margin diff | same yes/no |")
+        lines.append("|" + "---|" * (len(mcols) + 6))
+        for r in result["margins"]:
+            for q in ("force_closure", "existence"):
+                d = r[q]
+                base = d["times"]["native"]["median_s"]
+                cells = []
+                for c in mcols:
+                    t = d["times"][c]["median_s"]
+                    cells.append(_fmt_time(t) + ("" if c == "native" else f" (x{t / base:.3g})"))
+                lines.append(
+                    f"| {r['contacts']} | {r['model']} | {r['bounds']} | {q.replace('_', ' ')} | " + " | ".join(cells)
+                    + f" | {d['margin_abs_diff']:.1e} | {'yes' if d['same_answer'] else 'NO'} |"
+                )
+    return "\n".join(lines) + "\n"
+
+
+def plot(result: dict, path: Path) -> Path:
+    """Time per problem vs number of contacts, one line per method (log y): pcwf sets."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    biggest = max(result["config"]["batch_sizes"])
+    methods = ["native", "native warm", "native API", f"native batch {biggest}", "cvxpy", "cvxpy DPP", "Clarabel solve", "linearized"]
+    for ax, bounds in zip(axes, BOUNDS):
+        for method in methods:
+            pts = sorted(
+                (r["contacts"], r["times"][method]["median_s"])
+                for r in result["maxdet"]
+                if r["model"] == "pcwf" and r["bounds"] == bounds and method in r["times"]
+            )
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", label=method)
+        ax.set_yscale("log")
+        ax.set_xlabel("contacts (pcwf)")
+        ax.set_title(f"MAXDET, {'no bounds' if bounds == 'none' else f'force box +-{BOX:g} N'}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("time per problem [s]")
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_outputs(result: dict, folder: Path, draw: bool = True) -> list[Path]:
+    """``bench.md``, ``bench.json`` (and ``bench.png``) in ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    md = folder / "bench.md"
+    md.write_text(format_report(result))
+    js = folder / "bench.json"
+    js.write_text(json.dumps(_jsonable(result), indent=1))
+    paths = [md, js]
+    if draw:
+        paths.append(plot(result, folder / "bench.png"))
+    return paths
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if np.isfinite(v) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def default_output_folder() -> Path:
+    """``analysis/results`` of a source checkout, else ``./bench-results``."""
+    checkout = Path(__file__).resolve().parent.parent / "analysis" / "results"
+    return checkout if checkout.parent.is_dir() else Path("bench-results")
+
+
+def main(quick: bool = False, as_json: bool = False, out: str | None = None) -> int:
+    """The ``handgrasp bench`` command: run, write the files, print the table (or JSON)."""
+    import sys
+
+    result = run_bench(quick, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    folder = Path(out) if out else default_output_folder()
+    paths = write_outputs(result, folder, draw=result["config"]["plot"])
+    if as_json:
+        print(json.dumps(_jsonable(result)))
+    else:
+        print(format_report(result))
+    print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
+    return 0

@@ -1,0 +1,33 @@
+"""``handgrasp bench``: time the native solver against cvxpy, Clarabel and ProxSuite.
+
+    handgrasp bench [--quick] [--json] [--out DIR]
+
+Only the standard library is imported here: the work is in ``handgrasp.bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``bench`` subcommand."""
+    b = subparsers.add_parser(
+        "bench",
+        help="time the native solver side by side with cvxpy + Clarabel and ProxSuite",
+        description=(
+            "MAXDET, force closure and existence margins on seeded random grasps of 2-20 contacts, "
+            "every contact model, with and without a force box; writes bench.md, bench.json and "
+            "bench.png (default: analysis/results of a checkout)."
+        ),
+    )
+    b.add_argument("--quick", action="store_true", help="a short run (under 2 minutes)")
+    b.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    b.add_argument("--out", metavar="DIR", default=None, help="folder for bench.md, bench.json, bench.png")
+    b.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .bench import main
+
+    return main(quick=args.quick, as_json=args.json, out=args.out)
