@@ -454,18 +454,37 @@ def visible_fraction(
     (orthographic): an occluder hides a point when it is nearer the camera by more than
     ``depth_tolerance`` (and less than ``max_depth``) and within ``lateral_tolerance`` of the
     line of sight [m]."""
+    return float(
+        _visible_fractions(points, occluders, np.atleast_2d(direction), lateral_tolerance, depth_tolerance, max_depth)[
+            0
+        ]
+    )
+
+
+def _visible_fractions(
+    points: np.ndarray,
+    occluders: np.ndarray,
+    directions: np.ndarray,
+    lateral_tolerance: float,
+    depth_tolerance: float,
+    max_depth: float,
+) -> np.ndarray:
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     O = np.asarray(occluders, dtype=float).reshape(-1, 3)
-    if not len(P):
-        return 1.0
-    if not len(O):
-        return 1.0
-    d = _unit(direction, "direction")
-    # depth of every occluder in front of every point, and its distance from the line of sight
-    depth = O @ d - (P @ d)[:, None]
-    lateral_sq = np.sum(O * O, axis=1)[None, :] - 2 * P @ O.T + np.sum(P * P, axis=1)[:, None] - depth**2
-    hides = (depth > depth_tolerance) & (depth < max_depth) & (lateral_sq < lateral_tolerance**2)
-    return float(1.0 - np.mean(hides.any(axis=1)))
+    D = np.asarray(directions, dtype=float).reshape(-1, 3)
+    D = D / np.linalg.norm(D, axis=1, keepdims=True)
+    if not len(P) or not len(O):
+        return np.ones(len(D))
+    # squared distances point-occluder do not depend on the direction: once (float32: speed)
+    dist2 = (np.sum(O * O, axis=1)[None, :] - 2 * P @ O.T + np.sum(P * P, axis=1)[:, None]).astype(np.float32)
+    Od, Pd = (O @ D.T).astype(np.float32), (P @ D.T).astype(np.float32)
+    out = np.empty(len(D))
+    lat2 = lateral_tolerance**2
+    for k in range(len(D)):
+        depth = Od[:, k][None, :] - Pd[:, k][:, None]  # occluder nearer the camera than the point
+        hides = (depth > depth_tolerance) & (depth < max_depth) & (dist2 - depth * depth < lat2)
+        out[k] = 1.0 - np.mean(hides.any(axis=1))
+    return out
 
 
 def least_occluded_direction(
@@ -476,11 +495,14 @@ def least_occluded_direction(
     max_depth: float = math.inf,
     up: Sequence[float] | np.ndarray = (0.0, 0.0, 1.0),
     prefer: Sequence[float] | np.ndarray | None = None,
+    axes: np.ndarray | None = None,
     candidates: int = 200,
 ) -> np.ndarray:
     """The direction (towards the camera) from which most ``points`` are seen past the
-    ``occluders`` (:func:`visible_fraction`); ties go to the direction nearest ``prefer``
-    (default: slightly above the horizon, from the side away from the occluders' centroid)."""
+    ``occluders`` (:func:`visible_fraction`), the ``axes`` (unit vectors: cone axes) are seen
+    side-on rather than end-on, and that is nearest ``prefer`` (default: above the horizon,
+    from the side away from the occluders' centroid). Score: visible fraction
+    ``+ 0.3 mean(1 - |d . a|) + 0.15 d . prefer``, over ``candidates`` directions."""
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     O = np.asarray(occluders, dtype=float).reshape(-1, 3)
     up = _unit(up, "up")
@@ -490,9 +512,9 @@ def least_occluded_direction(
         away = away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-12 else frame_with_axis(up)[:, 0]
         prefer = away + 0.6 * up
     prefer = _unit(prefer, "prefer")
-    best, best_score = prefer, -math.inf
-    for d in fibonacci_directions(candidates):
-        score = visible_fraction(P, O, d, lateral_tolerance, depth_tolerance, max_depth) + 0.15 * float(d @ prefer)
-        if score > best_score:
-            best, best_score = d, score
-    return best
+    D = fibonacci_directions(candidates)
+    score = _visible_fractions(P, O, D, lateral_tolerance, depth_tolerance, max_depth) + 0.15 * (D @ prefer)
+    if axes is not None and len(np.asarray(axes).reshape(-1, 3)):
+        A = np.asarray(axes, dtype=float).reshape(-1, 3)
+        score += 0.3 * np.mean(1.0 - np.abs(D @ A.T), axis=1)
+    return D[int(np.argmax(score))]

@@ -16,6 +16,7 @@ import base64
 import html as html_lib
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -23,10 +24,12 @@ from typing import Any
 import numpy as np
 
 try:
-    import meshcat
-    import meshcat.geometry as mg
-    import umsgpack
-    from meshcat.servers.tree import SceneTree, find_node, walk
+    with warnings.catch_warnings():  # meshcat 0.3 imports zmq.eventloop.ioloop, deprecated in pyzmq 17
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.geometry as mg
+        import umsgpack
+        from meshcat.servers.tree import SceneTree, find_node, walk
 except ImportError as err:  # pragma: no cover - exercised only without the extra
     from ..exceptions import SolverNotAvailableError
 
@@ -320,13 +323,26 @@ def _translation(t: np.ndarray) -> np.ndarray:
 # The camera's direction
 
 
-def hand_surface_samples(hand: Any, values: np.ndarray, count: int = 20000, seed: int = 0) -> tuple[np.ndarray, float]:
-    """Points spread over the hand's visual meshes at the posture (base frame) and their
-    typical spacing [m]."""
+def hand_surface_samples(
+    hand: Any, values: np.ndarray, count: int = 10000, seed: int = 0, skip_fingertips: bool = True
+) -> tuple[np.ndarray, float]:
+    """Points spread over the hand's visual meshes at the posture (base frame), and their
+    typical spacing [m]; without the fingertip links' meshes (drawn translucent, they hide
+    nothing) when ``skip_fingertips``."""
     import trimesh
 
     scene = hand.trimesh_scene(values)
-    mesh = scene.to_geometry() if hasattr(scene, "to_geometry") else scene.dump(concatenate=True)
+    tips = {t.frame for t in hand.fingertips.values()} if skip_fingertips else set()
+    parents = scene.graph.transforms.parents
+    meshes = []
+    for node in scene.graph.nodes_geometry:
+        if parents.get(node) in tips:
+            continue
+        T, name = scene.graph[node]
+        mesh = scene.geometry[name].copy()
+        mesh.apply_transform(T)
+        meshes.append(mesh)
+    mesh = trimesh.util.concatenate(meshes)
     points, _ = trimesh.sample.sample_surface(mesh, count, seed=seed)
     return np.asarray(points), math.sqrt(float(mesh.area) / count)
 
@@ -349,6 +365,7 @@ def default_view_direction(scene: GraspScene) -> np.ndarray:
         lateral_tolerance=1.5 * spacing,
         depth_tolerance=0.05 * scene.length_scale,
         max_depth=distance,
+        axes=np.array([c.normal for c in scene.contacts]),
     )
 
 

@@ -98,13 +98,15 @@ class GraspScene:
     failed: bool = False
 
     def points_of_interest(self) -> np.ndarray:
-        """Contact points, cone rims and arrow tails: what the camera should see."""
+        """Contact points, cone axes and rims, arrow middles and tails: what the camera should see."""
         pts = [self.reference_point]
         for c in self.contacts:
             pts.append(c.point)
+            pts.append(c.point - 0.5 * self.cone_height * c.normal)
             pts.append(c.point - self.cone_height * c.normal)
             f = c.force
             if f is not None:
+                pts.append(c.point - 0.5 * self.force_scale * f)
                 pts.append(c.point - self.force_scale * f)
         return np.array(pts)
 
