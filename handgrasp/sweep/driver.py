@@ -19,7 +19,8 @@ from typing import Any
 from .engines import make_engine
 from .runner import _CONTEXTS, chunk_task, load_spec_hand, make_context, table_columns
 from .samples import validate
-from .spec import FORMAT_VERSION, SweepSpec, load_sweep_spec
+from ..exceptions import InvalidInputError
+from .spec import FORMAT_VERSION, SweepSpec, SweepSpecError, load_sweep_spec
 from .storage import SweepStore
 
 
@@ -65,7 +66,10 @@ def prepare(spec: str | Path | SweepSpec, chunk_size: int | None = None) -> Prep
     elif chunk_size is not None and chunk_size != spec.chunk_size:
         payload = dict(spec.to_payload(), chunk_size=chunk_size)
         spec = SweepSpec.from_payload(payload)
-    hand = load_spec_hand(spec)
+    try:
+        hand = load_spec_hand(spec)
+    except InvalidInputError as err:
+        raise SweepSpecError(f"base.{err.field}", err.value, err.reason) from err
     validate(spec, hand)
     urdf = Path(hand.urdf_path)
     extra = {"urdf": hashlib.sha256(urdf.read_bytes()).hexdigest() if urdf.is_file() else str(urdf)}

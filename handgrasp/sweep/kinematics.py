@@ -391,8 +391,7 @@ def make_grasp(contacts: tuple[Contact, ...], G: np.ndarray | None = None) -> Gr
             if c.model != "pcwf":
                 columns.append(np.concatenate([np.zeros(3), c.normal]))
         G = np.array(columns).T
-    G = np.array(G, dtype=float)
-    G.setflags(write=False)
+        G.setflags(write=False)
     grasp = object.__new__(Grasp)
     object.__setattr__(grasp, "contacts", contacts)
     object.__setattr__(grasp, "rank_rtol", RANK_RTOL)

@@ -241,29 +241,27 @@ def _key(value: Any) -> Any:
 
 
 def validate(spec: SweepSpec, hand: Hand) -> None:
-    """Check every parameter value (grid points and choices; both ends of a continuous range)
-    by parsing the base document with it, and the base itself. Raises
-    :class:`~handgrasp.sweep.spec.SweepSpecError` naming the parameter."""
+    """Check the base document, then every parameter value (grid points and choices; both
+    ends of a continuous range) by parsing the base with that value put in. Raises
+    :class:`~handgrasp.sweep.spec.SweepSpecError` naming the part at fault."""
+    from dataclasses import replace
+
     from .spec import SweepSpecError
 
-    builder = SampleBuilder(spec, hand)
     try:
-        builder.build(_first_values(spec))
+        SampleBuilder(replace(spec, parameters=(), _samples=[]), hand).build(())
     except InvalidInputError as err:
         raise SweepSpecError(f"base.{err.field}", err.value, err.reason) from err
     if spec.ik.fingers is not None:
         for i, f in enumerate(spec.ik.fingers):
-            hand.fingertip(f, f"base.ik.fingers[{i}]")
-    for j, p in enumerate(spec.parameters):
-        for v in p.endpoints():
-            values = list(_first_values(spec))
-            values[j] = v
             try:
-                builder.build(values)
+                hand.fingertip(f, f"base.ik.fingers[{i}]")
+            except InvalidInputError as err:
+                raise SweepSpecError(err.field, err.value, err.reason) from err
+    for p in spec.parameters:
+        builder = SampleBuilder(replace(spec, parameters=(p,), _samples=[]), hand)
+        for v in p.endpoints():
+            try:
+                builder.build((v,))
             except InvalidInputError as err:
                 raise SweepSpecError(f"parameters.{p.path}", v, f"{err.field}: {err.reason}") from err
-
-
-def _first_values(spec: SweepSpec) -> list[Any]:
-    return [p.values[0] if p.values is not None else p.low for p in spec.parameters]
-

@@ -32,7 +32,7 @@ items at once (``contacts[*].mu``, ``contacts[*].model``). The last key may be a
 base (``object.mass``, ``effort_limits``): it is added. The hand and the list of fingers in
 contact are fixed for a sweep (``hand``, ``contacts[i].finger``, ``ik`` cannot be swept).
 Values are a list (numbers, strings such as contact models, or whole sub-documents), or a
-range ``{from, to, num}`` / ``{from, to, step}`` (``log: true`` for geometric spacing).
+range ``{from, to, num}`` / ``{from, to, step}`` (``log: true`` for geometric spacing; range points are rounded to 12 significant digits).
 
 **sampling**: ``grid`` (default) is the Cartesian product, in the order the parameters are
 listed, the last one varying fastest; ``{random: N, seed: S}`` draws N samples, each parameter
@@ -210,8 +210,16 @@ def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
                 if candidate in node:
                     key, used = candidate, end
                     break
-            if key is None:
+            if key is None and not steps:  # the document's own keys have no dots
+                key, used = names[0], 1
+            elif key is None:
                 key, used = ".".join(names), len(names)
+            if not steps and key not in DOCUMENT_KEYS:
+                raise _fail(
+                    where, path, f"unknown key {key!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}"
+                )
+            if key not in node:
+                j = i + used
                 if j < len(tokens):
                     raise _fail(
                         where,
@@ -377,6 +385,8 @@ def _range_points(where: str, spec: Mapping[str, Any]) -> tuple[float, float, li
         points = [lo + k * step for k in range(count)]
     elif lo == hi:
         points = [lo]
+    if points is not None:  # 0.07500000000000001 -> 0.075: to 12 significant digits, for readable tables
+        points = [float(f"{v:.12g}") for v in points]
     return lo, hi, points, log
 
 
@@ -862,13 +872,19 @@ def _build(
     )
 
 
-def _read(path: Path, what: str) -> dict[str, Any]:
+def _read(path: Path, what: str | None) -> dict[str, Any]:
+    """The mapping of a YAML/JSON file; errors name ``what`` (None: the file's own error)."""
     from ..grasp_file import read_document
 
     try:
         return read_document(path)
     except GraspFileError as err:
-        raise _fail(what, str(path), str(err)) from None
+        if what is None:
+            raise
+        reason = str(err)
+        if reason.startswith(f"{path}: "):
+            reason = reason[len(f"{path}: ") :]
+        raise _fail(what, str(path), reason) from None
 
 
 def parse_sweep_spec(doc: Mapping[str, Any], base_dir: str | Path, source: str = "") -> SweepSpec:
@@ -907,7 +923,7 @@ def parse_sweep_spec(doc: Mapping[str, Any], base_dir: str | Path, source: str =
 def load_sweep_spec(path: str | Path, chunk_size: int | None = None) -> SweepSpec:
     """Read a sweep spec file; ``chunk_size`` overrides the file's."""
     path = Path(path)
-    doc = _read(path, "spec")
+    doc = _read(path, None)
     if chunk_size is not None:
         doc = dict(doc)
         doc["chunk_size"] = chunk_size

@@ -1,0 +1,199 @@
+"""Figures of a sweep's table (matplotlib, PNG): a heatmap of a result over two swept
+parameters, or lines over one (one line per value of a third).
+
+Rows may be chosen first (``where``: ``column=value``); the rows that share an ``x`` (and
+``y``, ``by``) value are then aggregated (mean, min, max or median, NaN ignored), so a
+heatmap over two of three parameters shows, say, the mean margin over the third. Boolean
+columns are plotted as 0/1 (the mean is then the share of true). Cells without a value
+(failed samples) are left grey.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+
+_AGG = {"mean": np.nanmean, "min": np.nanmin, "max": np.nanmax, "median": np.nanmedian}
+
+
+def _table(source: Any) -> tuple[Any, Path]:
+    from .storage import read_table
+
+    if hasattr(source, "column_names"):
+        return source, Path(".")
+    path = Path(source)
+    if path.is_file():
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path), path.parent
+    return read_table(path), path
+
+
+def _column(table: Any, name: str, what: str) -> list[Any]:
+    if name not in table.column_names:
+        params = [c for c in table.column_names if not _is_result(c)]
+        raise InvalidInputError(
+            what, name, f"no such column; parameters: {', '.join(params)}; results: see the table's columns"
+        )
+    return table.column(name).to_pylist()
+
+
+def _is_result(name: str) -> bool:
+    return name in ("sample", "status", "error") or name.split(".")[0] in (
+        "ik", "q", "kinematics", "force_closure", "optimization", "existence", "capacity", "min_friction"
+    )
+
+
+def _numeric(values: Sequence[Any], name: str) -> np.ndarray:
+    out = np.full(len(values), math.nan)
+    for i, v in enumerate(values):
+        if v is None:
+            continue
+        if isinstance(v, (bool, int, float)):
+            out[i] = float(v)
+        else:
+            raise InvalidInputError("--value", name, "must be a numeric or boolean column")
+    return out
+
+
+def _parse_where(table: Any, clauses: Sequence[str]) -> np.ndarray:
+    keep = np.ones(table.num_rows, dtype=bool)
+    for clause in clauses:
+        name, sep, text = clause.partition("=")
+        if not sep:
+            raise InvalidInputError("--where", clause, "must be COLUMN=VALUE")
+        values = _column(table, name.strip(), "--where")
+        text = text.strip()
+        sample = next((v for v in values if v is not None), None)
+        if isinstance(sample, bool):
+            target: Any = text.lower() in ("1", "true", "yes")
+            keep &= np.array([v == target for v in values])
+        elif isinstance(sample, (int, float)):
+            try:
+                target = float(text)
+            except ValueError:
+                raise InvalidInputError("--where", clause, f"{name} is numeric") from None
+            keep &= np.array([v is not None and math.isclose(v, target, rel_tol=1e-9, abs_tol=1e-12) for v in values])
+        else:
+            keep &= np.array([str(v) == text for v in values])
+    return keep
+
+
+def _levels(values: Sequence[Any]) -> list[Any]:
+    seen = []
+    for v in values:
+        if v is not None and v not in seen:
+            seen.append(v)
+    try:
+        return sorted(seen)
+    except TypeError:
+        return seen
+
+
+def _label(v: Any) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def plot_sweep(
+    source: Any,
+    x: str,
+    value: str,
+    y: str | None = None,
+    out: str | Path | None = None,
+    where: Sequence[str] = (),
+    by: str | None = None,
+    agg: str = "mean",
+    title: str | None = None,
+) -> Path:
+    """Plot ``value`` over ``x`` (and ``y``: a heatmap) from a sweep folder, a results file or
+    a ``pyarrow.Table``; returns the PNG's path."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if agg not in _AGG:
+        raise InvalidInputError("--agg", agg, f"must be one of {', '.join(_AGG)}")
+    table, folder = _table(source)
+    keep = _parse_where(table, where)
+    xs = _column(table, x, "--x")
+    vs = _numeric(_column(table, value, "--value"), value)
+    ys = _column(table, y, "--y") if y else None
+    bs = _column(table, by, "--by") if by else None
+    rows = np.flatnonzero(keep)
+    if rows.size == 0:
+        raise InvalidInputError("--where", list(where), "no row matches")
+    fold = _AGG[agg]
+
+    def reduce(sel: np.ndarray) -> float:
+        v = vs[sel]
+        v = v[~np.isnan(v)]
+        return float(fold(v)) if v.size else math.nan
+
+    fixed = [c for c in table.column_names if not _is_result(c) and c not in (x, y, by)]
+    varying = [c for c in fixed if len({str(v) for v in np.array(table.column(c).to_pylist(), dtype=object)[rows]}) > 1]
+    fig = Figure(figsize=(6.4, 4.8), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    x_levels = _levels([xs[i] for i in rows])
+    if ys is not None:
+        y_levels = _levels([ys[i] for i in rows])
+        grid = np.full((len(y_levels), len(x_levels)), math.nan)
+        for a, yv in enumerate(y_levels):
+            for b, xv in enumerate(x_levels):
+                sel = rows[[xs[i] == xv and ys[i] == yv for i in rows]]
+                if sel.size:
+                    grid[a, b] = reduce(sel)
+        import matplotlib
+
+        cmap = matplotlib.colormaps["viridis"].copy()
+        cmap.set_bad("#cccccc")
+        image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
+        fig.colorbar(image, ax=ax, label=value)
+        ax.set_xticks(range(len(x_levels)), [_label(v) for v in x_levels], rotation=45 if len(x_levels) > 8 else 0)
+        ax.set_yticks(range(len(y_levels)), [_label(v) for v in y_levels])
+        ax.set_ylabel(y)
+        if grid.size <= 150:
+            finite = grid[np.isfinite(grid)]
+            mid = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
+            for a in range(grid.shape[0]):
+                for b in range(grid.shape[1]):
+                    if np.isfinite(grid[a, b]):
+                        ax.text(b, a, f"{grid[a, b]:.3g}", ha="center", va="center", fontsize=7,
+                                color="white" if grid[a, b] < mid else "black")
+    else:
+        groups = _levels([bs[i] for i in rows]) if bs is not None else [None]
+        numeric_x = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x_levels)
+        positions = x_levels if numeric_x else list(range(len(x_levels)))
+        for g in groups:
+            line = []
+            for xv in x_levels:
+                sel = rows[[xs[i] == xv and (bs is None or bs[i] == g) for i in rows]]
+                line.append(reduce(sel) if sel.size else math.nan)
+            ax.plot(positions, line, marker="o", label=None if g is None else f"{by} = {_label(g)}")
+        if not numeric_x:
+            ax.set_xticks(positions, [_label(v) for v in x_levels])
+        if bs is not None:
+            ax.legend(fontsize=8)
+        ax.set_ylabel(value)
+        ax.grid(True, alpha=0.3)
+    ax.set_xlabel(x)
+    note = f"{agg} over {', '.join(varying)}" if varying else ""
+    ax.set_title(title or (value + (f"\n({note})" if note else "")), fontsize=10)
+    fig.tight_layout()
+    if out is None:
+        stem = "-".join(_slug(s) for s in ([value, x] + ([y] if y else []) + ([by] if by else [])))
+        out = folder / f"plot-{stem}.png"
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.]+", "_", text).strip("_")

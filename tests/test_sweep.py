@@ -1,0 +1,444 @@
+"""Sweeps in one process: the lean kinematics against the reference route (contact IK, hand
+grasp documents), the table's rows and columns, failed samples kept as rows, the analyses'
+answers against direct solver calls, the command line and its bad input, plots."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from handgrasp import (
+    CapacityProblem,
+    Contact,
+    ExistenceProblem,
+    ForceClosureProblem,
+    Grasp,
+    OptimizationProblem,
+)
+from handgrasp.cli import main
+from handgrasp.contact_ik import solve_contact_ik
+from handgrasp.hand import load_hand
+from handgrasp.hand_grasp import FingerContact, grasp_at_posture, spec_from_hand_document
+from handgrasp.objects import Box, Cylinder, Pose, Sphere
+from handgrasp.solvers.native import NativeSolver
+from handgrasp.sweep.driver import prepare, run_sweep
+from handgrasp.sweep.kinematics import (
+    FingerSet,
+    HandWorkspace,
+    closest_surfaces,
+    contact_ik,
+    hand_jacobian,
+    make_contacts,
+    make_grasp,
+    with_friction,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ROOT / "examples" / "allegro_sphere.yaml"
+ROUGH = {f"joint_{i}.0": v for i, v in enumerate([0, 0.6, 0.6, 0.6] * 3 + [1.0, 0.6, 0.5, 0.5])}
+
+
+def write_spec(folder: Path, name: str = "spec.yaml", **fields) -> Path:
+    doc = {
+        "name": "small",
+        "base": str(BASE),
+        "parameters": {"object.position[2]": [0.06, 0.075], "object.position[0]": [0.075, 0.08, 0.085]},
+        "analyses": {"force_closure": True, "optimization": {"joint_torques": True}},
+        "chunk_size": 2,
+    }
+    doc.update(fields)
+    path = folder / name
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return load_hand("allegro_right_hand")
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A small sweep with every analysis, run once in this process."""
+    folder = tmp_path_factory.mktemp("study")
+    spec = write_spec(
+        folder,
+        parameters={"object.radius": [0.035, 0.04], "object.position[0]": [0.075, 0.08]},
+        analyses={
+            "force_closure": True,
+            "optimization": {"joint_torques": True},
+            "existence": {"hold": "document", "push": [0, 0, 40, 0, 0, 0]},
+            "capacity": {"payload": {"direction": "payload", "limiting": True}},
+            "min_friction": {"lower": 0.02, "upper": 1.5, "tolerance": 0.01},
+        },
+    )
+    report = run_sweep(spec, folder / "out", engine="serial", progress=False)
+    return report, pq.read_table(report.table_path).to_pylist(), prepare(spec)
+
+
+# ---------------------------------------------------------------------------------------------
+# The lean kinematics against the reference route
+
+
+@pytest.mark.parametrize(
+    "obj",
+    [
+        Sphere(0.04, pose=Pose.from_rpy([0.08, 0.0, 0.06], [0.3, -0.2, 0.5])),
+        Box(np.array([0.05, 0.03, 0.04]), pose=Pose.from_rpy([0.1, 0.0, 0.05], [0.3, 0.2, 0.1])),
+        Cylinder(0.03, 0.1, pose=Pose.from_rpy([0.1, 0.01, 0.05], [0.3, 0.2, 0.1])),
+    ],
+    ids=["sphere", "box", "cylinder"],
+)
+def test_closest_surfaces_match_the_objects(obj):
+    rng = np.random.default_rng(1)
+    points = obj.pose.position + rng.normal(size=(300, 3)) * 0.04
+    d, q, n = closest_surfaces(obj, points)
+    for i, p in enumerate(points):
+        ref = obj.closest_surface(p)
+        assert abs(ref.distance - d[i]) < 1e-15
+        assert np.abs(ref.point - q[i]).max() < 1e-15 and np.abs(ref.normal - n[i]).max() < 1e-14
+
+
+def test_contact_ik_and_grasp_match_the_reference(hand):
+    sphere = Sphere(0.04, pose=Pose(np.array([0.08, 0.0, 0.06])), mass=0.1)
+    ws = HandWorkspace(hand)
+    tips = FingerSet(hand, hand.fingers)
+    ref = solve_contact_ik(hand, hand.at(ROUGH), sphere)
+    out = contact_ik(ws, tips, hand.values(ROUGH), sphere)
+    assert out.success and ref.success and out.iterations == ref.iterations
+    assert np.abs(out.values - ref.posture.values).max() < 1e-12
+    assert np.allclose(out.gaps, list(ref.gaps.values()), atol=1e-15)
+
+    fingers = [
+        FingerContact(f, m, 0.5, 0.005, t1)
+        for f, m, t1 in zip(hand.fingers, ["sfce", "pcwf", "sfcl", "sfce"], [None, None, (0.0, 1.0, 0.0), None])
+    ]
+    hg = grasp_at_posture(hand.at(out.values), sphere, fingers)
+    ws.update(out.values)
+    d, points, outward = closest_surfaces(sphere, ws.centers(tips))
+    contacts = make_contacts(
+        points - sphere.pose.position,
+        -outward,
+        [f.model for f in fingers],
+        [0.5] * 4,
+        [0.005] * 4,
+        [None if f.t1 is None else np.array(f.t1) for f in fingers],
+    )
+    grasp = make_grasp(contacts)
+    for c, r in zip(contacts, hg.grasp.contacts):
+        fresh = Contact(c.position, c.normal, c.model, c.mu, c.mu_t, c.t1)  # the constructor on the same data
+        for name in ("position", "normal", "frame"):
+            assert np.abs(getattr(c, name) - getattr(fresh, name)).max() < 1e-15
+            assert np.abs(getattr(c, name) - getattr(r, name)).max() < 1e-15
+        assert (c.model, c.mu, c.mu_t) == (fresh.model, fresh.mu, fresh.mu_t)
+        assert (c.t1 is None) == (r.t1 is None)
+    assert np.abs(grasp.G - hg.grasp.G).max() < 1e-15
+    assert np.abs(grasp.G - Grasp(grasp.contacts).G).max() < 1e-16
+    assert np.abs(hand_jacobian(ws, tips, points, contacts) - hg.jacobian).max() < 1e-15
+    assert np.abs(ws.gravity_torques(out.values, np.array([0, 0, -9.81])) - hg.gravity_torques).max() < 1e-15
+    slippery = with_friction(grasp, 0.2)
+    assert [c.mu for c in slippery.contacts] == [0.2] * 4 and slippery.G is grasp.G
+    assert [c.mu for c in grasp.contacts] == [0.5] * 4
+
+
+def test_sample_grasp_matches_the_hand_grasp_document(study, hand):
+    """A sample's grasp equals what ``spec_from_hand_document`` makes of its document at the
+    posture the sweep found."""
+    from handgrasp.sweep import runner
+
+    report, rows, prepared = study
+    spec = prepared.spec
+    ctx = runner.make_context(spec, prepared.hand)
+    for row in rows:
+        if row["status"] != "ok":
+            continue
+        values = spec.samples.values[row["sample"]]
+        q = np.array([row[f"q.{j}"] for j in hand.joint_names])
+        setup = ctx.builder.build(values)
+        item, _ = runner._assemble(ctx, setup, q, 0)
+        doc = dict(spec.sample_document(values), posture=dict(zip(hand.joint_names, q.tolist())), ik=False)
+        ref = spec_from_hand_document(doc, BASE.parent)
+        assert np.abs(item.grasp.G - ref.grasp.G).max() < 1e-15
+        assert np.abs(item.bounds.jacobian - ref.bounds.jacobian).max() < 1e-15
+        assert np.abs(item.bounds.gravity - ref.bounds.gravity).max() < 1e-15
+        assert np.array_equal(item.bounds.effort_upper, ref.bounds.effort_upper)
+        assert np.abs(item.wrench - ref.wrench).max() < 1e-15
+        A, b, _ = item.bounds.inequalities(item.grasp.m)
+        A2, b2, _ = ref.bounds.inequalities(ref.grasp.m)
+        assert np.abs(A - A2).max() < 1e-15 and np.abs(b - b2).max() < 1e-13
+
+
+# ---------------------------------------------------------------------------------------------
+# The table
+
+
+def test_one_row_per_sample_with_ik_and_analyses(study):
+    report, rows, prepared = study
+    spec = prepared.spec
+    assert [r["sample"] for r in rows] == list(range(spec.n_samples)) == list(range(4))
+    assert report.computed_chunks == 2 and report.resumed_chunks == 0
+    for r, values in zip(rows, spec.samples.values):
+        assert (r["object.radius"], r["object.position[0]"]) == values
+        assert r["status"] in ("ok", "ik_failed")
+        assert r["ik.time"] > 0
+        if r["status"] == "ok":
+            assert r["ik.success"] and r["ik.max_gap"] <= 1e-6 and r["error"] == ""
+            assert all(abs(r[f"ik.gap.{f}"]) <= 1e-6 for f in ("index", "middle", "ring", "thumb"))
+            for a in ("force_closure", "optimization", "existence.hold", "capacity.payload", "min_friction"):
+                assert r[f"{a}.status"] not in (None, "skipped", "error"), a
+                assert r[f"{a}.time"] >= 0
+    assert rows[3]["ik.start"] == 2  # warm start from the neighbour in the chunk
+    assert rows[2]["ik.start"] == -1  # the first of a chunk starts from the document's posture
+    assert rows[1]["status"] == "ik_failed" and "thumb" in rows[1]["error"]  # r = 3.5 cm at x = 8 cm: out of reach
+
+
+def test_answers_match_direct_solver_calls(study, hand):
+    report, rows, prepared = study
+    spec = prepared.spec
+    solver = NativeSolver()
+    from handgrasp.sweep import runner
+
+    ctx = runner.make_context(spec, prepared.hand)
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert ok
+    for row in ok:
+        q = np.array([row[f"q.{j}"] for j in hand.joint_names])
+        item, _ = runner._assemble(ctx, ctx.builder.build(spec.samples.values[row["sample"]]), q, 0)
+        g, b, F = item.grasp, item.bounds, item.wrench
+        fc = solver.force_closure(ForceClosureProblem(g))
+        assert row["force_closure.answer"] == fc.has_force_closure and row["force_closure.rank"] == 6
+        assert math.isclose(row["force_closure.margin"], fc.margin, rel_tol=1e-7)
+        opt = solver.optimization(OptimizationProblem(g, b, F))
+        assert math.isclose(row["optimization.answer"], opt.objective, rel_tol=1e-8)
+        tau = b.joint_torques(opt.force)
+        usage = np.abs(tau) / 15.0
+        assert math.isclose(row["optimization.torque_usage"], usage.max(), rel_tol=1e-5)
+        assert row["optimization.torque_joint"] == hand.joint_names[int(np.argmax(usage))]
+        assert np.allclose([row[f"optimization.tau.{j}"] for j in hand.joint_names], tau, atol=1e-6)
+        normals = [row[f"optimization.normal.{f}"] for f in ("index", "middle", "ring", "thumb")]
+        assert np.allclose(normals, g.normal_forces(opt.force), rtol=1e-5)
+        assert row["existence.hold.answer"] is True and row["existence.push.answer"] is False
+        assert row["existence.push.limiting"]  # the bounds that block 40 N
+        cap = row["capacity.payload.answer"]
+        d = np.array([0, 0, 9.81, 0, 0, 0])
+        ref = solver.capacity(CapacityProblem(g, b, d, F))
+        assert math.isclose(cap, ref.capacity, rel_tol=1e-6)
+        above = solver.existence(ExistenceProblem(g, b, F + 1.01 * cap * d))
+        assert not above.feasible and row["capacity.payload.margin"] < 0
+        first = row["capacity.payload.limiting_bound"]
+        assert first and first in row["capacity.payload.limiting"]
+        mu = row["min_friction.answer"]
+        assert row["min_friction.status"] in ("optimal", "at_lower")
+        assert solver.force_closure(ForceClosureProblem(with_friction(g, mu))).has_force_closure
+        if row["min_friction.status"] == "optimal":
+            below = with_friction(g, mu - 0.01)
+            assert not solver.force_closure(ForceClosureProblem(below)).has_force_closure
+
+
+def test_failed_samples_are_rows_with_their_status(tmp_path):
+    # z = 0.075: the thumb cannot reach; no IK at all: the fingertips are apart
+    spec = write_spec(tmp_path, parameters={"object.position[2]": [0.06, 0.075]}, chunk_size=4)
+    report = run_sweep(spec, tmp_path / "a", engine="serial", progress=False)
+    rows = pq.read_table(report.table_path).to_pylist()
+    assert [r["status"] for r in rows] == ["ok", "ik_failed"]
+    bad = rows[1]
+    assert "thumb" in bad["error"] and bad["ik.success"] is False and bad["ik.max_gap"] > 1e-6
+    assert bad["force_closure.status"] == "skipped" and bad["force_closure.answer"] is None
+    assert math.isnan(bad["optimization.answer"])
+
+    spec = write_spec(tmp_path, "noik.yaml", parameters={"object.position[2]": [0.06]}, contact_ik=False)
+    rows = pq.read_table(run_sweep(spec, tmp_path / "b", engine="serial", progress=False).table_path).to_pylist()
+    assert rows[0]["status"] == "not_in_contact" and "contact tolerance" in rows[0]["error"]
+
+
+def test_a_sample_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    monkeypatch.setenv("HANDGRASP_SWEEP_FAULT", "raise:1")
+    spec = write_spec(tmp_path)
+    report = run_sweep(spec, tmp_path / "out", engine="serial", progress=False)
+    rows = pq.read_table(report.table_path).to_pylist()
+    assert len(rows) == 6
+    assert rows[1]["status"] == "error" and "injected fault at sample 1" in rows[1]["error"]
+    assert rows[0]["status"] == "ok" and rows[2]["status"] == "ok"
+    assert rows[1]["force_closure.status"] == "skipped"
+
+
+def test_solver_failure_on_one_sample_is_recorded(tmp_path, monkeypatch):
+    """A batch that raises is solved problem by problem: only the culprit fails."""
+    from handgrasp.solvers import native
+
+    original = native.NativeSolver.force_closure_batch
+    calls = []
+    culprit = []
+
+    def flaky(self, problems):
+        calls.append(len(problems))
+        if not culprit:
+            culprit.append(problems[-1].grasp)  # the last sample of the first batch
+        if any(p.grasp is culprit[0] for p in problems):
+            raise FloatingPointError("boom")
+        return original(self, problems)
+
+    monkeypatch.setattr(native.NativeSolver, "force_closure_batch", flaky)
+    spec = write_spec(tmp_path, parameters={"object.position[0]": [0.075, 0.085]}, chunk_size=2)
+    rows = pq.read_table(run_sweep(spec, tmp_path / "o", engine="serial", progress=False).table_path).to_pylist()
+    assert calls[0] == 2 and calls[1:] == [1, 1]
+    statuses = [r["force_closure.status"] for r in rows]
+    assert statuses == ["optimal", "error"]
+    bad = rows[1]
+    assert bad["status"] == "error" and "FloatingPointError: boom" in bad["error"]
+    assert bad["optimization.status"] == "optimal"  # the other analyses still ran
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+
+
+def test_cli_sweep_writes_table_and_csv(tmp_path, capsys):
+    spec = write_spec(tmp_path)
+    out = tmp_path / "out"
+    code = main(["sweep", str(spec), "--out", str(out), "--csv", "--engine", "serial", "--no-progress"])
+    stdout, stderr = capsys.readouterr()
+    assert code == 0, stderr
+    assert "6 samples in 3 chunks (3 computed, 0 already done)" in stdout
+    assert sorted(p.name for p in (out / "chunks").iterdir()) == [f"chunk-00000{i}.parquet" for i in range(3)]
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["n_samples"] == 6 and manifest["chunk_size"] == 2 and len(manifest["spec_hash"]) == 64
+    table = pq.read_table(out / "results.parquet")
+    assert table.num_rows == 6
+    csv = (out / "results.csv").read_text().splitlines()
+    assert len(csv) == 7 and '"object.position[2]"' in csv[0]
+    # again: nothing to compute
+    code = main(["sweep", str(spec), "--out", str(out), "--engine", "serial", "--no-progress"])
+    assert code == 0 and "(0 computed, 3 already done)" in capsys.readouterr().out
+    # another chunk size is another sweep
+    code = main(["sweep", str(spec), "--out", str(out), "--chunk-size", "3", "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "another sweep spec" in err and "chunk size 2" in err and "\n" not in err
+
+
+@pytest.mark.parametrize(
+    "fields, words",
+    [
+        ({"parameters": {"object.radiu": [0.03]}}, "parameters.object.radiu"),
+        ({"parameters": {"posture.joint_1.O": [0.1]}}, "unknown joint 'joint_1.O'"),
+        ({"parameters": {"objekt.radius": [0.03]}}, "unknown key 'objekt'"),
+        ({"parameters": {"object.radius": []}}, "empty list"),
+        ({"parameters": {"object.radius": {"from": 0.03, "to": 0.05, "num": 0}}}, "empty range"),
+        ({"parameters": {"contacts[*].mu": [0.5, -1]}}, "contacts[0].mu: must be a finite number > 0"),
+        ({"parameters": {"posture.joint_1.0": [0.5, 3.0]}}, "outside the joint limits"),
+        (
+            {
+                "base": {
+                    "hand": "no_such_hand",
+                    "posture": {},
+                    "object": {"type": "sphere", "radius": 0.04},
+                    "contacts": ["index"],
+                },
+                "parameters": {},
+            },
+            "base.hand: unknown hand",
+        ),
+        (
+            {
+                "base": {
+                    "hand": "allegro_right_hand",
+                    "posture": ROUGH,
+                    "object": {"type": "pyramid"},
+                    "contacts": ["index"],
+                },
+                "parameters": {},
+            },
+            "base.object.type",
+        ),
+        (
+            {
+                "base": {
+                    "hand": "allegro_right_hand",
+                    "posture": ROUGH,
+                    "object": {"type": "sphere", "radius": 0.04},
+                    "contacts": ["pinky"],
+                },
+                "parameters": {},
+            },
+            "unknown finger",
+        ),
+        ({"base": "no/such/file.yaml"}, "base: no such file"),
+    ],
+)
+def test_cli_bad_input_one_line_exit_2_before_any_work(tmp_path, capsys, fields, words):
+    spec = write_spec(tmp_path, **fields)
+    out = tmp_path / "out"
+    code = main(["sweep", str(spec), "--out", str(out), "--no-progress"])
+    stdout, stderr = capsys.readouterr()
+    assert code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("handgrasp: error:") and words in lines[0], stderr
+    assert not out.exists()  # nothing was started
+
+
+def test_cli_bad_command_line(tmp_path, capsys):
+    spec = write_spec(tmp_path)
+    assert main(["sweep", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--scheduler", "tcp://1.2.3.4:1"]) == 2
+    assert "--scheduler needs --engine dask" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"])
+
+
+# ---------------------------------------------------------------------------------------------
+# Plots
+
+
+def test_plots(study, tmp_path, capsys):
+    report, rows, prepared = study
+    out = report.directory
+    code = main(
+        ["plot", str(out), "--x", "object.position[0]", "--y", "object.radius", "--value", "force_closure.margin"]
+    )
+    path = Path(capsys.readouterr().out.strip())
+    assert code == 0 and path.parent == out and path.read_bytes()[:4] == b"\x89PNG"
+    line = tmp_path / "line.png"
+    code = main(
+        [
+            "plot",
+            str(out),
+            "--x",
+            "object.position[0]",
+            "--by",
+            "object.radius",
+            "--value",
+            "force_closure.answer",
+            "--out",
+            str(line),
+            "--where",
+            "status=ok",
+        ]
+    )
+    assert code == 0 and line.read_bytes()[:4] == b"\x89PNG"
+    code = main(
+        [
+            "plot",
+            str(out),
+            "--x",
+            "object.position[0]",
+            "--value",
+            "capacity.payload.answer",
+            "--where",
+            "object.radius=0.04",
+            "--out",
+            str(tmp_path / "cap.png"),
+        ]
+    )
+    assert code == 0
+    code = main(["plot", str(out), "--x", "object.radiuss", "--value", "force_closure.margin"])
+    err = capsys.readouterr().err
+    assert code == 2 and "no such column" in err and "object.radius" in err
+    code = main(["plot", str(out), "--x", "object.radius", "--value", "status"])
+    assert code == 2 and "numeric or boolean" in capsys.readouterr().err
