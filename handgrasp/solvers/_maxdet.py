@@ -667,7 +667,8 @@ def solve(
     iterations = np.zeros(B, dtype=np.int64)
     codes = np.zeros(B, dtype=np.int64)
     objectives = np.zeros(B)
-    _kernels.maxdet_batch(
+    run = _kernels.maxdet_batch if B >= _kernels.PARALLEL_MIN else _kernels.maxdet_serial
+    run(
         batch.L, sh.q, sh.piece_contact, pad, batch.w, batch.Gr, batch.Fr, batch.lo, batch.hi,
         batch.Ag, batch.bg, st.x, st.nu, st.s_hi, st.z_hi, st.s_lo, st.z_lo, st.s_g, st.z_g,
         np.ascontiguousarray(modes), WARM_FLOOR, max_iter, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE,

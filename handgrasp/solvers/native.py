@@ -163,13 +163,29 @@ def _newton_center(
     tol: float = NEWTON_TOL,
     max_iter: int = 100,
     history: list[np.ndarray] | None = None,
+    kernel: str = "numpy",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimize ``tau c.v + a_cone B_cone + B_lin`` from strictly feasible ``v``.
+
+    kernel ``numba``: the same iteration compiled (``_kernels.newton_center_one``), per problem
+    in parallel; used unless a history is recorded.
 
     Returns the new ``v``, the Newton steps taken per problem and a converged flag.
     Only problems flagged ``active`` move.
     """
     B, p = v.shape
+    if history is None and kernel == "numba":
+        from . import _kernels
+
+        steps = np.zeros(B, dtype=np.int64)
+        converged = np.zeros(B, dtype=np.bool_)
+        v = np.ascontiguousarray(v, dtype=float)
+        run = _kernels.newton_center_batch if B >= _kernels.PARALLEL_MIN else _kernels.newton_center_serial
+        run(
+            bar.s0, bar.Sv, bar.u0, bar.Uv, bar.q, bar.r0, bar.Rv, bar.c0, v, np.ascontiguousarray(c, dtype=float),
+            float(tau), float(a_cone), float(tol), int(max_iter), np.ascontiguousarray(active), steps, converged,
+        )
+        return v, steps, converged
     steps = np.zeros(B, dtype=int)
     done = ~active.copy()
     converged = np.zeros(B, dtype=bool)
@@ -299,6 +315,7 @@ def _maximize_margin(
     gap_tol: float = GAP_TOL,
     mu: float = 10.0,
     max_outer: int = 60,
+    kernel: str = "numpy",
 ) -> _MarginRun:
     """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem."""
     v = _initial_margin_point(bar, p)
@@ -313,7 +330,7 @@ def _maximize_margin(
     unbounded = np.zeros(B, dtype=bool)
     taus = np.zeros(B)
     for _ in range(max_outer):
-        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active)
+        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, kernel=kernel)
         iterations += steps
         taus[active] = tau
         t = v[:, -1]
@@ -452,7 +469,7 @@ class NativeSolver:
         A = np.zeros((B, 0, m))
         b = np.zeros((B, 0))
         bar = _build_barrier(grasps, X0a, Na, A, b, margin=True)
-        run = _maximize_margin(bar, p, gap_tol=self.gap_tol)
+        run = _maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel)
         elapsed = (time.perf_counter() - start) / B
         out = []
         for i, (prob, g) in enumerate(zip(problems, grasps)):
@@ -525,7 +542,9 @@ class NativeSolver:
         A = np.array([q[0] for q in ineq]).reshape(len(problems), -1, grasps[0].m)
         b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
         bar = _build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=1.0)
-        run = _maximize_margin(bar, N.shape[2], stop_when_positive=stop_when_positive, gap_tol=self.gap_tol)
+        run = _maximize_margin(
+            bar, N.shape[2], stop_when_positive=stop_when_positive, gap_tol=self.gap_tol, kernel=self.kernel
+        )
         run.bar = bar  # type: ignore[attr-defined]
         return run, scales, X0, N, A, b
 
@@ -546,7 +565,9 @@ class NativeSolver:
         best = None
         for factor in (1e2, 1e3, 1e4, 1e6):
             tau = factor * bar.degree / t
-            v, _, _ = _newton_center(bar, run.v[j : j + 1].copy(), c, tau, 1.0, np.ones(1, bool), 1e-16, self.max_iter)
+            v, _, _ = _newton_center(
+                bar, run.v[j : j + 1].copy(), c, tau, 1.0, np.ones(1, bool), 1e-16, self.max_iter, kernel=self.kernel
+            )
             s_x, nu = _dual_certificates(bar, v, np.array([tau]), g.cones.C[None], g.cones.D[None], A[j : j + 1], nl)
             rhs = A[j].T @ nu[0] - s_x[0]
             y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
@@ -627,7 +648,7 @@ class NativeSolver:
             converged[:] = True
         elif objective_kind == "maxdet" and nl == 0:
             v, steps, converged = _newton_center(
-                bar, v, c, 1.0, 1.0, interior.copy(), self.newton_tol, 5 * self.max_iter, history
+                bar, v, c, 1.0, 1.0, interior.copy(), self.newton_tol, 5 * self.max_iter, history, self.kernel
             )
             iterations += steps
         else:
@@ -638,7 +659,7 @@ class NativeSolver:
             active = interior.copy()
             for _ in range(60):
                 v, steps, ok = _newton_center(
-                    bar, v, c, tau, tau if maxdet else 1.0, active, self.newton_tol, self.max_iter, history
+                    bar, v, c, tau, tau if maxdet else 1.0, active, self.newton_tol, self.max_iter, history, self.kernel
                 )
                 iterations += steps
                 big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
@@ -703,7 +724,7 @@ class NativeSolver:
             b = np.array([q[1] for q in ineq]).reshape(len(sub), -1) / scales[:, None]
             p = N.shape[2]
             bar1 = _build_barrier(grasps, Xb, N, A, b, margin=True, pull=1.0)
-            run = _maximize_margin(bar1, p, stop_when_positive=True, gap_tol=self.gap_tol)
+            run = _maximize_margin(bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel)
             interior = run.t > 0
             bar = _build_barrier(grasps, Xb, N, A, b, margin=False, pull=1.0)
             v = run.v[:, :p].copy()
@@ -716,7 +737,9 @@ class NativeSolver:
             active = interior.copy()
             nu = bar.degree
             for _ in range(60):
-                v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter)
+                v, steps, ok = _newton_center(
+                    bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter, kernel=self.kernel
+                )
                 iterations += steps
                 big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
                 unbounded |= active & big
