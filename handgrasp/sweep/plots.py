@@ -151,8 +151,7 @@ def plot_sweep(
                     grid[a, b] = reduce(sel)
         import matplotlib
 
-        cmap = matplotlib.colormaps["viridis"].copy()
-        cmap.set_bad("#cccccc")
+        cmap = matplotlib.colormaps["viridis"].with_extremes(bad="#cccccc")
         image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=cmap)
         fig.colorbar(image, ax=ax, label=value)
         ax.set_xticks(range(len(x_levels)), [_label(v) for v in x_levels], rotation=45 if len(x_levels) > 8 else 0)

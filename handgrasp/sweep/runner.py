@@ -43,7 +43,8 @@ from .samples import SampleBuilder, SampleSetup
 from .spec import SweepSpec
 
 #: Environment variable for tests: ``raise:3,8`` makes samples 3 and 8 raise, ``exit:5`` makes
-#: the worker process computing sample 5 die (in the main process it raises instead).
+#: the worker process computing sample 5 die (in the main process it raises instead),
+#: ``slow:4`` makes sample 4 take half a second longer; kinds are separated by ``;``.
 FAULT_ENV = "HANDGRASP_SWEEP_FAULT"
 
 STATUS_OK = "ok"
@@ -185,6 +186,9 @@ def _faults() -> dict[int, str]:
 def _inject(sample: int, faults: dict[int, str]) -> None:
     kind = faults.get(sample)
     if kind is None:
+        return
+    if kind == "slow":
+        time.sleep(0.5)
         return
     if kind == "exit" and multiprocessing.parent_process() is not None:
         os._exit(70)
