@@ -145,8 +145,8 @@ def test_force_scale_is_round_and_fits_the_scene():
     for top, L in ((4.8, 0.04), (10.0, 1.0), (0.3, 0.2), (123.0, 0.5)):
         s = geo.default_force_scale(np.array([[0, 0, top]]), L)
         mantissa = s / 10 ** math.floor(math.log10(s))
-        assert round(mantissa, 9) in (1.0, 2.0, 5.0)
-        assert 0.7 * L / 2.5 <= s * top <= 0.7 * L * (1 + 1e-12)
+        assert round(mantissa, 9) in (1.0, 2.0, 2.5, 5.0)
+        assert 0.7 * L / 2 <= s * top <= 0.7 * L * (1 + 1e-12)
     assert geo.describe_force_scale(0.005) == "1 N = 5 mm (200 N/m)"
     assert geo.describe_force_scale(0.1) == "1 N = 10 cm (10 N/m)"
 

@@ -312,11 +312,11 @@ def usage_color(usage: float) -> int:
 
 
 def nice_scale(value: float) -> float:
-    """The largest of 1, 2, 5 times a power of ten not above ``value`` (> 0)."""
+    """The largest of 1, 2, 2.5, 5 times a power of ten not above ``value`` (> 0)."""
     if not value > 0 or not math.isfinite(value):
         raise ValueError(f"scale must be finite and > 0, got {value}")
     exponent = math.floor(math.log10(value))
-    for m in (5.0, 2.0, 1.0):
+    for m in (5.0, 2.5, 2.0, 1.0):
         s = m * 10.0**exponent
         if s <= value * (1 + 1e-12):
             return s
@@ -325,7 +325,7 @@ def nice_scale(value: float) -> float:
 
 def default_force_scale(forces: np.ndarray, length: float, fraction: float = 0.7) -> float:
     """A force scale [m/N]: the largest force drawn about ``fraction`` of ``length`` [m] long,
-    rounded down to 1, 2 or 5 times a power of ten (so it reads well in the legend)."""
+    rounded down to 1, 2, 2.5 or 5 times a power of ten (so it reads well in the legend)."""
     f = np.asarray(forces, dtype=float).reshape(-1, 3)
     top = float(np.linalg.norm(f, axis=1).max(initial=0.0))
     if top <= 0.0 or not math.isfinite(top):
@@ -502,7 +502,8 @@ def least_occluded_direction(
     ``occluders`` (:func:`visible_fraction`), the ``axes`` (unit vectors: cone axes) are seen
     side-on rather than end-on, and that is nearest ``prefer`` (default: above the horizon,
     from the side away from the occluders' centroid). Score: visible fraction
-    ``+ 0.3 mean(1 - |d . a|) + 0.15 d . prefer``, over ``candidates`` directions."""
+    ``+ 0.3 mean(1 - |d . a|) + 0.15 d . prefer``, over ``candidates`` directions at most
+    ``asin(0.85)`` (58 degrees) above or below the horizontal plane."""
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     O = np.asarray(occluders, dtype=float).reshape(-1, 3)
     up = _unit(up, "up")
@@ -513,6 +514,7 @@ def least_occluded_direction(
         prefer = away + 0.6 * up
     prefer = _unit(prefer, "prefer")
     D = fibonacci_directions(candidates)
+    D = D[np.abs(D @ up) <= 0.85]  # not from straight above or below: the orbit controls' poles
     score = _visible_fractions(P, O, D, lateral_tolerance, depth_tolerance, max_depth) + 0.15 * (D @ prefer)
     if axes is not None and len(np.asarray(axes).reshape(-1, 3)):
         A = np.asarray(axes, dtype=float).reshape(-1, 3)

@@ -13,7 +13,9 @@ origin).
 from __future__ import annotations
 
 import base64
+import contextlib
 import html as html_lib
+import io
 import math
 import os
 import warnings
@@ -294,7 +296,8 @@ class GraspView:
         """Start Meshcat's server (or use the one at ``zmq_url``), send it the scene, and
         return the URL to open. The server lives as long as this Python process."""
         if self.live is None:
-            self.live = meshcat.Visualizer(zmq_url=zmq_url)
+            with contextlib.redirect_stdout(io.StringIO()):  # Meshcat prints the URL: we return it
+                self.live = meshcat.Visualizer(zmq_url=zmq_url)
         replay(self.recorder, self.live)
         if open_browser:
             self.live.open()
@@ -392,11 +395,11 @@ def view_grasp(
     """Draw a grasp with Meshcat; write it as offline HTML (``html=``) and/or serve it live.
 
     grasp: a :class:`~handgrasp.Grasp`, :class:`~handgrasp.spec.GraspSpec` or HandGrasp;
-    result: an Analysis, a result or a contact wrench (see
-    :func:`~handgrasp.viz.scene.build_scene`, which takes hand, posture, obj, force_scale [m/N],
-    cone_height [m], title, error); view_from: direction from the grasp to the camera
-    (default: the least occluded view); serve: start Meshcat's server and print nothing (the URL
-    is ``view.serve()``'s return value, also in ``view.live.url()``).
+    result: an Analysis, a result or a contact wrench ``x``; hand, posture, obj, force_scale
+    [m/N], cone_height [m], title, error: as in :func:`~handgrasp.viz.scene.build_scene`;
+    view_from: direction from the grasp to the camera (default: the view least hidden by the
+    hand); html: write the offline page there; serve: also start Meshcat's server on localhost
+    and send it the scene (its address: ``view.live.url()``), open_browser: and open it.
     """
     scene = build_scene(
         grasp,
