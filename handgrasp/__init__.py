@@ -47,7 +47,6 @@ _LAZY = {
     "joint_torque_report": "handgrasp.hand_grasp",
     "spec_from_hand_document": "handgrasp.hand_grasp",
     "load_grasp_file": "handgrasp.grasp_file",
-    "analyze": "handgrasp.analyze",
 }
 
 
