@@ -1,5 +1,6 @@
 """Compiled kernels (numba) of the native solver: the MAXDET primal-dual method of
-``_maxdet.py``, one problem per loop iteration, problems in parallel.
+``_maxdet.py`` and the barrier centering of ``native._newton_center``, one problem per loop
+iteration, problems in parallel.
 
 The arithmetic is that of ``_maxdet.solve_numpy`` written out with loops (Cholesky instead of
 LU for the small symmetric systems), so both give the same iterates up to rounding. Importing

@@ -11,6 +11,12 @@ Newton steps, vectorized over a batch of problems of the same shape:
   ``tau``; its central path also yields the dual certificate of a "no";
 - phase II (MAXDET): ``min w.x - ln det P(x)`` with the bounds as a vanishing barrier;
 - the linear objective over the closed cones (SOCP) and the wrench capacity: path following.
+
+MAXDET itself goes first to the primal-dual method of ``_maxdet.py`` (contact space, no
+phase I, warm starts; ``MaxdetSolver`` and ``MaxdetBatchSolver`` keep its arrays for repeated
+solves); what it does not settle comes back here. With ``kernel="numba"`` (the default when
+numba is installed) both methods run compiled (``_kernels.py``) with the same iterates as the
+NumPy code.
 """
 
 from __future__ import annotations
