@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -31,8 +32,10 @@ from ..exceptions import InvalidInputError
 from ..grasp import RANK_RTOL, Grasp
 from ..hand import Hand
 from ..objects import Box, Cylinder, GraspObject, Sphere
+from ..problems import Bounds
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_EYE = np.eye(3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -42,11 +45,18 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 def closest_surfaces(obj: GraspObject, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Signed distance (k,), closest surface point (k, 3) and outward normal (k, 3) of each
     point (k, 3), base frame, as ``obj.closest_surface`` gives them one by one."""
+    if isinstance(obj, Sphere):  # in the base frame: no rotation needed
+        diff = points - obj.pose.position
+        r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        small = r <= 1e-15
+        if np.any(small):
+            d, q, n = _sphere_local(obj, (points - obj.pose.position) @ obj.pose.rotation)
+            return d, q @ obj.pose.rotation.T + obj.pose.position, n @ obj.pose.rotation.T
+        n = diff / r[:, None]
+        return r - obj.radius, obj.pose.position + obj.radius * n, n
     R = obj.pose.rotation
     p = (points - obj.pose.position) @ R  # R^T (p - o), row by row
-    if isinstance(obj, Sphere):
-        d, q, n = _sphere_local(obj, p)
-    elif isinstance(obj, Box):
+    if isinstance(obj, Box):
         d, q, n = _box_local(obj, p)
     elif isinstance(obj, Cylinder):
         d, q, n = _cylinder_local(obj, p)
@@ -165,7 +175,16 @@ class HandWorkspace:
     def centers(self, tips: FingerSet) -> np.ndarray:
         """Fingertip sphere centres (k, 3) [m], base frame."""
         oMf = self.data.oMf
+        if tips.at_origin:
+            return np.array([oMf[f].translation for f in tips.frame_ids])
         return np.array([oMf[f].rotation @ c + oMf[f].translation for f, c in zip(tips.frame_ids, tips.centers)])
+
+    def center_jacobians(self, tips: FingerSet, centers: np.ndarray) -> np.ndarray:
+        """``(k, 3, n)``: the translational Jacobians of the fingertip centres."""
+        if not tips.at_origin:
+            return self.point_jacobians(tips, centers)[:, :3]
+        assert self._jacobians, "update(values, jacobians=True) first"
+        return np.array([pin.getFrameJacobian(self.model, self.data, f, _LWA)[:3] for f in tips.frame_ids])
 
     def point_jacobians(self, tips: FingerSet, points: np.ndarray) -> np.ndarray:
         """``(k, 6, n)``: for each tip, the Jacobian of ``points[i]`` taken as fixed on the tip's
@@ -198,11 +217,13 @@ class FingerSet:
         self.frame_ids = tuple(hand.model.getFrameId(t.frame) for t in tips)
         self.radii = np.array([t.radius for t in tips])
         self.centers = tuple(np.asarray(t.center, dtype=float) for t in tips)
+        self.at_origin = all(not np.any(c) for c in self.centers)
         movable = np.zeros(hand.n, dtype=bool)
         for f in self.fingers:
             for j in hand.finger_joints(f):
                 movable[hand.joint_index(j)] = True
         self.movable = movable
+        self.movable_index = np.flatnonzero(movable)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -220,14 +241,25 @@ class IKOutcome:
 
 
 def _gaps(ws: HandWorkspace, tips: FingerSet, obj: GraspObject, values: np.ndarray, gradients: bool):
+    """Gaps ``e = d(c) - r`` (k,) and their gradients ``n^T J_c`` (k, n) [m, m/rad]."""
     ws.update(values, jacobians=gradients)
     c = ws.centers(tips)
-    d, _, n = closest_surfaces(obj, c)
-    e = d - tips.radii
-    if not gradients:
-        return e, None
-    J = ws.point_jacobians(tips, c)
-    return e, np.einsum("ka,kan->kn", n, J[:, :3])
+    if isinstance(obj, Sphere):  # about the centre: no rotation needed
+        diff = c - obj.pose.position
+        r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        e = r - obj.radius - tips.radii
+        if not gradients:
+            return e, None
+        small = r <= 1e-15
+        n = diff / np.where(small, 1.0, r)[:, None]
+        if np.any(small):
+            n[small] = obj.pose.rotation @ np.array([0.0, 0.0, 1.0])
+    else:
+        d, _, n = closest_surfaces(obj, c)
+        e = d - tips.radii
+        if not gradients:
+            return e, None
+    return e, np.einsum("ka,kan->kn", n, ws.center_jacobians(tips, c))
 
 
 def contact_ik(
@@ -240,8 +272,8 @@ def contact_ik(
     max_iterations: int = 200,
     damping: float = 1e-3,
     max_step: float = 0.2,
-    stall_window: int = 20,
-    stall_ratio: float = 1e-3,
+    stall_window: int = 5,
+    stall_ratio: float = 0.05,
 ) -> IKOutcome:
     """Bring the fingertips of ``tips`` onto ``obj`` from the joint values ``start``.
 
@@ -253,55 +285,63 @@ def contact_ik(
     for hundreds of tiny steps; a finger that reaches converges quadratically).
     """
     hand = ws.hand
-    lower, upper = hand.lower_limits, hand.upper_limits
-    values = np.clip(np.asarray(start, dtype=float), lower, upper)
-    movable = tips.movable
-    k = len(tips.fingers)
-    reg = damping**2 * np.eye(k)
+    values = np.clip(np.asarray(start, dtype=float), hand.lower_limits, hand.upper_limits)
+    idx = tips.movable_index  # only these joints move (dq is zero elsewhere)
+    lower, upper = hand.lower_limits[idx], hand.upper_limits[idx]
+    reg = damping**2 * np.eye(len(tips.fingers))
     e, A = _gaps(ws, tips, obj, values, True)
     iterations = 0
-    merits = [float(e @ e)]
+    merit = float(e @ e)
+    merits = [merit]
     while iterations < max_iterations:
-        if np.all(np.abs(e) <= tolerance):
+        if float(np.max(np.abs(e))) <= tolerance:
             break
-        if iterations >= stall_window and merits[-1] > (1.0 - stall_ratio) * merits[-1 - stall_window]:
+        if iterations >= stall_window and merit > (1.0 - stall_ratio) * merits[-1 - stall_window]:
             break
         assert A is not None
-        free = movable.copy()
-        dq = np.zeros(hand.n)
-        for _ in range(hand.n + 1):
-            Aa = A[:, free]
-            dq = np.zeros(hand.n)
-            dq[free] = -Aa.T @ np.linalg.solve(Aa @ Aa.T + reg, e)
-            blocked = free & (((values <= lower + 1e-12) & (dq < 0)) | ((values >= upper - 1e-12) & (dq > 0)))
-            if not np.any(blocked):
-                break
-            free &= ~blocked
-            if not np.any(free):
-                dq[:] = 0.0
-                break
+        q = values[idx]
+        Am = A[:, idx]
+        at_lower = q <= lower + 1e-12
+        at_upper = q >= upper - 1e-12
+        dq = -Am.T @ np.linalg.solve(Am @ Am.T + reg, e)
+        if at_lower.any() or at_upper.any():  # drop joints pushed against their limits, then re-solve
+            free = np.ones(idx.size, dtype=bool)
+            for _ in range(idx.size + 1):
+                blocked = free & ((at_lower & (dq < 0)) | (at_upper & (dq > 0)))
+                if not blocked.any():
+                    break
+                free &= ~blocked
+                dq = np.zeros(idx.size)
+                if not free.any():
+                    break
+                Aa = Am[:, free]
+                dq[free] = -Aa.T @ np.linalg.solve(Aa @ Aa.T + reg, e)
         biggest = float(np.max(np.abs(dq)))
         if biggest == 0.0:
-            break
+            break  # every finger still out of contact is stuck at its limits
         if biggest > max_step:
             dq *= max_step / biggest
-        merit = float(e @ e)
         step, accepted = 1.0, False
         trial = values
         while step > 1e-6:
-            trial = np.clip(values + step * dq, lower, upper)
+            trial = values.copy()
+            trial[idx] = np.minimum(np.maximum(q + step * dq, lower), upper)
             e_trial, _ = _gaps(ws, tips, obj, trial, False)
             if float(e_trial @ e_trial) < merit:
                 accepted = True
                 break
             step /= 2
         if not accepted:
-            break
+            break  # no descent: a local minimum of the gap (out of reach)
         iterations += 1
         values = trial
+        if float(np.max(np.abs(e_trial))) <= tolerance:  # done: the gradients are not needed
+            e = e_trial
+            break
         e, A = _gaps(ws, tips, obj, values, True)
-        merits.append(float(e @ e))
-    return IKOutcome(values, e, iterations, bool(np.all(np.abs(e) <= tolerance)))
+        merit = float(e @ e)
+        merits.append(merit)
+    return IKOutcome(values, e, iterations, bool(float(np.max(np.abs(e))) <= tolerance))
 
 
 def fingertip_gaps(ws: HandWorkspace, tips: FingerSet, values: np.ndarray, obj: GraspObject) -> np.ndarray:
@@ -323,23 +363,34 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def contact_frames(normals: np.ndarray, t1: Sequence[np.ndarray | None]) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals (k, 3) and frames ``[t1 t2 n]`` (k, 3, 3) as :class:`Contact` builds them:
     the canonical ``t1`` (DESIGN.md) unless one is given, projected and normalized."""
-    n = normals / np.linalg.norm(normals, axis=1)[:, None]
-    k = n.shape[0]
-    rows = np.arange(k)
-    axis = np.argmin(np.abs(n), axis=1)
-    e = np.zeros((k, 3))
-    e[rows, axis] = 1.0
-    for i, given in enumerate(t1):
-        if given is not None:
-            e[i] = given
+    n = normals / np.sqrt(np.einsum("ki,ki->k", normals, normals))[:, None]
+    e = _EYE[np.argmin(np.abs(n), axis=1)]  # e_k, k = argmin |n_k| (the first on ties)
+    given = [i for i, t in enumerate(t1) if t is not None]
+    for i in given:
+        e[i] = t1[i]
     t = e - np.einsum("ki,ki->k", e, n)[:, None] * n
-    length = np.linalg.norm(t, axis=1)
-    for i, given in enumerate(t1):
-        if given is not None and length[i] < 1e-9 * max(1.0, float(np.linalg.norm(given))):
-            raise InvalidInputError(f"contacts[{i}].t1", list(given), "must not be parallel to the normal")
+    length = np.sqrt(np.einsum("ki,ki->k", t, t))
+    for i in given:
+        if length[i] < 1e-9 * max(1.0, float(np.linalg.norm(t1[i]))):  # type: ignore[arg-type]
+            raise InvalidInputError(f"contacts[{i}].t1", list(t1[i]), "must not be parallel to the normal")  # type: ignore[arg-type]
     t = t / length[:, None]
     t2 = _cross(n, t)
     return n, np.stack([t, t2, n], axis=2)
+
+
+class ContactLayout:
+    """Where each contact's components sit in ``x`` (and the columns of ``G``, rows of ``J``):
+    ``trans`` (k, 3) the tangential-tangential-normal components, ``soft`` the contacts with a
+    torsion component and ``torsion`` its index; ``m`` in all."""
+
+    def __init__(self, models: Sequence[str]) -> None:
+        dims = [MODEL_DIMS[m] for m in models]
+        offsets = np.concatenate([[0], np.cumsum(dims)]).astype(int)
+        self.models = tuple(models)
+        self.m = int(offsets[-1])
+        self.trans = offsets[:-1, None] + np.arange(3)[None, :]
+        self.soft = np.array([d == 4 for d in dims])
+        self.torsion = offsets[:-1][self.soft] + 3
 
 
 def make_contacts(
@@ -349,54 +400,81 @@ def make_contacts(
     mu: Sequence[float],
     mu_t: Sequence[float | None],
     t1: Sequence[np.ndarray | None],
+    frames: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[Contact, ...]:
     """The contacts, built at once (validated inputs: finite, unit-able normals, ``mu > 0``,
-    ``mu_t > 0`` for soft fingers, ``t1`` not along the normal)."""
-    n, frames = contact_frames(normals, t1)
+    ``mu_t > 0`` for soft fingers, ``t1`` not along the normal); ``frames``: the result of
+    :func:`contact_frames` when already computed."""
+    n, F = contact_frames(normals, t1) if frames is None else frames
+    P = np.array(positions, dtype=float)
+    for a in (P, n, F):
+        a.setflags(write=False)
     out = []
     for i in range(len(models)):
         c = object.__new__(Contact)
-        p = np.array(positions[i], dtype=float)
-        ni = n[i].copy()
-        fi = frames[i].copy()
-        given = None if t1[i] is None else np.array(t1[i], dtype=float)
-        for a in (p, ni, fi) + ((given,) if given is not None else ()):
-            a.setflags(write=False)
-        for name, value in (
-            ("position", p),
-            ("normal", ni),
-            ("model", models[i]),
-            ("mu", float(mu[i])),
-            ("mu_t", None if mu_t[i] is None else float(mu_t[i])),
-            ("t1", given),
-            ("frame", fi),
-        ):
-            object.__setattr__(c, name, value)
+        given = None
+        if t1[i] is not None:
+            given = np.array(t1[i], dtype=float)
+            given.setflags(write=False)
+        # rows of read-only arrays are read-only views: as Contact keeps its own arrays
+        c.__dict__.update(
+            position=P[i],
+            normal=n[i],
+            model=models[i],
+            mu=float(mu[i]),
+            mu_t=None if mu_t[i] is None else float(mu_t[i]),
+            t1=given,
+            frame=F[i],
+        )
         out.append(c)
     return tuple(out)
 
 
-def make_grasp(contacts: tuple[Contact, ...], G: np.ndarray | None = None) -> Grasp:
+def grasp_map(P: np.ndarray, F: np.ndarray, layout: ContactLayout) -> np.ndarray:
+    """``G (6 x m)`` from contact positions (k, 3) and frames (k, 3, 3): columns ``[d; p x d]``
+    for ``d`` = t1, t2, n, and ``[0; n]`` for soft fingers (``compute_grasp_map``)."""
+    D = np.swapaxes(F, 1, 2)  # (k, axis, xyz)
+    G = np.zeros((6, layout.m))
+    cols = layout.trans.reshape(-1)
+    G[:3, cols] = D.reshape(-1, 3).T
+    G[3:, cols] = _cross(P[:, None, :], D).reshape(-1, 3).T
+    G[3:, layout.torsion] = F[layout.soft, :, 2].T
+    return G
+
+
+def make_grasp(
+    contacts: tuple[Contact, ...], G: np.ndarray | None = None, layout: ContactLayout | None = None
+) -> Grasp:
     """The :class:`Grasp` of ``contacts``, ``G`` computed with array operations (or reused:
     ``G`` does not depend on friction)."""
     if G is None:
-        P = np.array([c.position for c in contacts])
-        F = np.array([c.frame for c in contacts])  # (k, 3, 3), columns t1 t2 n
-        D = np.swapaxes(F, 1, 2)  # rows t1 t2 n
-        M = _cross(P[:, None, :], D)  # p x d
-        columns = []
-        for i, c in enumerate(contacts):
-            for axis in range(3):
-                columns.append(np.concatenate([D[i, axis], M[i, axis]]))
-            if c.model != "pcwf":
-                columns.append(np.concatenate([np.zeros(3), c.normal]))
-        G = np.array(columns).T
+        layout = layout or ContactLayout([c.model for c in contacts])
+        G = grasp_map(np.array([c.position for c in contacts]), np.array([c.frame for c in contacts]), layout)
         G.setflags(write=False)
     grasp = object.__new__(Grasp)
-    object.__setattr__(grasp, "contacts", contacts)
-    object.__setattr__(grasp, "rank_rtol", RANK_RTOL)
-    object.__setattr__(grasp, "G", G)
+    grasp.__dict__.update(contacts=contacts, rank_rtol=RANK_RTOL, G=G)
     return grasp
+
+
+def make_bounds(force_lower: Any, force_upper: Any, J: np.ndarray, g: np.ndarray, effort: np.ndarray) -> Bounds:
+    """``Bounds(force_lower, force_upper, J, g, -effort, effort)`` without re-validating what
+    the sweep validated (finite ``J`` and ``g``, ``effort >= 0``): the same fields."""
+    if not (np.all(np.isfinite(J)) and np.all(np.isfinite(g))):
+        return Bounds(force_lower, force_upper, J, g, -effort, effort)
+    b = object.__new__(Bounds)
+    fields = {}
+    for name, value in (("force_lower", force_lower), ("force_upper", force_upper)):
+        if value is not None:
+            value = np.array(value, dtype=float)
+            value.setflags(write=False)
+        fields[name] = value
+    out = []
+    for a in (J, g, -effort, effort):
+        a = np.array(a, dtype=float)
+        a.setflags(write=False)
+        out.append(a)
+    b.__dict__.update(fields, jacobian=out[0], gravity=out[1], effort_lower=out[2], effort_upper=out[3])
+    return b
 
 
 def with_friction(grasp: Grasp, mu: float) -> Grasp:
@@ -404,22 +482,26 @@ def with_friction(grasp: Grasp, mu: float) -> Grasp:
     contacts = []
     for c in grasp.contacts:
         d = object.__new__(Contact)
-        for name in ("position", "normal", "model", "mu_t", "t1", "frame"):
-            object.__setattr__(d, name, getattr(c, name))
-        object.__setattr__(d, "mu", float(mu))
+        d.__dict__.update({name: c.__dict__[name] for name in ("position", "normal", "model", "mu_t", "t1", "frame")})
+        d.__dict__["mu"] = float(mu)
         contacts.append(d)
     return make_grasp(tuple(contacts), grasp.G)
 
 
 def hand_jacobian(
-    ws: HandWorkspace, tips: FingerSet, points: np.ndarray, contacts: Sequence[Contact]
+    ws: HandWorkspace,
+    tips: FingerSet,
+    points: np.ndarray,
+    contacts: Sequence[Contact],
+    layout: ContactLayout | None = None,
 ) -> np.ndarray:
     """``J (m x n)``: ``R_i^T J_p`` per contact (+ ``n^T J_w`` for soft fingers), the rows of
     :func:`handgrasp.hand_grasp.hand_jacobian`."""
+    layout = layout or ContactLayout([c.model for c in contacts])
     J6 = ws.point_jacobians(tips, points)
-    rows = []
-    for i, c in enumerate(contacts):
-        rows.append(c.frame.T @ J6[i, :3])
-        if MODEL_DIMS[c.model] == 4:
-            rows.append((c.normal @ J6[i, 3:])[None, :])
-    return np.vstack(rows)
+    F = np.array([c.frame for c in contacts])
+    J = np.empty((layout.m, J6.shape[2]))
+    J[layout.trans.reshape(-1)] = np.einsum("kba,kbn->kan", F, J6[:, :3]).reshape(-1, J6.shape[2])
+    if layout.torsion.size:
+        J[layout.torsion] = np.einsum("ka,kan->kn", F[layout.soft, :, 2], J6[layout.soft, 3:])
+    return J

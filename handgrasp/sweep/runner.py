@@ -28,14 +28,16 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InvalidInputError
-from ..problems import Bounds
 from .analyses import Assembled, Rows, analysis_columns, run_analyses
 from .kinematics import (
     FingerSet,
     HandWorkspace,
     closest_surfaces,
+    contact_frames,
     contact_ik,
+    grasp_map,
     hand_jacobian,
+    make_bounds,
     make_contacts,
     make_grasp,
 )
@@ -212,6 +214,8 @@ def _nearest_done(coords: np.ndarray, done: list[int], r: int) -> int:
 
 
 def _assemble(ctx: Context, setup: SampleSetup, values: np.ndarray, row: int) -> tuple[Assembled, np.ndarray]:
+    """The grasp at ``values``: contacts where the fingertips touch the object, ``G``, ``J``,
+    ``g(q)``, bounds; None (and the gaps) when a fingertip is beyond the contact tolerance."""
     ws, tips, obj = ctx.workspace, ctx.contact_tips, setup.object
     ws.update(values, jacobians=True)
     centers = ws.centers(tips)
@@ -219,26 +223,17 @@ def _assemble(ctx: Context, setup: SampleSetup, values: np.ndarray, row: int) ->
     gaps = d - tips.radii
     if np.any(np.abs(gaps) > setup.tolerance):
         return None, gaps  # type: ignore[return-value]
-    fcs = setup.contacts
-    contacts = make_contacts(
-        points - obj.pose.position,
-        -outward,
-        [fc.model for fc in fcs],
-        [fc.mu for fc in fcs],
-        [fc.mu_t for fc in fcs],
-        [None if fc.t1 is None else np.asarray(fc.t1, dtype=float) for fc in fcs],
-    )
-    grasp = make_grasp(contacts)
-    J = hand_jacobian(ws, tips, points, contacts)
+    fcs, layout = setup.contacts, setup.layout
+    t1 = [None if fc.t1 is None else np.asarray(fc.t1, dtype=float) for fc in fcs]
+    frames = contact_frames(-outward, t1)
+    P = points - obj.pose.position
+    contacts = make_contacts(P, -outward, layout.models, [fc.mu for fc in fcs], [fc.mu_t for fc in fcs], t1, frames)
+    G = grasp_map(P, frames[1], layout)
+    G.setflags(write=False)
+    grasp = make_grasp(contacts, G)
+    J = hand_jacobian(ws, tips, points, contacts, layout)
     g = ws.gravity_torques(values, setup.gravity)
-    bounds = Bounds(
-        force_lower=setup.force_lower,
-        force_upper=setup.force_upper,
-        jacobian=J,
-        gravity=g,
-        effort_lower=-setup.effort,
-        effort_upper=setup.effort,
-    )
+    bounds = make_bounds(setup.force_lower, setup.force_upper, J, g, setup.effort)
     return Assembled(row, grasp, bounds, setup.task_wrench, setup.gravity, setup.weights), gaps
 
 

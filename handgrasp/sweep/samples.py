@@ -24,6 +24,7 @@ from ..exceptions import InvalidInputError
 from ..hand import DEFAULT_GRAVITY, Hand
 from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact
 from ..objects import GraspObject, object_from_dict
+from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
 
 #: The parts of a hand grasp document, in the order they are parsed (later ones may use earlier ones).
@@ -50,6 +51,7 @@ class SampleSetup:
 
     object: GraspObject
     contacts: tuple[FingerContact, ...]
+    layout: ContactLayout
     posture: np.ndarray
     gravity: np.ndarray
     wrench: np.ndarray | None
@@ -143,7 +145,11 @@ class SampleBuilder:
 
     def _part(self, part: str, values: Sequence[Any], parse, *extra: Any) -> Any:
         indices = self._by_part.get(part, ())
-        key = (part, json.dumps([values[i] for i in indices] + [_key(e) for e in extra], default=str))
+        key: Any = (part, tuple(values[i] for i in indices), extra)
+        try:
+            hash(key)
+        except TypeError:  # lists or mappings as values
+            key = (part, json.dumps([values[i] for i in indices] + [_key(e) for e in extra], default=str))
         if key not in self._cache:
             if len(self._cache) > 4096:
                 self._cache.clear()
@@ -155,7 +161,7 @@ class SampleBuilder:
         hand = self.hand
         obj = self._part("object", values, lambda d: object_from_dict(d, self.base_dir))
         key = "contacts" if "contacts" in self.spec.base else "fingers"
-        contacts = self._part(key, values, self._contacts)
+        contacts, layout = self._part(key, values, self._contacts)
         posture = self._part("posture", values, self._posture)
         gravity = self._part("gravity", values, self._gravity)
         wrench = self._part("wrench", values, lambda d: None if d is None else _vector("wrench", d, 6, "[N, N m]"))
@@ -178,11 +184,14 @@ class SampleBuilder:
             F = wrench.copy()
         if external is not None:
             F = (np.zeros(6) if F is None else F) - external
-        if obj.mass is not None:
-            F = (np.zeros(6) if F is None else F) + obj.holding_wrench(gravity)
-        return SampleSetup(obj, contacts, posture, gravity, F, effort, lo, hi, weights, tolerance)
+        if obj.mass is not None:  # GraspObject.holding_wrench: (-m g, -c x m g)
+            weight = obj.mass * gravity
+            c = obj.pose.rotation @ obj.center_of_mass
+            holding = np.concatenate([-weight, -_cross(c, weight)])
+            F = (np.zeros(6) if F is None else F) + holding
+        return SampleSetup(obj, contacts, layout, posture, gravity, F, effort, lo, hi, weights, tolerance)
 
-    def _contacts(self, doc: Any) -> tuple[FingerContact, ...]:
+    def _contacts(self, doc: Any) -> tuple[tuple[FingerContact, ...], ContactLayout]:
         if not isinstance(doc, list) or not doc:
             raise InvalidInputError("contacts", doc, "must be a non-empty list of {finger, model, mu, mu_t}")
         out = tuple(_finger_contact(item, f"contacts[{i}]") for i, item in enumerate(doc))
@@ -195,7 +204,7 @@ class SampleBuilder:
             raise InvalidInputError("contacts", list(names), "a finger is listed twice")
         if any(fc.model != "pcwf" and fc.mu_t is None for fc in out):
             raise InvalidInputError("contacts", doc, "soft-finger models need mu_t")
-        return out
+        return out, ContactLayout([fc.model for fc in out])
 
     def _posture(self, doc: Any) -> np.ndarray:
         values = self.hand.values(doc, "posture")
