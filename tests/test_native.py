@@ -218,3 +218,29 @@ def test_answers_do_not_depend_on_the_tangent_axes():
     r2 = optimize_forces(g2, F)
     assert r1.objective == pytest.approx(r2.objective, rel=1e-9)
     assert check_force_closure(g).margin == pytest.approx(check_force_closure(g2).margin, abs=1e-9)
+
+
+def test_maxdet_never_reports_a_point_outside_the_cones():
+    """Regression: the compiled primal-dual path once converged to a force outside a cone (seed
+    1500 of the property tests, a pcwf and an sfce finger); every fast path now falls back."""
+    from handgrasp import Grasp
+    from handgrasp.solvers.native import MaxdetBatchSolver
+
+    rng = np.random.default_rng(1500)
+    g = random_grasp(rng, int(rng.integers(2, 7)))
+    F = g.G @ random_interior_force(rng, g) if rng.uniform() < 0.6 else rng.normal(size=6)
+    g2 = Grasp(tuple(c.with_tangent(rng.normal(size=3)) for c in g.contacts))
+    problem = OptimizationProblem(g, Bounds(), F)
+    reference = NativeSolver(maxdet="barrier").optimization(problem)
+    for solver in (NativeSolver(), NativeSolver(kernel="numpy")):
+        r = solver.optimization(problem)
+        assert r.status == "optimal" and np.isfinite(r.objective)
+        assert r.objective == pytest.approx(reference.objective, rel=1e-9)
+        assert r.check().min_cone_margin > 0
+    status, x, objective, _ = NativeSolver().parametrized_maxdet(problem).solve_arrays(F)
+    assert status == "optimal" and objective == pytest.approx(reference.objective, rel=1e-9)
+    statuses, X, objectives, _ = MaxdetBatchSolver([problem, OptimizationProblem(g2, Bounds(), F)]).solve_arrays(
+        np.array([F, F])
+    )
+    assert statuses == ["optimal", "optimal"]
+    assert objectives == pytest.approx([reference.objective] * 2, rel=1e-9)

@@ -27,6 +27,11 @@ def moved_wrench(F: np.ndarray, R: np.ndarray, d: np.ndarray) -> np.ndarray:
     return np.concatenate([f, tau + np.cross(d, f)])
 
 
+def same_margin(a: float, b: float, rel: float) -> bool:
+    """Equal margins, -inf included (no internal force at all: both sides say so)."""
+    return a == b or abs(a - b) <= rel * max(1.0, abs(a))
+
+
 def setup(seed: int, k_max: int = 6):
     rng = np.random.default_rng(seed)
     g = random_grasp(rng, int(rng.integers(2, k_max + 1)))
@@ -43,11 +48,11 @@ def test_rigid_motion_of_the_whole_grasp(seed):
     g2, F2 = moved(g, R, d), moved_wrench(F, R, d)
     bounds = Bounds(-3.0, 3.0)  # the box moves with the tangent axes: same problem
     a, b = check_existence(g, F, bounds), check_existence(g2, F2, bounds)
-    assert a.margin == np.float64(a.margin) and abs(a.margin - b.margin) <= 1e-6 * max(1.0, abs(a.margin))
+    assert same_margin(a.margin, b.margin, 1e-6)
     if abs(a.margin) > 1e-6:
         assert a.feasible == b.feasible
     fa, fb = check_force_closure(g), check_force_closure(g2)
-    assert fa.rank == fb.rank and abs(fa.margin - fb.margin) <= 1e-7
+    assert fa.rank == fb.rank and same_margin(fa.margin, fb.margin, 1e-7)
     if a.feasible and a.margin > 1e-6:
         oa, ob = optimize_forces(g, F, bounds), optimize_forces(g2, F2, bounds)
         assert abs(oa.objective - ob.objective) <= 1e-7 * max(1.0, abs(oa.objective))
@@ -60,8 +65,8 @@ def test_choice_of_tangent_axes(seed):
     rng, g, F = setup(seed)
     g2 = Grasp(tuple(c.with_tangent(rng.normal(size=3)) for c in g.contacts))
     a, b = check_existence(g, F), check_existence(g2, F)
-    assert abs(a.margin - b.margin) <= 1e-7 * max(1.0, abs(a.margin))
-    assert abs(check_force_closure(g).margin - check_force_closure(g2).margin) <= 1e-7
+    assert same_margin(a.margin, b.margin, 1e-7)
+    assert same_margin(check_force_closure(g).margin, check_force_closure(g2).margin, 1e-7)
     if a.feasible and a.margin > 1e-6:
         oa, ob = optimize_forces(g, F), optimize_forces(g2, F)
         assert abs(oa.objective - ob.objective) <= 1e-7 * max(1.0, abs(oa.objective))
@@ -78,8 +83,8 @@ def test_reordering_the_contacts(seed):
     g2 = Grasp(tuple(g.contacts[i] for i in order))
     bounds = Bounds(-3.0, 3.0)
     a, b = check_existence(g, F, bounds), check_existence(g2, F, bounds)
-    assert abs(a.margin - b.margin) <= 1e-7 * max(1.0, abs(a.margin))
-    assert abs(check_force_closure(g).margin - check_force_closure(g2).margin) <= 1e-7
+    assert same_margin(a.margin, b.margin, 1e-7)
+    assert same_margin(check_force_closure(g).margin, check_force_closure(g2).margin, 1e-7)
     if a.feasible and a.margin > 1e-6:
         w = rng.uniform(0.5, 2, g.k)
         oa, ob = optimize_forces(g, F, bounds, w), optimize_forces(g2, F, bounds, w[order])
@@ -101,7 +106,7 @@ def test_force_closure_does_not_depend_on_the_length_unit(seed, factor):
     )
     a, b = check_force_closure(g), check_force_closure(g2)
     assert a.rank == b.rank
-    assert abs(a.margin - b.margin) <= 1e-7
+    assert same_margin(a.margin, b.margin, 1e-7)
     if abs(a.margin) > 1e-6:
         assert a.has_force_closure == b.has_force_closure
 

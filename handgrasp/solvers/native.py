@@ -30,6 +30,7 @@ import numpy as np
 
 from . import _maxdet
 from ..exceptions import InvalidInputError
+from ..cones import stack_cone_pieces
 from ..grasp import Grasp
 from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ._maxdet import scale_of as _scale_of
@@ -53,6 +54,10 @@ MAXDET_METHODS = ("primal-dual", "barrier")
 GAP_TOL = 1e-10
 #: Newton decrement ``lambda^2 / 2`` at which a centering stops.
 NEWTON_TOL = 1e-13
+#: Weight of the pull ``sum_j (s_j - t)`` in phase I and the capacity (scaled units). Small:
+#: a strong pull bends the central path into a long valley where Newton crawls (seen with
+#: existence margins that need large internal forces).
+PULL = 1e-3
 #: Scaled magnitude past which a problem is declared unbounded.
 UNBOUNDED_LIMIT = 1e9
 
@@ -547,7 +552,7 @@ class NativeSolver:
         N = np.array([g.null_space for g in grasps])
         A = np.array([q[0] for q in ineq]).reshape(len(problems), -1, grasps[0].m)
         b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
-        bar = _build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=1.0)
+        bar = _build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=PULL)
         run = _maximize_margin(
             bar, N.shape[2], stop_when_positive=stop_when_positive, gap_tol=self.gap_tol, kernel=self.kernel
         )
@@ -580,8 +585,71 @@ class NativeSolver:
             norm = np.linalg.norm(np.concatenate([y, nu[0]]))
             best = Certificate(y / norm, nu[0] / norm)
             if best.verify(g, prob.wrench, prob.bounds, tol=1e-9):
-                break
+                return best
         assert best is not None
+        return self._interior_certificate(prob, A[j], b[j]) or best
+
+    def _interior_certificate(self, prob: ExistenceProblem, A: np.ndarray, b: np.ndarray) -> Certificate | None:
+        """A certificate strictly inside the dual cones, found as a point of the dual problem.
+
+        Near the boundary of feasibility the central-path estimates are not accurate enough;
+        then solve, over ``w = (y, nu)`` with ``y`` in range(G), the bounded dual problem
+        ``max y.F - nu.b`` s.t. ``A^T nu - G^T y`` in ``K*`` (its arrow pieces), ``nu >= 0`` and
+        ``sum_i s_i3 + sum nu = 1``, by a phase I (an interior point) and path following.
+        Every iterate is strictly dual feasible, so one with a positive gap is a valid
+        certificate by construction, not an estimate. A and b in scaled units.
+        """
+        g = prob.grasp
+        F = np.asarray(prob.wrench) / _scale_of(g.particular_force(prob.wrench), prob.inequalities[1])
+        nl = A.shape[0]
+        Ur = g.range_basis
+        M = np.hstack([-g.G.T @ Ur, A.T])  # s = M w, w = (alpha, nu), y = Ur alpha
+        nw = M.shape[1]
+        norm_row = M[g.normal_index].sum(axis=0)
+        norm_row[Ur.shape[1] :] += 1.0
+        w0 = norm_row / (norm_row @ norm_row)
+        _, _, Vt = np.linalg.svd(norm_row[None, :])
+        Nw = Vt[1:].T
+        dual = stack_cone_pieces(g.contacts, dual=True)
+        CM, DM = dual.C @ M, np.einsum("jam,mw->jaw", dual.D, M)
+        # nu >= 0 as rows r = nu_k = r0 - Rv v
+        sel = np.zeros((nl, nw))
+        sel[np.arange(nl), Ur.shape[1] + np.arange(nl)] = 1.0
+        q = dual.q.astype(float)
+
+        def barrier(margin: bool) -> _Barrier:
+            Sv, Uv, Rv = CM @ Nw, np.einsum("jaw,wp->jap", DM, Nw), -(sel @ Nw)
+            if margin:
+                Sv = np.concatenate([Sv, -np.ones((Sv.shape[0], 1))], axis=1)
+                Uv = np.concatenate([Uv, np.zeros(Uv.shape[:2] + (1,))], axis=2)
+                Rv = np.concatenate([Rv, np.ones((nl, 1))], axis=1)
+            return _Barrier(
+                (CM @ w0)[None], Sv[None], (DM @ w0)[None], Uv[None], q, (sel @ w0)[None], Rv[None],
+                np.zeros((1, Sv.shape[1])), 0.0,
+            )
+
+        p = Nw.shape[1]
+        run = _maximize_margin(barrier(True), p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel)
+        if not run.t[0] > 0:
+            return None
+        bar = barrier(False)
+        v = run.v[:, :p].copy()
+        gap_w = np.concatenate([Ur.T @ F, -b])
+        c = -(Nw.T @ gap_w)[None]  # minimize -gap
+        tau, best = 1.0, None
+        for _ in range(40):
+            v, _, _ = _newton_center(bar, v, c, tau, 1.0, np.ones(1, bool), self.newton_tol, self.max_iter, kernel=self.kernel)
+            w = w0 + Nw @ v[0]
+            y, nu = Ur @ w[: Ur.shape[1]], w[Ur.shape[1] :]
+            scale = float(np.linalg.norm(np.concatenate([y, nu])))
+            certificate = Certificate(y / scale, np.maximum(nu, 0.0) / scale)
+            if gap_w @ w > 0 and certificate.verify(g, prob.wrench, prob.bounds, tol=1e-9):
+                best = certificate
+                if bar.degree / tau < 1e-3 * (gap_w @ w):  # well inside: stop
+                    break
+            if bar.degree / tau <= self.gap_tol:
+                break
+            tau *= 10.0
         return best
 
     # ---------------------------------------------------------------- optimization
@@ -608,9 +676,11 @@ class NativeSolver:
                     continue
                 x, iterations, history = out
                 prob = problems[i]
-                results[i] = OptimizationResult(
-                    OPTIMAL, self.name, iterations, elapsed, prob, objective_value(prob, x), x, history
-                )
+                value = objective_value(prob, x)
+                if not _acceptable_maxdet(prob, x, value):  # never report a point we cannot vouch for
+                    rest.append(i)
+                    continue
+                results[i] = OptimizationResult(OPTIMAL, self.name, iterations, elapsed, prob, value, x, history)
         if rest:
             rest.sort()
             for i, r in zip(rest, self._optimization_barrier([problems[i] for i in rest], record_history)):
@@ -729,10 +799,10 @@ class NativeSolver:
             A = np.array([q[0] for q in ineq]).reshape(len(sub), -1, m)
             b = np.array([q[1] for q in ineq]).reshape(len(sub), -1) / scales[:, None]
             p = N.shape[2]
-            bar1 = _build_barrier(grasps, Xb, N, A, b, margin=True, pull=1.0)
+            bar1 = _build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
             run = _maximize_margin(bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel)
             interior = run.t > 0
-            bar = _build_barrier(grasps, Xb, N, A, b, margin=False, pull=1.0)
+            bar = _build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
             v = run.v[:, :p].copy()
             c = np.zeros_like(v)
             c[:, -1] = -1.0
@@ -891,9 +961,14 @@ class MaxdetSolver:
         else:
             state = self._cold
         state, iterations, codes, obj = _maxdet.solve(batch, state, self.kernel, mode)
-        if codes[0] == _maxdet.CONVERGED:
+        x = state.x[0, self._shape.index] * scale
+        cones = g.cones
+        if (
+            codes[0] == _maxdet.CONVERGED
+            and np.isfinite(obj[0])
+            and _strictly_inside(cones.C[None], cones.D[None], x[None])[0]
+        ):
             self._state, self._state_scale = state, scale
-            x = state.x[0, self._shape.index] * scale
             # ln det P(scale x~) = ln det P(x~) + degree ln(scale)
             return OPTIMAL, x, float(obj[0]) - self._degree * math.log(scale), int(iterations[0])
         self._state = None
@@ -976,6 +1051,7 @@ class MaxdetBatchSolver:
         self._w = np.zeros((B, n))
         self._w[:, shape.index] = np.array([t.weight_vector for t in templates])
         self._degree = np.array([float(t.grasp.cones.degree) for t in templates])
+        self._cones = (np.stack([t.grasp.cones.C for t in templates]), np.stack([t.grasp.cones.D for t in templates]))
         self._batch = _maxdet.build_batch(templates, np.ones(B), self._splits)
         self._lo = self._batch.lo.copy()
         self._hi = self._batch.hi.copy()
@@ -1026,9 +1102,10 @@ class MaxdetBatchSolver:
             state = self._cold
             modes = _maxdet.COLD
         state, iterations, codes, obj = _maxdet.solve(batch, state, self.kernel, modes)
-        converged = (codes == _maxdet.CONVERGED) & in_range
-        self._state, self._state_scale, self._converged = state, scale, converged
         X = state.x[:, self._shape.index] * scale[:, None]
+        C, D = self._cones
+        converged = (codes == _maxdet.CONVERGED) & in_range & np.isfinite(obj) & _strictly_inside(C, D, X)
+        self._state, self._state_scale, self._converged = state, scale, converged
         objective = obj - self._degree * np.log(scale)
         statuses = [OPTIMAL] * B
         rest = np.flatnonzero(~converged)
@@ -1053,6 +1130,31 @@ def _maxdet_key(p: OptimizationProblem) -> tuple:
     box = (A != 0).sum(axis=1) == 1
     box &= np.abs(A).max(axis=1, initial=0.0) == 1.0
     return (p.grasp.models, p.grasp.rank, A.shape[0], int((~box).sum()))
+
+
+def _strictly_inside(C: np.ndarray, D: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Per problem: is every arrow piece ``s > |u|`` at ``X`` (B, m)? C (B, np, m), D (B, np, 3, m)."""
+    s = np.einsum("bjm,bm->bj", C, X)
+    u = np.einsum("bjam,bm->bja", D, X)
+    with np.errstate(invalid="ignore"):
+        return np.all(s - np.linalg.norm(u, axis=2) > 0, axis=1) & np.all(np.isfinite(X), axis=1)
+
+
+def _acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float) -> bool:
+    """A MAXDET answer is kept only if finite, strictly inside the cones, in equilibrium and
+    within the bounds (tolerances relative to the force scale)."""
+    if not (np.isfinite(value) and np.all(np.isfinite(x))):
+        return False
+    g = problem.grasp
+    scale = max(float(np.abs(x).max()), float(np.abs(problem.wrench).max()), 1e-300)
+    cones = g.cones
+    inside = cones.C @ x - np.linalg.norm(np.einsum("jam,m->ja", cones.D, x), axis=1)
+    if np.any(inside <= 0):
+        return False
+    if np.linalg.norm(g.G @ x - problem.wrench) > 1e-8 * scale * max(1.0, g.length_scale):
+        return False
+    A, b, _ = problem.inequalities
+    return not A.size or bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max()))))
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
