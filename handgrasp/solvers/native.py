@@ -104,9 +104,7 @@ class _Barrier:
         out = np.einsum("bp,bp->b", tau * c + self.c0, v) + a_cone * cone + lin
         return np.where(bad, np.inf, out)
 
-    def derivatives(
-        self, v: np.ndarray, c: np.ndarray, tau: float, a_cone: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def derivatives(self, v: np.ndarray, c: np.ndarray, tau: float, a_cone: float) -> tuple[np.ndarray, np.ndarray]:
         """Gradient (B, p) and Hessian (B, p, p) of :meth:`value`."""
         s, u, r = self.pieces(v)
         q = self.q
@@ -121,12 +119,12 @@ class _Barrier:
         hsu = -4.0 * s[..., None] * u * (inv_d**2)[..., None]
         H[..., 0, 1:] = hsu
         H[..., 1:, 0] = hsu
-        H[..., 1:, 1:] = 2.0 * inv_d[..., None, None] * np.eye(3) + 4.0 * (inv_d**2)[
-            ..., None, None
-        ] * (u[..., :, None] * u[..., None, :])
+        H[..., 1:, 1:] = 2.0 * inv_d[..., None, None] * np.eye(3) + 4.0 * (inv_d**2)[..., None, None] * (
+            u[..., :, None] * u[..., None, :]
+        )
         L = np.concatenate([self.Sv[:, :, None, :], self.Uv], axis=2)  # (B, np, 4, p)
-        grad = tau * c + self.c0 + a_cone * (
-            np.einsum("bjp,bj->bp", self.Sv, gs) + np.einsum("bjap,bja->bp", self.Uv, gu)
+        grad = (
+            tau * c + self.c0 + a_cone * (np.einsum("bjp,bj->bp", self.Sv, gs) + np.einsum("bjap,bja->bp", self.Uv, gu))
         )
         HL = np.einsum("bjac,bjcp->bjap", H, L)
         hess = a_cone * np.einsum("bjaq,bjap->bqp", L, HL)
@@ -193,8 +191,23 @@ def _newton_center(
         v = np.ascontiguousarray(v, dtype=float)
         run = _kernels.newton_center_batch if B >= _kernels.PARALLEL_MIN else _kernels.newton_center_serial
         run(
-            bar.s0, bar.Sv, bar.u0, bar.Uv, bar.q, bar.r0, bar.Rv, bar.c0, v, np.ascontiguousarray(c, dtype=float),
-            float(tau), float(a_cone), float(tol), int(max_iter), np.ascontiguousarray(active), steps, converged,
+            bar.s0,
+            bar.Sv,
+            bar.u0,
+            bar.Uv,
+            bar.q,
+            bar.r0,
+            bar.Rv,
+            bar.c0,
+            v,
+            np.ascontiguousarray(c, dtype=float),
+            float(tau),
+            float(a_cone),
+            float(tol),
+            int(max_iter),
+            np.ascontiguousarray(active),
+            steps,
+            converged,
         )
         return v, steps, converged
     steps = np.zeros(B, dtype=int)
@@ -327,6 +340,7 @@ def _maximize_margin(
     mu: float = 10.0,
     max_outer: int = 60,
     kernel: str = "numpy",
+    max_iter: int = 100,
 ) -> _MarginRun:
     """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem."""
     v = _initial_margin_point(bar, p)
@@ -341,7 +355,7 @@ def _maximize_margin(
     unbounded = np.zeros(B, dtype=bool)
     taus = np.zeros(B)
     for _ in range(max_outer):
-        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, kernel=kernel)
+        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, max_iter=max_iter, kernel=kernel)
         iterations += steps
         taus[active] = tau
         t = v[:, -1]
@@ -413,9 +427,7 @@ class NativeSolver:
     def existence(self, problem: ExistenceProblem) -> ExistenceResult:
         return self.existence_batch([problem])[0]
 
-    def optimization(
-        self, problem: OptimizationProblem, warm_start: np.ndarray | None = None
-    ) -> OptimizationResult:
+    def optimization(self, problem: OptimizationProblem, warm_start: np.ndarray | None = None) -> OptimizationResult:
         """MAXDET (or the linear objective); ``warm_start``: a previous force ``x`` to start from
         (used when strictly inside the cones, e.g. the last answer of a control loop)."""
         warm = None if warm_start is None else [warm_start]
@@ -480,7 +492,7 @@ class NativeSolver:
         A = np.zeros((B, 0, m))
         b = np.zeros((B, 0))
         bar = _build_barrier(grasps, X0a, Na, A, b, margin=True)
-        run = _maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel)
+        run = _maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter)
         elapsed = (time.perf_counter() - start) / B
         out = []
         for i, (prob, g) in enumerate(zip(problems, grasps)):
@@ -489,8 +501,16 @@ class NativeSolver:
             if not feasible_norm[i]:
                 out.append(
                     ForceClosureResult(
-                        INFEASIBLE, self.name, int(run.iterations[i]), elapsed, prob, False, g.rank,
-                        -np.inf, None, "no internal force has a positive sum of normal components",
+                        INFEASIBLE,
+                        self.name,
+                        int(run.iterations[i]),
+                        elapsed,
+                        prob,
+                        False,
+                        g.rank,
+                        -np.inf,
+                        None,
+                        "no internal force has a positive sum of normal components",
                     )
                 )
                 continue
@@ -498,7 +518,9 @@ class NativeSolver:
             closure = g.rank == 6 and margin > self.gap_tol * 10
             message = "" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted"
             out.append(
-                ForceClosureResult(status, self.name, int(run.iterations[i]), elapsed, prob, closure, g.rank, margin, x, message)
+                ForceClosureResult(
+                    status, self.name, int(run.iterations[i]), elapsed, prob, closure, g.rank, margin, x, message
+                )
             )
         return out
 
@@ -514,8 +536,16 @@ class NativeSolver:
                 y = prob.grasp.separating_wrench(prob.wrench)
                 nl = len(prob.inequalities[1])
                 results[i] = ExistenceResult(
-                    INFEASIBLE, self.name, 0, 0.0, prob, False, -np.inf, None,
-                    Certificate(y, np.zeros(nl)), "the wrench is not in the range of G",
+                    INFEASIBLE,
+                    self.name,
+                    0,
+                    0.0,
+                    prob,
+                    False,
+                    -np.inf,
+                    None,
+                    Certificate(y, np.zeros(nl)),
+                    "the wrench is not in the range of G",
                 )
             else:
                 solvable.append(i)
@@ -538,8 +568,16 @@ class NativeSolver:
                     if not certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=1e-7):
                         message = "the dual certificate did not verify"
                 results[i] = ExistenceResult(
-                    status, self.name, int(run.iterations[j]), elapsed, prob, feasible, min(t, 1.0),
-                    x if feasible else None, certificate, message,
+                    status,
+                    self.name,
+                    int(run.iterations[j]),
+                    elapsed,
+                    prob,
+                    feasible,
+                    min(t, 1.0),
+                    x if feasible else None,
+                    certificate,
+                    message,
                 )
         return [r for r in results if r is not None]
 
@@ -554,7 +592,12 @@ class NativeSolver:
         b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
         bar = _build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=PULL)
         run = _maximize_margin(
-            bar, N.shape[2], stop_when_positive=stop_when_positive, gap_tol=self.gap_tol, kernel=self.kernel
+            bar,
+            N.shape[2],
+            stop_when_positive=stop_when_positive,
+            gap_tol=self.gap_tol,
+            kernel=self.kernel,
+            max_iter=self.max_iter,
         )
         run.bar = bar  # type: ignore[attr-defined]
         return run, scales, X0, N, A, b
@@ -624,12 +667,21 @@ class NativeSolver:
                 Uv = np.concatenate([Uv, np.zeros(Uv.shape[:2] + (1,))], axis=2)
                 Rv = np.concatenate([Rv, np.ones((nl, 1))], axis=1)
             return _Barrier(
-                (CM @ w0)[None], Sv[None], (DM @ w0)[None], Uv[None], q, (sel @ w0)[None], Rv[None],
-                np.zeros((1, Sv.shape[1])), 0.0,
+                (CM @ w0)[None],
+                Sv[None],
+                (DM @ w0)[None],
+                Uv[None],
+                q,
+                (sel @ w0)[None],
+                Rv[None],
+                np.zeros((1, Sv.shape[1])),
+                0.0,
             )
 
         p = Nw.shape[1]
-        run = _maximize_margin(barrier(True), p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel)
+        run = _maximize_margin(
+            barrier(True), p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter
+        )
         if not run.t[0] > 0:
             return None
         bar = barrier(False)
@@ -638,7 +690,9 @@ class NativeSolver:
         c = -(Nw.T @ gap_w)[None]  # minimize -gap
         tau, best = 1.0, None
         for _ in range(40):
-            v, _, _ = _newton_center(bar, v, c, tau, 1.0, np.ones(1, bool), self.newton_tol, self.max_iter, kernel=self.kernel)
+            v, _, _ = _newton_center(
+                bar, v, c, tau, 1.0, np.ones(1, bool), self.newton_tol, self.max_iter, kernel=self.kernel
+            )
             w = w0 + Nw @ v[0]
             y, nu = Ur @ w[: Ur.shape[1]], w[Ur.shape[1] :]
             scale = float(np.linalg.norm(np.concatenate([y, nu])))
@@ -754,10 +808,14 @@ class NativeSolver:
             if not interior[j]:
                 t = run.t[j] * scales[j]
                 status = INFEASIBLE if t < -self.gap_tol * 10 * scales[j] else NO_INTERIOR
-                msg = "no contact force satisfies the cones and bounds" if status == INFEASIBLE else (
-                    "the feasible set has no strictly feasible force: ln det P is undefined"
+                msg = (
+                    "no contact force satisfies the cones and bounds"
+                    if status == INFEASIBLE
+                    else ("the feasible set has no strictly feasible force: ln det P is undefined")
                 )
-                results[i] = OptimizationResult(status, self.name, int(iterations[j]), elapsed, prob, np.nan, None, None, msg)
+                results[i] = OptimizationResult(
+                    status, self.name, int(iterations[j]), elapsed, prob, np.nan, None, None, msg
+                )
                 continue
             x = scales[j] * (X0[j] + N[j] @ v[j])
             if unbounded[j]:
@@ -800,7 +858,9 @@ class NativeSolver:
             b = np.array([q[1] for q in ineq]).reshape(len(sub), -1) / scales[:, None]
             p = N.shape[2]
             bar1 = _build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
-            run = _maximize_margin(bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel)
+            run = _maximize_margin(
+                bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter
+            )
             interior = run.t > 0
             bar = _build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
             v = run.v[:, :p].copy()
@@ -829,12 +889,19 @@ class NativeSolver:
             for j, i in enumerate(idx):
                 prob = sub[j]
                 if not interior[j]:
-                    status = INFEASIBLE if run.t[j] < -self.gap_tol * 10 else NO_INTERIOR
-                    results[i] = CapacityResult(
-                        status, self.name, int(iterations[j]), elapsed, prob, np.nan, None,
-                        "no force satisfies the cones and bounds for any s" if status == INFEASIBLE
-                        else "the feasible set has no interior",
-                    )
+                    if run.t[j] < -self.gap_tol * 10:
+                        results[i] = CapacityResult(
+                            INFEASIBLE,
+                            self.name,
+                            int(iterations[j]),
+                            elapsed,
+                            prob,
+                            -np.inf,
+                            None,
+                            "no force satisfies the cones and bounds for any s",
+                        )
+                    else:
+                        results[i] = _capacity_without_interior(prob, int(iterations[j]), elapsed)
                     continue
                 if unbounded[j]:
                     results[i] = CapacityResult(UNBOUNDED, self.name, int(iterations[j]), elapsed, prob, np.inf, None)
@@ -856,10 +923,16 @@ class NativeSolver:
         ex = self.existence(ExistenceProblem(g, prob.bounds, wrench))
         if ex.feasible:
             return CapacityResult(
-                OPTIMAL, self.name, ex.iterations, ex.solve_time, prob, s0, ex.force,
+                OPTIMAL,
+                self.name,
+                ex.iterations,
+                ex.solve_time,
+                prob,
+                s0,
+                ex.force,
                 "the direction is not in the range of G: only one s is possible",
             )
-        return CapacityResult(INFEASIBLE, self.name, ex.iterations, ex.solve_time, prob, np.nan, None, ex.message)
+        return CapacityResult(INFEASIBLE, self.name, ex.iterations, ex.solve_time, prob, -np.inf, None, ex.message)
 
 
 class MaxdetSolver:
@@ -999,7 +1072,15 @@ class MaxdetSolver:
             )
         status, x, objective, iterations = self.solve_arrays(problem.wrench, b)
         return OptimizationResult(
-            status, self.solver.name, iterations, time.perf_counter() - started, problem, objective, x, None, self.message
+            status,
+            self.solver.name,
+            iterations,
+            time.perf_counter() - started,
+            problem,
+            objective,
+            x,
+            None,
+            self.message,
         )
 
 
@@ -1024,9 +1105,7 @@ class MaxdetBatchSolver:
             raise InvalidInputError("templates", [], "needs at least one problem")
         keys = {_maxdet_key(t) for t in templates}
         if len(keys) != 1:
-            raise InvalidInputError(
-                "templates", len(keys), "must share contact models, rank of G and bound layout"
-            )
+            raise InvalidInputError("templates", len(keys), "must share contact models, rank of G and bound layout")
         if templates[0].objective != "maxdet":
             raise InvalidInputError("objective", templates[0].objective, "MaxdetBatchSolver needs 'maxdet'")
         self.templates = templates
@@ -1130,6 +1209,28 @@ def _maxdet_key(p: OptimizationProblem) -> tuple:
     box = (A != 0).sum(axis=1) == 1
     box &= np.abs(A).max(axis=1, initial=0.0) == 1.0
     return (p.grasp.models, p.grasp.rank, A.shape[0], int((~box).sum()))
+
+
+def _capacity_without_interior(prob: CapacityProblem, iterations: int, elapsed: float) -> CapacityResult:
+    """The feasible set has no interior (the capacity is often 0: the direction leaves the
+    cones' image at once): a barrier method cannot walk on it, so ask the conic solver."""
+    note = "no interior for the barrier method"
+    try:
+        from .cvxpy_backend import CvxpySolver
+
+        r = CvxpySolver().capacity(prob)
+    except ImportError:
+        return CapacityResult(NO_INTERIOR, "native", iterations, elapsed, prob, np.nan, None, f"{note}; install cvxpy")
+    return CapacityResult(
+        r.status,
+        "cvxpy",
+        iterations + r.iterations,
+        elapsed + r.solve_time,
+        prob,
+        r.capacity,
+        r.force,
+        f"{note}: solved with cvxpy (Clarabel)",
+    )
 
 
 def _strictly_inside(C: np.ndarray, D: np.ndarray, X: np.ndarray) -> np.ndarray:

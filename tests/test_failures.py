@@ -1,0 +1,67 @@
+"""Solver failures become statuses (issue 7): iteration limits, solver errors, non-finite input;
+the CLI exits 3 when an answer was asked for and none could be given."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, OptimizationProblem, get_solver
+from handgrasp.analyze import analyze
+from handgrasp.cli import main
+from handgrasp.grasp_file import load_grasp_file
+
+from .problems import equator_triangle
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "three_finger_antipodal.json"
+
+
+def test_iteration_limits_are_reported_not_hidden():
+    solver = get_solver("native", max_iter=1, maxdet="barrier")
+    g = equator_triangle()
+    fc = solver.force_closure(ForceClosureProblem(g))
+    assert fc.status == "max_iterations"
+    ex = solver.existence(ExistenceProblem(g, Bounds(-10, 10), np.array([0, 0, 1.0, 0, 0, 0])))
+    assert ex.status == "max_iterations"
+    a = analyze(load_grasp_file(EXAMPLE), solver)
+    assert not a.answered
+    assert a.to_json()["force_closure"]["status"] == "max_iterations"
+
+
+def test_a_cvxpy_failure_is_a_status():
+    def broken(x):
+        raise RuntimeError("user constraint failed")
+
+    solver = get_solver("cvxpy", constraints=broken)
+    g = equator_triangle()
+    r = solver.optimization(OptimizationProblem(g, Bounds(), np.zeros(6)))
+    assert r.status == "solver_error" and "user constraint failed" in r.message
+    assert r.force is None
+
+
+def test_cli_exits_3_with_the_status_when_no_answer_can_be_given(capsys, monkeypatch):
+    from handgrasp.solvers import native
+
+    original = native.NativeSolver.__init__
+
+    def crippled(self, *args, **kwargs):
+        kwargs.update(max_iter=1, maxdet="barrier")
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(native.NativeSolver, "__init__", crippled)
+    code = main(["analyze", str(EXAMPLE), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 3
+    obj = json.loads(out)
+    assert obj["force_closure"]["status"] == "max_iterations"
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+def test_non_finite_wrenches_are_rejected_before_solving(value):
+    from handgrasp import InvalidInputError, check_existence
+
+    with pytest.raises(InvalidInputError, match="wrench"):
+        check_existence(equator_triangle(), [0, 0, value, 0, 0, 0])
