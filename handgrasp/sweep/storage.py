@@ -64,11 +64,18 @@ def rows_to_table(rows: Any, columns: Sequence[tuple[str, str]], spec_hash: str,
     return pa.Table.from_arrays(arrays, schema=schema(columns).with_metadata(meta))
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _atomic_write(path: Path, write) -> None:
     """``write(tmp_path)`` then rename onto ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide the results from the group
     try:
         write(tmp)
         os.replace(tmp, path)
