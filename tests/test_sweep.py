@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from handgrasp import (
+    Bounds,
     CapacityProblem,
     Contact,
     ExistenceProblem,
@@ -34,6 +35,7 @@ from handgrasp.sweep.kinematics import (
     closest_surfaces,
     contact_ik,
     hand_jacobian,
+    make_bounds,
     make_contacts,
     make_grasp,
     with_friction,
@@ -142,6 +144,17 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
     assert np.abs(grasp.G - Grasp(grasp.contacts).G).max() < 1e-16
     assert np.abs(hand_jacobian(ws, tips, points, contacts) - hg.jacobian).max() < 1e-15
     assert np.abs(ws.gravity_torques(out.values, np.array([0, 0, -9.81])) - hg.gravity_torques).max() < 1e-15
+    J = hand_jacobian(ws, tips, points, contacts)
+    g = ws.gravity_torques(out.values, np.array([0, 0, -9.81]))
+    for lo, hi in ((None, None), (np.array(-20.0), np.array(20.0)), (np.full(15, -3.0), np.full(15, 4.0))):
+        fast = make_bounds(lo, hi, J, g, hand.effort_limits)
+        ref = Bounds(lo, hi, J, g, -hand.effort_limits, hand.effort_limits)
+        for name in ("force_lower", "force_upper", "jacobian", "gravity", "effort_lower", "effort_upper"):
+            a, b = getattr(fast, name), getattr(ref, name)
+            assert (a is None and b is None) or (np.array_equal(a, b) and not a.flags.writeable), name
+        A1, b1, l1 = fast.inequalities(15)
+        A2, b2, l2 = ref.inequalities(15)
+        assert np.array_equal(A1, A2) and np.array_equal(b1, b2) and l1 == l2
     slippery = with_friction(grasp, 0.2)
     assert [c.mu for c in slippery.contacts] == [0.2] * 4 and slippery.G is grasp.G
     assert [c.mu for c in grasp.contacts] == [0.5] * 4
