@@ -77,9 +77,9 @@ def _column(rows, name):
 def atlas(rows, path: Path, value: str, title: str, cmap: str = "viridis", fmt: str = "{:.2f}") -> None:
     """One panel per radius: ``value`` over x (across) and z (up); grey: no contact, a cross:
     in contact but no force closure."""
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    import matplotlib
 
     xs = sorted({r["object.position[0]"] for r in rows})
     zs = sorted({r["object.position[2]"] for r in rows})
@@ -98,10 +98,10 @@ def atlas(rows, path: Path, value: str, title: str, cmap: str = "viridis", fmt: 
             if r["object.radius"] == radius:
                 grid[zs.index(r["object.position[2]"]), xs.index(r["object.position[0]"])] = v
                 if r["status"] == "ok" and not r["force_closure.answer"]:
-                    ax.plot(xs.index(r["object.position[0]"]), zs.index(r["object.position[2]"]), "x",
-                            color="crimson", ms=5)
-        image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=colors, vmin=vmin,
-                          vmax=vmax)
+                    ax.plot(
+                        xs.index(r["object.position[0]"]), zs.index(r["object.position[2]"]), "x", color="crimson", ms=5
+                    )
+        image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto", cmap=colors, vmin=vmin, vmax=vmax)
         ax.set_title(f"r = {radius * 100:.1f} cm", fontsize=9)
         step = max(1, len(xs) // 5)
         ax.set_xticks(range(0, len(xs), step), [f"{x * 100:.1f}" for x in xs[::step]], fontsize=7)
@@ -186,18 +186,29 @@ def main(argv: list[str] | None = None) -> int:
     for label, count in limiting.items():
         joint = label.split()[0]
         limiting_joint_finger[finger_of.get(joint, joint)] += count
-    print(f"4. payload on top of the sphere: {np.nanmin(caps):.1f} to {np.nanmax(caps):.1f} kg "
-          f"(median {np.nanmedian(caps):.1f}); limited by {limiting.most_common(3)}")
+    print(
+        f"4. payload on top of the sphere: {np.nanmin(caps):.1f} to {np.nanmax(caps):.1f} kg "
+        f"(median {np.nanmedian(caps):.1f}); limited by {limiting.most_common(3)}"
+    )
 
     def at(radius: float, x: float, z: float):
-        return next((r for r in rows if math.isclose(r["object.radius"], radius) and math.isclose(
-            r["object.position[0]"], x) and math.isclose(r["object.position[2]"], z)), None)
+        return next(
+            (
+                r
+                for r in rows
+                if math.isclose(r["object.radius"], radius)
+                and math.isclose(r["object.position[0]"], x)
+                and math.isclose(r["object.position[2]"], z)
+            ),
+            None,
+        )
 
     example_note = ""
     here, nearer = at(0.04, 0.08, 0.06), at(0.04, 0.07, 0.06)
     if here is not None and nearer is not None and here["status"] == nearer["status"] == "ok":
         example_note = (
-            f" The example document's grasp (r = 4 cm at x = 8, z = 6 cm) has margin {here['force_closure.margin']:.3f}; "
+            " The example document's grasp (r = 4 cm at x = 8, z = 6 cm) has margin "
+            f"{here['force_closure.margin']:.3f}; "
             f"1 cm nearer the palm, at x = 7 cm, {nearer['force_closure.margin']:.3f} "
             f"({'closure' if nearer['force_closure.answer'] else 'no closure'})."
         )
@@ -216,8 +227,10 @@ def main(argv: list[str] | None = None) -> int:
     mu = 0.5
     tol = spec["analyses"]["min_friction"]["tolerance"]
     agree = sum(
-        1 for r in ok
-        if bool(r["force_closure.answer"]) == (np.isfinite(r["min_friction.answer"]) and r["min_friction.answer"] <= mu + tol)
+        1
+        for r in ok
+        if bool(r["force_closure.answer"])
+        == (np.isfinite(r["min_friction.answer"]) and r["min_friction.answer"] <= mu + tol)
     )
     print(f"6. closure at mu = 0.5 agrees with mu_min <= 0.5 for {agree} of {len(ok)} samples in contact")
     solver = NativeSolver()
@@ -227,8 +240,9 @@ def main(argv: list[str] | None = None) -> int:
     checks = []
     for r in picks:
         doc = dict(base)
-        doc["object"] = dict(base["object"], radius=r["object.radius"],
-                             position=[r["object.position[0]"], 0.0, r["object.position[2]"]])
+        doc["object"] = dict(
+            base["object"], radius=r["object.radius"], position=[r["object.position[0]"], 0.0, r["object.position[2]"]]
+        )
         doc["posture"] = {j: r[f"q.{j}"] for j in hand.joint_names}
         doc["ik"] = False
         g = spec_from_hand_document(doc, ROOT / "examples")
@@ -253,44 +267,91 @@ def main(argv: list[str] | None = None) -> int:
     warm_report = sweep(warm_path, out / "sweep_warm")
     warm_rows = pq.read_table(warm_report.table_path).to_pylist()
     changed = [
-        (r, w) for r, w in zip(rows, warm_rows)
+        (r, w)
+        for r, w in zip(rows, warm_rows)
         if (r["status"], r["force_closure.answer"]) != (w["status"], w["force_closure.answer"])
     ]
     iters_cold = np.mean([r["ik.iterations"] for r in ok]) if ok else math.nan
     iters_warm = np.mean([w["ik.iterations"] for w in warm_rows if w["status"] == "ok"])
-    print(f"   warm-started postures (continued along the sweep): {len(changed)} of {n} samples change their "
-          f"reach or closure; IK iterations per sample in contact {iters_warm:.1f} (cold {iters_cold:.1f})")
-    worst = max((abs(a - b) / max(1.0, abs(b)) for c in checks for k in ("margin", "objective", "capacity")
-                 if k in c for a, b in [c[k]]), default=0.0)
+    print(
+        f"   warm-started postures (continued along the sweep): {len(changed)} of {n} samples change their "
+        f"reach or closure; IK iterations per sample in contact {iters_warm:.1f} (cold {iters_cold:.1f})"
+    )
+    worst = max(
+        (
+            abs(a - b) / max(1.0, abs(b))
+            for c in checks
+            for k in ("margin", "objective", "capacity")
+            if k in c
+            for a, b in [c[k]]
+        ),
+        default=0.0,
+    )
     brackets = all(c["bracket"][0] and not c["bracket"][1] and c["bracket"][2] for c in checks if "bracket" in c)
-    print(f"   {len(checks)} samples re-analyzed from their hand grasp documents: largest relative difference "
-          f"{worst:.1e}; capacity bracketed by existence (99 % feasible, 101 % infeasible, certificate verified): "
-          f"{brackets}")
+    print(
+        f"   {len(checks)} samples re-analyzed from their hand grasp documents: largest relative difference "
+        f"{worst:.1e}; capacity bracketed by existence (99 % feasible, 101 % infeasible, certificate verified): "
+        f"{brackets}"
+    )
 
     # 7. figures and report -------------------------------------------------------------------------
     figures = {}
-    atlas(rows, out / "force_closure_margin.png", "force_closure.margin",
-          "Force-closure margin t* (grey: the IK cannot reach; x: no closure)", cmap="RdYlGn")
+    atlas(
+        rows,
+        out / "force_closure_margin.png",
+        "force_closure.margin",
+        "Force-closure margin t* (grey: the IK cannot reach; x: no closure)",
+        cmap="RdYlGn",
+    )
     figures["force_closure_margin.png"] = "Force-closure margin over the palm, one panel per radius."
     atlas(rows, out / "payload.png", "capacity.payload.answer", "Payload on top of the sphere [kg], URDF effort limits")
     figures["payload.png"] = "Payload capacity [kg] (beyond the sphere's 100 g) with the URDF's effort limits."
-    atlas(rows, out / "min_friction.png", "min_friction.answer", "Least friction coefficient for force closure",
-          cmap="magma_r")
+    atlas(
+        rows,
+        out / "min_friction.png",
+        "min_friction.answer",
+        "Least friction coefficient for force closure",
+        cmap="magma_r",
+    )
     figures["min_friction.png"] = "The least friction coefficient (same at every contact) giving force closure."
-    atlas(rows, out / "torque_usage.png", "optimization.torque_usage",
-          "Largest share of a joint's effort limit, holding the sphere (optimal forces)", cmap="cividis")
+    atlas(
+        rows,
+        out / "torque_usage.png",
+        "optimization.torque_usage",
+        "Largest share of a joint's effort limit, holding the sphere (optimal forces)",
+        cmap="cividis",
+    )
     figures["torque_usage.png"] = "Joint-torque use holding the sphere's weight with the optimal (MAXDET) forces."
     mid_z = sorted({r["object.position[2]"] for r in rows})[len({r["object.position[2]"] for r in rows}) // 2]
-    plot_sweep(table, x="object.position[0]", by="object.radius", value="force_closure.margin",
-               where=[f"object.position[2]={mid_z}"], out=out / "margin_vs_x.png",
-               title=f"Force-closure margin along x at z = {mid_z * 100:.0f} cm")
-    figures["margin_vs_x.png"] = f"The margin along x at z = {mid_z * 100:.0f} cm, one line per radius (`handgrasp plot`)."
-    plot_sweep(table, x="object.position[0]", y="object.radius", value="force_closure.answer",
-               where=["status=ok"], out=out / "closure_share.png",
-               title="Share of heights z with force closure (samples in contact)")
-    figures["closure_share.png"] = "Share of the heights z with force closure, among the samples in contact (`handgrasp plot`)."
+    plot_sweep(
+        table,
+        x="object.position[0]",
+        by="object.radius",
+        value="force_closure.margin",
+        where=[f"object.position[2]={mid_z}"],
+        out=out / "margin_vs_x.png",
+        title=f"Force-closure margin along x at z = {mid_z * 100:.0f} cm",
+    )
+    figures["margin_vs_x.png"] = (
+        f"The margin along x at z = {mid_z * 100:.0f} cm, one line per radius (`handgrasp plot`)."
+    )
+    plot_sweep(
+        table,
+        x="object.position[0]",
+        y="object.radius",
+        value="force_closure.answer",
+        where=["status=ok"],
+        out=out / "closure_share.png",
+        title="Share of heights z with force closure (samples in contact)",
+    )
+    figures["closure_share.png"] = (
+        "Share of the heights z with force closure, among the samples in contact (`handgrasp plot`)."
+    )
 
     elapsed = time.perf_counter() - start
+    xs = [r["object.position[0]"] for r in rows]
+    zs = [r["object.position[2]"] for r in rows]
+    top_joint = Counter(r["optimization.torque_joint"] for r in closure).most_common(1)[0][0] if closure else "-"
     md = [
         "# The Allegro hand holding spheres: reach, force closure, payload, friction",
         "",
@@ -302,8 +363,7 @@ def main(argv: list[str] | None = None) -> int:
         "`examples/allegro_sphere.yaml` without its contact-force box, so the joints' effort limits (15 N m "
         "each in this URDF) are the only bounds. Spheres of radius "
         f"{', '.join(f'{r * 100:g}' for r in sorted(by_radius))} cm at "
-        f"x = {min(r['object.position[0]'] for r in rows) * 100:g}-{max(r['object.position[0]'] for r in rows) * 100:g} cm, "
-        f"z = {min(r['object.position[2]'] for r in rows) * 100:g}-{max(r['object.position[2]'] for r in rows) * 100:g} cm "
+        f"x = {min(xs) * 100:g}-{max(xs) * 100:g} cm, z = {min(zs) * 100:g}-{max(zs) * 100:g} cm "
         f"(y = 0): {n} samples. Each is brought into contact by the contact IK from the document's rough posture "
         "(cold starts; see the last section for warm starts); then force closure, the optimal forces for the "
         "sphere's weight, the payload "
@@ -320,8 +380,14 @@ def main(argv: list[str] | None = None) -> int:
         "|---:|---:|---:|---:|---|",
     ]
     for radius, (total, reach, fc, best) in by_radius.items():
-        where = (f"{best['force_closure.margin']:.3f} ({best['object.position[0]'] * 100:.1f}, "
-                 f"{best['object.position[2]'] * 100:.0f})") if best else "-"
+        where = (
+            (
+                f"{best['force_closure.margin']:.3f} ({best['object.position[0]'] * 100:.1f}, "
+                f"{best['object.position[2]'] * 100:.0f})"
+            )
+            if best
+            else "-"
+        )
         md.append(f"| {radius * 100:g} | {total} | {reach} | {fc} | {where} |")
     md += [
         "",
@@ -357,7 +423,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{opt_status.get('optimal', 0)} of the {len(ok)} samples in contact can, {opt_status.get('infeasible', 0)} "
         "cannot (no closure there, and the weight is not among the wrenches they can apply). With closure the "
         f"largest share of a joint's effort limit has median {np.median(usage_fc) * 100:.1f} % "
-        f"(most often at {Counter(r['optimization.torque_joint'] for r in closure).most_common(1)[0][0] if closure else '-'}); "
+        f"(most often at {top_joint}); "
         f"it reaches {np.max(usage_fc) * 100:.0f} % next to the closure boundary, where the forces that hold the "
         "sphere grow large (up to 100 N for a 1 N weight).",
         "",

@@ -100,16 +100,20 @@ def main(argv: list[str] | None = None) -> int:
     sh = shares(args.out / "serial")
     serial_rate = n / wall_serial
     steady_serial = n / sh["total"]
-    print(f"2. one process: {wall_serial:.2f} s, {serial_rate:.0f} samples/s ({steady_serial:.0f} samples/s "
-          "in the chunks, without start-up)")
+    print(
+        f"2. one process: {wall_serial:.2f} s, {serial_rate:.0f} samples/s ({steady_serial:.0f} samples/s "
+        "in the chunks, without start-up)"
+    )
 
     # 3. every core -------------------------------------------------------------------------------
     wall_par, rep_par = timed_run(spec_path, args.out / "parallel", "local", args.workers)
     par_rate = n / wall_par
     sh_par = shares(args.out / "parallel")
     steady_par = args.workers * n / sh_par["total"]
-    print(f"3. {args.workers} worker processes: {wall_par:.2f} s, {par_rate:.0f} samples/s "
-          f"(workers busy {sh_par['total']:.2f} s in all: {steady_par:.0f} samples/s without start-up)")
+    print(
+        f"3. {args.workers} worker processes: {wall_par:.2f} s, {par_rate:.0f} samples/s "
+        f"(workers busy {sh_par['total']:.2f} s in all: {steady_par:.0f} samples/s without start-up)"
+    )
 
     # 4. where the time goes (one process) ----------------------------------------------------------
     table = pq.read_table(rep_serial.table_path)
@@ -117,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     ok = np.array([s == "ok" for s in table.column("status").to_pylist()])
     ik_time = np.array(table.column("ik.time").to_pylist())
     ik_iters = np.array(table.column("ik.iterations").to_pylist())
+    out_of_reach = 1e6 * ik_time[~ok].mean() if (~ok).any() else 0.0
     other = sh["total"] - sh["setup"] - sh["ik"] - sh["kinematics"] - sh["analyses"]
     parts = [
         ("document parsing (per-sample parameters)", sh["setup"]),
@@ -129,9 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     print("4. where the time goes (one process, sums over the chunks):")
     for name, value in parts:
         print(f"   {name:64s} {value:7.3f} s  {100 * value / sh['total']:5.1f} %  {1e6 * value / n:7.1f} us/sample")
-    print(f"   rows: {statuses}; IK iterations per sample in contact {ik_iters[ok].mean():.2f}, "
-          f"IK time {1e6 * ik_time[ok].mean():.0f} us (in contact), {1e6 * ik_time[~ok].mean() if (~ok).any() else 0:.0f} us "
-          "(out of reach)")
+    print(
+        f"   rows: {statuses}; IK iterations per sample in contact {ik_iters[ok].mean():.2f}, "
+        f"IK time {1e6 * ik_time[ok].mean():.0f} us (in contact), {out_of_reach:.0f} us "
+        "(out of reach)"
+    )
 
     # 5. cross check -----------------------------------------------------------------------------
     a, b = pq.read_table(rep_serial.table_path), pq.read_table(rep_par.table_path)
@@ -153,8 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         "# Sweep throughput: the Allegro sphere study",
         "",
-        f"`python analysis/sweep_bench.py --samples {args.samples} --workers {args.workers}` on {platform.node() or 'this machine'} "
-        f"({len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}).",
+        f"`python analysis/sweep_bench.py --samples {args.samples} --workers {args.workers}` on "
+        f"{platform.node() or 'this machine'} ({len(os.sched_getaffinity(0))} cores, Python "
+        f"{platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}).",
         "",
         f"{n} samples (3 radii x 4 heights x {n // 12} positions along x), chunks of {args.chunk_size}; per sample the "
         "contact IK warm-started from the nearest sample done in the chunk, then force closure and the optimal forces "

@@ -89,8 +89,9 @@ def test_dask_engine_starts_its_own_cluster(spec_file, local, tmp_path, capsys):
     pytest.importorskip("distributed")
     from handgrasp.cli import main
 
-    code = main(["sweep", str(spec_file), "--out", str(tmp_path / "d"), "--engine", "dask", "--workers", "2",
-                 "--no-progress"])
+    code = main(
+        ["sweep", str(spec_file), "--out", str(tmp_path / "d"), "--engine", "dask", "--workers", "2", "--no-progress"]
+    )
     out, err = capsys.readouterr()
     assert code == 0, err
     assert "on dask (2 workers)" in out
@@ -104,8 +105,18 @@ def _chunks(out: Path) -> list[str]:
 
 def test_killed_sweep_resumes_to_the_same_table(spec_file, serial, tmp_path):
     out = tmp_path / "killed"
-    command = [sys.executable, "-m", "handgrasp.cli", "sweep", str(spec_file), "--out", str(out), "--workers", "2",
-               "--no-progress"]
+    command = [
+        sys.executable,
+        "-m",
+        "handgrasp.cli",
+        "sweep",
+        str(spec_file),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
     # samples 2-5 take half a second longer: the kill lands while chunks are being computed
     env = dict(os.environ, HANDGRASP_SWEEP_FAULT="slow:2,3,4,5")
     proc = subprocess.Popen(command, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)

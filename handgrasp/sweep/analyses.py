@@ -45,9 +45,7 @@ class Rows:
     def __init__(self, columns: Sequence[tuple[str, str]], n: int) -> None:
         self.types = dict(columns)
         self.names = [name for name, _ in columns]
-        self.data: dict[str, list[Any]] = {
-            name: [math.nan if kind == "float" else None] * n for name, kind in columns
-        }
+        self.data: dict[str, list[Any]] = {name: [math.nan if kind == "float" else None] * n for name, kind in columns}
         self.n = n
 
     def set(self, row: int, name: str, value: Any) -> None:
@@ -79,8 +77,12 @@ def analysis_columns(analyses: Analyses, fingers: Sequence[str], joints: Sequenc
 
     def common(prefix: str, answer: str) -> None:
         cols.extend(
-            [(f"{prefix}.answer", answer), (f"{prefix}.margin", "float"), (f"{prefix}.status", "str"),
-             (f"{prefix}.time", "float")]
+            [
+                (f"{prefix}.answer", answer),
+                (f"{prefix}.margin", "float"),
+                (f"{prefix}.status", "str"),
+                (f"{prefix}.time", "float"),
+            ]
         )
 
     if analyses.force_closure:
@@ -241,7 +243,7 @@ def _optimization(
 ) -> None:
     def make(it: Assembled) -> OptimizationProblem:
         W = _wrench_of(it, analyses.optimization_wrench)
-        return OptimizationProblem(it.grasp, it.bounds, W, it.weights, analyses.objective)
+        return OptimizationProblem(it.grasp, it.bounds, W, it.weights, analyses.objective)  # type: ignore[arg-type]
 
     res = _solve(rows, items, "optimization", make, solver.optimization_batch)
     for it, r in zip(items, res):
@@ -270,12 +272,13 @@ def _optimization(
     _error_status(rows, items, res, "optimization")
 
 
-def _existence(
-    name: str, wrench: Any, rows: Rows, items: Sequence[Assembled], fingers, joints, solver
-) -> None:
+def _existence(name: str, wrench: Any, rows: Rows, items: Sequence[Assembled], fingers, joints, solver) -> None:
     prefix = f"existence.{name}"
     res = _solve(
-        rows, items, prefix, lambda it: ExistenceProblem(it.grasp, it.bounds, _wrench_of(it, wrench)),
+        rows,
+        items,
+        prefix,
+        lambda it: ExistenceProblem(it.grasp, it.bounds, _wrench_of(it, wrench)),
         solver.existence_batch,
     )
     for it, r in zip(items, res):
@@ -318,7 +321,10 @@ def _capacity(name: str, cap: Any, rows: Rows, items: Sequence[Assembled], finge
     sub = [it for it, _ in above]
     wrenches = {it.row: w for it, w in above}
     ex = _solve(
-        rows, sub, f"{prefix}.limiting", lambda it: ExistenceProblem(it.grasp, it.bounds, wrenches[it.row]),
+        rows,
+        sub,
+        f"{prefix}.limiting",
+        lambda it: ExistenceProblem(it.grasp, it.bounds, wrenches[it.row]),
         solver.existence_batch,
     )
     for it, r in zip(sub, ex):
@@ -351,7 +357,10 @@ def _min_friction(analyses: Analyses, rows: Rows, items: Sequence[Assembled], so
         sub = [items[i] for i in idx]
         mus = {it.row: m for it, m in zip(sub, mu)}
         res = _solve(
-            rows, sub, "min_friction", lambda it: ForceClosureProblem(with_friction(it.grasp, mus[it.row])),
+            rows,
+            sub,
+            "min_friction",
+            lambda it: ForceClosureProblem(with_friction(it.grasp, mus[it.row])),
             solver.force_closure_batch,
         )
         ok = np.zeros(len(idx), dtype=bool)
@@ -390,12 +399,12 @@ def _min_friction(analyses: Analyses, rows: Rows, items: Sequence[Assembled], so
                 hi[i], margin_hi[i] = x, mi
             else:
                 lo[i] = x
-        active = np.array([i for i in active if hi[i] - lo[i] > tol and not failed[i]], dtype=int)
-    for i, it in enumerate(items):
-        if failed[i]:
+        active = np.array([i for i in active if hi[i] - lo[i] > tol and not failed[i]], dtype=np.int64)
+    for j, it in enumerate(items):
+        if failed[j]:
             rows.set(it.row, "min_friction.status", "error")
             continue
-        st = status[i] or "optimal"
-        answer = hi[i] if st in ("optimal", "at_lower") else math.nan
-        _set_common(rows, it.row, "min_friction", answer, margin_hi[i], st, spent[i])
-        rows.set(it.row, "min_friction.rounds", rounds[i])
+        st = status[j] or "optimal"
+        answer = hi[j] if st in ("optimal", "at_lower") else math.nan
+        _set_common(rows, it.row, "min_friction", answer, margin_hi[j], st, spent[j])
+        rows.set(it.row, "min_friction.rounds", rounds[j])

@@ -26,7 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     s.add_argument("file", metavar="SPEC", help="sweep spec (.yaml or .json)")
-    s.add_argument("--out", required=True, metavar="DIR", help="results folder (created; resumed when it holds this sweep)")
+    s.add_argument(
+        "--out", required=True, metavar="DIR", help="results folder (created; resumed when it holds this sweep)"
+    )
     s.add_argument("--csv", action="store_true", help="also write DIR/results.csv")
     s.add_argument("--workers", type=_positive, default=None, metavar="N", help="worker processes (default: all cores)")
     s.add_argument(
@@ -36,7 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="local: a process pool on this machine (default); serial: this process; dask: a Dask cluster",
     )
     s.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="Dask scheduler (default: start a LocalCluster)")
-    s.add_argument("--chunk-size", type=_positive, default=None, metavar="K", help="samples per chunk (overrides the spec's)")
+    s.add_argument(
+        "--chunk-size", type=_positive, default=None, metavar="K", help="samples per chunk (overrides the spec's)"
+    )
     s.add_argument("--overwrite", action="store_true", help="discard the results already in DIR")
     s.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     s.set_defaults(handler=_sweep)
@@ -51,7 +55,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("dir", metavar="DIR", help="a sweep's results folder (or a results .parquet file)")
-    p.add_argument("--x", required=True, metavar="PARAM", help="column on the horizontal axis (e.g. 'object.position[0]')")
+    p.add_argument(
+        "--x", required=True, metavar="PARAM", help="column on the horizontal axis (e.g. 'object.position[0]')"
+    )
     p.add_argument("--y", metavar="PARAM", help="column on the vertical axis: a heatmap")
     p.add_argument("--value", required=True, metavar="COLUMN", help="what to plot (e.g. force_closure.margin)")
     p.add_argument("--by", metavar="PARAM", help="line plots: one line per value of this column")

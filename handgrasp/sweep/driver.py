@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..exceptions import InvalidInputError
 from .engines import make_engine
 from .runner import _CONTEXTS, chunk_task, load_spec_hand, make_context, table_columns
 from .samples import validate
-from ..exceptions import InvalidInputError
 from .spec import FORMAT_VERSION, SweepSpec, SweepSpecError, load_sweep_spec
 from .storage import SweepStore
 
@@ -55,7 +55,8 @@ class SweepReport:
         return (
             f"{self.n_samples} samples in {self.n_chunks} chunks ({self.computed_chunks} computed, "
             f"{self.resumed_chunks} already done) in {self.seconds:.1f} s on {self.engine}"
-            f"{f' ({self.workers} workers)' if self.engine != 'serial' else ''}; rows: {counts}; table: {self.table_path}"
+            f"{f' ({self.workers} workers)' if self.engine != 'serial' else ''}; rows: {counts}; "
+            f"table: {self.table_path}"
         )
 
 
@@ -83,7 +84,9 @@ def _progress(total: int, initial: int, desc: str, enabled: bool) -> Any:
         enabled = False
     if not enabled:
         return _NoBar()
-    return tqdm(total=total, initial=initial, unit="sample", desc=desc, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
+    return tqdm(
+        total=total, initial=initial, unit="sample", desc=desc, file=sys.stderr, dynamic_ncols=True, smoothing=0.05
+    )
 
 
 class _NoBar:

@@ -80,7 +80,11 @@ def _merge(parts: Sequence[Any], task: ChunkTask) -> Any:
     from .storage import META_CHUNK, META_HASH, META_TIMING
 
     table = pa.concat_tables([p.replace_schema_metadata(None) for p in parts])
-    meta = {META_HASH: task.spec_hash.encode(), META_CHUNK: str(task.chunk).encode(), META_TIMING: b'{"isolated": true}'}
+    meta = {
+        META_HASH: task.spec_hash.encode(),
+        META_CHUNK: str(task.chunk).encode(),
+        META_TIMING: b'{"isolated": true}',
+    }
     return table.replace_schema_metadata(meta)
 
 
@@ -98,7 +102,7 @@ class _Scheduler:
         """Tasks to start now: suspects only alone, the others up to ``capacity``."""
         if self.suspects:
             return [self.suspects.popleft()] if inflight == 0 else []
-        out = []
+        out: list[ChunkTask] = []
         while self.pending and inflight + len(out) < capacity:
             out.append(self.pending.popleft())
         return out

@@ -422,7 +422,7 @@ def make_contacts(
             normal=n[i],
             model=models[i],
             mu=float(mu[i]),
-            mu_t=None if mu_t[i] is None else float(mu_t[i]),
+            mu_t=None if mu_t[i] is None else float(mu_t[i]),  # type: ignore[arg-type]
             t1=given,
             frame=F[i],
         )

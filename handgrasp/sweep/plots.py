@@ -47,7 +47,14 @@ def _column(table: Any, name: str, what: str) -> list[Any]:
 
 def _is_result(name: str) -> bool:
     return name in ("sample", "status", "error") or name.split(".")[0] in (
-        "ik", "q", "kinematics", "force_closure", "optimization", "existence", "capacity", "min_friction"
+        "ik",
+        "q",
+        "kinematics",
+        "force_closure",
+        "optimization",
+        "existence",
+        "capacity",
+        "min_friction",
     )
 
 
@@ -128,7 +135,7 @@ def plot_sweep(
     rows = np.flatnonzero(keep)
     if rows.size == 0:
         raise InvalidInputError("--where", list(where), "no row matches")
-    fold = _AGG[agg]
+    fold: Any = _AGG[agg]
 
     def reduce(sel: np.ndarray) -> float:
         v = vs[sel]
@@ -156,15 +163,22 @@ def plot_sweep(
         fig.colorbar(image, ax=ax, label=value)
         ax.set_xticks(range(len(x_levels)), [_label(v) for v in x_levels], rotation=45 if len(x_levels) > 8 else 0)
         ax.set_yticks(range(len(y_levels)), [_label(v) for v in y_levels])
-        ax.set_ylabel(y)
+        ax.set_ylabel(str(y))
         if grid.size <= 150:
             finite = grid[np.isfinite(grid)]
             mid = float(np.mean([finite.min(), finite.max()])) if finite.size else 0.0
             for a in range(grid.shape[0]):
                 for b in range(grid.shape[1]):
                     if np.isfinite(grid[a, b]):
-                        ax.text(b, a, f"{grid[a, b]:.3g}", ha="center", va="center", fontsize=7,
-                                color="white" if grid[a, b] < mid else "black")
+                        ax.text(
+                            b,
+                            a,
+                            f"{grid[a, b]:.3g}",
+                            ha="center",
+                            va="center",
+                            fontsize=7,
+                            color="white" if grid[a, b] < mid else "black",
+                        )
     else:
         groups = _levels([bs[i] for i in rows]) if bs is not None else [None]
         numeric_x = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in x_levels)

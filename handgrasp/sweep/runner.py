@@ -72,8 +72,13 @@ class ChunkTask:
     def single(self, k: int) -> ChunkTask:
         """The ``k``-th sample alone (no warm start from its chunk)."""
         return ChunkTask(
-            self.spec_hash, self.payload, self.chunk, self.samples[k : k + 1], self.values[k : k + 1],
-            self.coords[k : k + 1], True,
+            self.spec_hash,
+            self.payload,
+            self.chunk,
+            self.samples[k : k + 1],
+            self.values[k : k + 1],
+            self.coords[k : k + 1],
+            True,
         )
 
 
@@ -133,8 +138,16 @@ def make_context(spec: SweepSpec, hand: Any = None) -> Context:
     ik_tips = None if spec.ik.fingers is None else FingerSet(hand, spec.ik.fingers)
     where = np.array([fingers.index(f) if f in fingers else -1 for f in (ik_tips.fingers if ik_tips else ())])
     return Context(
-        spec, hand, ws, SampleBuilder(spec, hand), contact_tips, ik_tips, where,
-        table_columns(spec, hand), NativeSolver(), fingers,
+        spec,
+        hand,
+        ws,
+        SampleBuilder(spec, hand),
+        contact_tips,
+        ik_tips,
+        where,
+        table_columns(spec, hand),
+        NativeSolver(),
+        fingers,
     )
 
 
@@ -199,10 +212,6 @@ def _inject(sample: int, faults: dict[int, str]) -> None:
 
 # ---------------------------------------------------------------------------------------------
 # The chunk
-
-
-class _NotInContact(Exception):
-    pass
 
 
 def _nearest_done(coords: np.ndarray, done: list[int], r: int) -> int:
@@ -296,8 +305,11 @@ def compute_chunk(task: ChunkTask) -> Any:
     run_analyses(spec.analyses, rows, items, ctx.fingers, hand.joint_names, ctx.solver)
     t_end = time.perf_counter()
     solver_time = sum(
-        v for name, kind in ctx.columns if name.endswith(".time") and name not in ("ik.time", "kinematics.time")
-        for v in rows.data[name] if v is not None and not math.isnan(v)
+        v
+        for name, kind in ctx.columns
+        if name.endswith(".time") and name not in ("ik.time", "kinematics.time")
+        for v in rows.data[name]
+        if v is not None and not math.isnan(v)
     )
     _mark_skipped(rows, ctx.columns)
     timing = dict(totals, analyses=t_end - t_an, solver=solver_time, total=t_end - t_start, samples=n)
@@ -307,7 +319,12 @@ def compute_chunk(task: ChunkTask) -> Any:
 
 
 def _posture(
-    ctx: Context, setup: SampleSetup, rows: Rows, r: int, coords: np.ndarray, done: list[int],
+    ctx: Context,
+    setup: SampleSetup,
+    rows: Rows,
+    r: int,
+    coords: np.ndarray,
+    done: list[int],
     finals: dict[int, np.ndarray],
 ) -> tuple[np.ndarray, int, bool]:
     """Contact IK for row ``r`` (warm-started); returns the final joint values, the row it
@@ -320,7 +337,7 @@ def _posture(
         rows.set(r, "ik.iterations", 0)
         rows.set(r, "ik.start", -1)
         return base, -1, True
-    kw = {"tolerance": spec.ik.tolerance, "max_iterations": spec.ik.max_iterations}
+    kw: dict[str, Any] = {"tolerance": spec.ik.tolerance, "max_iterations": spec.ik.max_iterations}
     start_row = -1
     start = base
     if spec.ik.warm_start and done:

@@ -199,7 +199,9 @@ class SampleBuilder:
             self.hand.fingertip(fc.finger, f"contacts[{i}].finger")
         names = tuple(self.hand.fingertip(fc.finger).finger for fc in out)
         if names != tuple(self.hand.fingertip(f).finger for f in self.fingers):
-            raise InvalidInputError("contacts", [fc.finger for fc in out], "the fingers in contact are fixed for a sweep")
+            raise InvalidInputError(
+                "contacts", [fc.finger for fc in out], "the fingers in contact are fixed for a sweep"
+            )
         if len(set(names)) != len(names):
             raise InvalidInputError("contacts", list(names), "a finger is listed twice")
         if any(fc.model != "pcwf" and fc.mu_t is None for fc in out):

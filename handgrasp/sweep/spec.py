@@ -32,7 +32,8 @@ items at once (``contacts[*].mu``, ``contacts[*].model``). The last key may be a
 base (``object.mass``, ``effort_limits``): it is added. The hand and the list of fingers in
 contact are fixed for a sweep (``hand``, ``contacts[i].finger``, ``ik`` cannot be swept).
 Values are a list (numbers, strings such as contact models, or whole sub-documents), or a
-range ``{from, to, num}`` / ``{from, to, step}`` (``log: true`` for geometric spacing; range points are rounded to 12 significant digits).
+range ``{from, to, num}`` / ``{from, to, step}`` (``log: true`` for geometric spacing; range points
+are rounded to 12 significant digits).
 
 **sampling**: ``grid`` (default) is the Cartesian product, in the order the parameters are
 listed, the last one varying fastest; ``{random: N, seed: S}`` draws N samples, each parameter
@@ -70,6 +71,25 @@ off: the fingertips must touch the object at the document's posture (within
 **chunk_size** (default 64): samples are computed in chunks of consecutive samples; a chunk is
 one batch for the solver and one warm-start chain for the IK, and one file of results. The
 chunks are part of the spec: results depend on them, not on where or in which order they run.
+
+Warm starts are fast (one or two IK iterations instead of five to ten) but continue the
+posture from sample to sample: the hand has more joints than gap constraints, so the posture
+the IK settles on, and all that depends on it (closure, capacity), can differ from what a cold
+start from the document's posture gives (``analysis/allegro_sphere_study.py`` measures it). Use
+``contact_ik: {warm_start: false}`` when each answer must depend on its sample alone.
+
+In YAML, quote paths with ``[*]`` inside flow mappings (``{"contacts[*].mu": [0.3, 0.6]}``):
+``*`` and ``[`` mean something there. Block mappings (one ``path: values`` per line) need no quotes.
+
+**The table** (``DIR/results.parquet``, one row per sample, in sample order; column list in
+:func:`handgrasp.sweep.runner.table_columns`): ``sample``; one column per parameter, named by its
+path; ``status`` (``ok``, ``ik_failed``, ``not_in_contact``, ``invalid``, ``error``) and ``error``
+(why, for the others); the IK: ``ik.success``, ``ik.iterations``, ``ik.start`` (the sample it
+was warm-started from, -1: the document's posture), ``ik.max_gap``, ``ik.gap.<finger>`` [m],
+``ik.time`` [s]; ``q.<joint>`` the final posture [rad]; ``kinematics.time`` [s]; per analysis
+``<analysis>.answer``, ``.margin``, ``.status``, ``.time`` [s] and a few more (normal forces,
+torque use, limiting bounds, rounds). Every column but the ``*.time`` ones is deterministic: the
+same spec gives the same table, to the bit, on any engine.
 """
 
 from __future__ import annotations
@@ -216,7 +236,9 @@ def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
                 key, used = ".".join(names), len(names)
             if not steps and key not in DOCUMENT_KEYS:
                 raise _fail(
-                    where, path, f"unknown key {key!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}"
+                    where,
+                    path,
+                    f"unknown key {key!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}",
                 )
             if key not in node:
                 j = i + used
@@ -642,7 +664,10 @@ def parse_analyses(value: Any) -> Analyses:
         kw.update(min_friction=True, friction_lower=lo, friction_upper=hi, friction_tolerance=tol)
     analyses = Analyses(**kw)
     if not (
-        analyses.force_closure or analyses.optimization or analyses.existence or analyses.capacity
+        analyses.force_closure
+        or analyses.optimization
+        or analyses.existence
+        or analyses.capacity
         or analyses.min_friction
     ):
         raise _fail("analyses", dict(value), "every analysis is turned off")

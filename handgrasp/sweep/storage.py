@@ -125,7 +125,8 @@ class SweepStore:
                 if not overwrite:
                     why = ""
                     if old.get("chunk_size") not in (None, self.chunk_size):
-                        why = f" (it was run with chunk size {old.get('chunk_size')}, this run asks for {self.chunk_size})"
+                        why = f" (it was run with chunk size {old.get('chunk_size')}, this run asks for "
+                        why += f"{self.chunk_size})"
                     raise SweepStorageError(
                         f"{self.dir}: holds the results of another sweep spec{why}; "
                         "use another --out, or --overwrite to discard them"
