@@ -150,7 +150,7 @@ def family_boundary(rng: np.random.Generator, n: int, capacity) -> Iterator[Stre
         bounds = Bounds(-2.0, 2.0)
         d = rng.normal(size=6)
         s = capacity(g, d, bounds)
-        if not np.isfinite(s) or s <= 0:
+        if not np.isfinite(s) or s <= 1e-6:  # a zero capacity has no "barely" either side
             continue
         for sign in (-1, 1):
             F = (1 + sign * 1e-6) * s * d
@@ -192,7 +192,7 @@ def judge(case: StressCase, native, reference) -> list[Verdict]:
     if v.outcome == "agree":
         if a.feasible and not a.check().ok(1e-6, case.scale):
             v = Verdict("existence", "wrong", f"force fails its recheck {a.check()}")
-        if not a.feasible and not a.verify_certificate(1e-7):
+        if not a.feasible and not a.verify_certificate():
             v = Verdict("existence", "wrong", "certificate does not verify")
     verdicts.append(v)
     if a.feasible and b.feasible and a.margin > CLEAR * case.scale:

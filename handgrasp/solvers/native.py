@@ -52,6 +52,9 @@ from ..results import (
 MAXDET_METHODS = ("primal-dual", "barrier")
 #: Relative accuracy of margins and capacities (duality gap / scale).
 GAP_TOL = 1e-10
+#: Gap (scaled) at which a well-centered point still answers when centering at a larger tau
+#: fails for lack of floating-point precision.
+GAP_FALLBACK = 1e-8
 #: Newton decrement ``lambda^2 / 2`` at which a centering stops.
 NEWTON_TOL = 1e-13
 #: Weight of the pull ``sum_j (s_j - t)`` in phase I and the capacity (scaled units). Small:
@@ -354,14 +357,25 @@ def _maximize_margin(
     converged = np.zeros(B, dtype=bool)
     unbounded = np.zeros(B, dtype=bool)
     taus = np.zeros(B)
+    v_good = v.copy()  # the last well-centered point and its tau
+    tau_good = np.zeros(B)
     for _ in range(max_outer):
         v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, max_iter=max_iter, kernel=kernel)
         iterations += steps
         taus[active] = tau
+        good = active & ok
+        v_good[good] = v[good]
+        tau_good[good] = tau
+        # centering can fail at the largest tau (the precision of f); a point centered at a
+        # gap below GAP_FALLBACK is then the answer
+        stalled = active & ~ok & (tau_good > 0) & (nu / np.maximum(tau_good, 1e-300) <= GAP_FALLBACK)
+        v[stalled] = v_good[stalled]
+        taus[stalled] = tau_good[stalled]
+        ok = ok | stalled
         t = v[:, -1]
         big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
         unbounded |= active & big
-        finished = active & ((nu / tau <= gap_tol) | big)
+        finished = active & ((nu / tau <= gap_tol) | big | stalled)
         if stop_when_positive:
             finished |= active & (t > 0)
         converged[finished] = ok[finished]
