@@ -114,6 +114,13 @@ def main(argv: list[str] | None = None) -> int:
         f"3. {args.workers} worker processes: {wall_par:.2f} s, {par_rate:.0f} samples/s "
         f"(workers busy {sh_par['total']:.2f} s in all: {steady_par:.0f} samples/s without start-up)"
     )
+    cpu_rate = n / sh["cpu"]  # samples per CPU second in one process: what one free core gives
+    load = os.getloadavg()[0]
+    print(
+        f"   CPU time per sample in one process {1e6 / cpu_rate:.0f} us: {cpu_rate:.0f} samples/s per free core, "
+        f"{args.workers * cpu_rate:.0f} on {args.workers} free cores; load average {load:.2f} "
+        "(other processes share these cores)"
+    )
 
     # 4. where the time goes (one process) ----------------------------------------------------------
     table = pq.read_table(rep_serial.table_path)
@@ -173,9 +180,15 @@ def main(argv: list[str] | None = None) -> int:
         f"| one process (`--engine serial`) | {wall_serial:.2f} | {serial_rate:.0f} | {steady_serial:.0f} |",
         f"| {args.workers} processes (`--engine local`) | {wall_par:.2f} | {par_rate:.0f} | {steady_par:.0f} |",
         "",
+        f"CPU time per sample in one process: {1e6 / cpu_rate:.0f} us, that is {cpu_rate:.0f} samples/s per core "
+        f"when a core is free, {args.workers * cpu_rate:.0f} samples/s on {args.workers} free cores. The load "
+        f"average was {load:.2f} at the end of the run: other processes shared these cores, which is why the "
+        "pool's speed-up over one process is below the number of workers.",
+        "",
         f"Target: {target} samples/s for these analyses on this machine: "
-        f"{'reached' if max(par_rate, steady_par) >= target else 'not reached'} "
-        f"({max(par_rate, steady_par) / target:.0%} of it without start-up).",
+        f"{'reached' if max(par_rate, steady_par) >= target else 'not reached'} as measured "
+        f"({max(par_rate, steady_par) / target:.0%} of it without start-up); "
+        f"{args.workers * cpu_rate / target:.0%} of it on {args.workers} free cores (from the CPU time).",
         "",
         "Where the time goes (one process, sums of the chunks' own timings):",
         "",

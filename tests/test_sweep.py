@@ -4,6 +4,7 @@ answers against direct solver calls, the command line and its bad input, plots."
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -160,6 +161,60 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
     assert [c.mu for c in grasp.contacts] == [0.5] * 4
 
 
+def test_batch_assembly_matches_grasp_at_posture(hand):
+    """Several samples at once (sphere, box, cylinder; mixed contact models; a given t1) give
+    what ``grasp_at_posture`` gives for each."""
+    from handgrasp.sweep.kinematics import ContactLayout, GraspInputs, assemble_batch
+
+    ws = HandWorkspace(hand)
+    tips = FingerSet(hand, hand.fingers)
+    objects = [
+        Sphere(0.04, pose=Pose(np.array([0.08, 0.0, 0.06])), mass=0.1),
+        Box(np.array([0.06, 0.08, 0.06]), pose=Pose.from_rpy([0.085, 0.0, 0.05], [0.0, 0.0, 0.1])),
+        Cylinder(0.035, 0.12, pose=Pose.from_rpy([0.08, 0.0, 0.055], [1.5708, 0.0, 0.0])),
+        Sphere(0.035, pose=Pose(np.array([0.075, 0.0, 0.05]))),
+    ]
+    models = [("sfce", "pcwf", "sfcl", "sfce"), ("pcwf",) * 4, ("sfce",) * 4, ("sfcl", "sfce", "pcwf", "pcwf")]
+    t1s = [(None, None, (0.0, 1.0, 0.0), None), (None,) * 4, ((1.0, 0.0, 0.0), None, None, None), (None,) * 4]
+    inputs, refs = [], []
+    for obj, mods, t1 in zip(objects, models, t1s):
+        out = contact_ik(ws, tips, hand.values(ROUGH), obj)
+        assert out.success, type(obj).__name__
+        fingers = [FingerContact(f, m, 0.6, 0.004, t) for f, m, t in zip(hand.fingers, mods, t1)]
+        refs.append(grasp_at_posture(hand.at(out.values), obj, fingers, force_bounds=[-20, 20]))
+        inputs.append(
+            GraspInputs(
+                out.values,
+                obj,
+                ContactLayout(mods),
+                (0.6,) * 4,
+                (0.004,) * 4,
+                tuple(None if t is None else np.array(t) for t in t1),
+                np.array([0.0, 0.0, -9.81]),
+                np.array(-20.0),
+                np.array(20.0),
+                hand.effort_limits,
+                1e-3,
+            )
+        )
+    far = dataclasses.replace(inputs[0], object=Sphere(0.03, pose=Pose(np.array([0.2, 0.0, 0.0]))))
+    batch = assemble_batch(ws, tips, inputs + [far])
+    assert batch[-1].grasp is None and batch[-1].gaps.min() > 0.01  # apart: no grasp, the gaps tell
+    for got, ref in zip(batch, refs):
+        assert np.abs(got.grasp.G - ref.grasp.G).max() < 1e-15
+        for c, r in zip(got.grasp.contacts, ref.grasp.contacts):
+            for name in ("position", "normal", "frame"):
+                assert np.abs(getattr(c, name) - getattr(r, name)).max() < 1e-15, name
+            assert (c.model, c.mu, c.mu_t, c.t1 is None) == (r.model, r.mu, r.mu_t, r.t1 is None)
+        assert got.grasp.models == ref.grasp.models and got.grasp.m == ref.grasp.m
+        assert np.abs(got.bounds.jacobian - ref.jacobian).max() < 1e-15
+        assert np.abs(got.bounds.gravity - ref.gravity_torques).max() < 1e-15
+        A1, b1, l1 = got.bounds.inequalities(got.grasp.m)
+        A2, b2, l2 = ref.bounds.inequalities(ref.grasp.m)
+        assert np.abs(A1 - A2).max() < 1e-15 and np.abs(b1 - b2).max() < 1e-13 and l1 == l2
+        assert np.abs(got.gaps - [lc.gap for lc in ref.located]).max() < 1e-15
+
+
 def test_sample_grasp_matches_the_hand_grasp_document(study, hand):
     """A sample's grasp equals what ``spec_from_hand_document`` makes of its document at the
     posture the sweep found."""
@@ -168,20 +223,24 @@ def test_sample_grasp_matches_the_hand_grasp_document(study, hand):
     report, rows, prepared = study
     spec = prepared.spec
     ctx = runner.make_context(spec, prepared.hand)
-    for row in rows:
-        if row["status"] != "ok":
-            continue
-        values = spec.samples.values[row["sample"]]
-        q = np.array([row[f"q.{j}"] for j in hand.joint_names])
-        setup = ctx.builder.build(values)
-        item, _ = runner._assemble(ctx, setup, q, 0)
-        doc = dict(spec.sample_document(values), posture=dict(zip(hand.joint_names, q.tolist())), ik=False)
+    ok = [row for row in rows if row["status"] == "ok"]
+    assert len(ok) >= 2
+    values = [spec.samples.values[row["sample"]] for row in ok]
+    postures = [np.array([row[f"q.{j}"] for j in hand.joint_names]) for row in ok]
+    setups = [ctx.builder.build(v) for v in values]
+    batch = runner.assemble(ctx, setups, postures)  # all at once
+    for v, q, setup, item in zip(values, postures, setups, batch):
+        doc = dict(spec.sample_document(v), posture=dict(zip(hand.joint_names, q.tolist())), ik=False)
         ref = spec_from_hand_document(doc, BASE.parent)
         assert np.abs(item.grasp.G - ref.grasp.G).max() < 1e-15
+        for c, r in zip(item.grasp.contacts, ref.grasp.contacts):
+            assert np.abs(c.frame - r.frame).max() < 1e-15 and np.abs(c.position - r.position).max() < 1e-15
+            assert (c.model, c.mu, c.mu_t) == (r.model, r.mu, r.mu_t)
         assert np.abs(item.bounds.jacobian - ref.bounds.jacobian).max() < 1e-15
         assert np.abs(item.bounds.gravity - ref.bounds.gravity).max() < 1e-15
         assert np.array_equal(item.bounds.effort_upper, ref.bounds.effort_upper)
-        assert np.abs(item.wrench - ref.wrench).max() < 1e-15
+        assert np.abs(setup.task_wrench - ref.wrench).max() < 1e-15
+        assert np.abs(item.gaps).max() < 1e-6
         A, b, _ = item.bounds.inequalities(item.grasp.m)
         A2, b2, _ = ref.bounds.inequalities(ref.grasp.m)
         assert np.abs(A - A2).max() < 1e-15 and np.abs(b - b2).max() < 1e-13
@@ -222,8 +281,9 @@ def test_answers_match_direct_solver_calls(study, hand):
     assert ok
     for row in ok:
         q = np.array([row[f"q.{j}"] for j in hand.joint_names])
-        item, _ = runner._assemble(ctx, ctx.builder.build(spec.samples.values[row["sample"]]), q, 0)
-        g, b, F = item.grasp, item.bounds, item.wrench
+        setup = ctx.builder.build(spec.samples.values[row["sample"]])
+        item = runner.assemble(ctx, [setup], [q])[0]
+        g, b, F = item.grasp, item.bounds, setup.task_wrench
         fc = solver.force_closure(ForceClosureProblem(g))
         assert row["force_closure.answer"] == fc.has_force_closure and row["force_closure.rank"] == 6
         assert math.isclose(row["force_closure.margin"], fc.margin, rel_tol=1e-7)

@@ -470,8 +470,9 @@ def make_bounds(force_lower: Any, force_upper: Any, J: np.ndarray, g: np.ndarray
         fields[name] = value
     out = []
     for a in (J, g, -effort, effort):
-        a = np.array(a, dtype=float)
-        a.setflags(write=False)
+        if not (isinstance(a, np.ndarray) and a.dtype == float and not a.flags.writeable):
+            a = np.array(a, dtype=float)
+            a.setflags(write=False)
         out.append(a)
     b.__dict__.update(fields, jacobian=out[0], gravity=out[1], effort_lower=out[2], effort_upper=out[3])
     return b
@@ -505,3 +506,160 @@ def hand_jacobian(
     if layout.torsion.size:
         J[layout.torsion] = np.einsum("ka,kan->kn", F[layout.soft, :, 2], J6[layout.soft, 3:])
     return J
+
+
+# ---------------------------------------------------------------------------------------------
+# Many grasps at once
+
+
+@dataclass(frozen=True, eq=False)
+class GraspInputs:
+    """What :func:`assemble_batch` needs of one sample: its final joint values, object, the
+    contact parameters (models in ``layout``; ``mu``, ``mu_t``, ``t1`` per contact), gravity
+    [m/s^2], contact-force box, effort limits [N m] and contact tolerance [m]."""
+
+    values: np.ndarray
+    object: GraspObject
+    layout: ContactLayout
+    mu: tuple[float, ...]
+    mu_t: tuple[float | None, ...]
+    t1: tuple[np.ndarray | None, ...]
+    gravity: np.ndarray
+    force_lower: Any
+    force_upper: Any
+    effort: np.ndarray
+    tolerance: float
+
+
+@dataclass(frozen=True, eq=False)
+class AssembledGrasp:
+    """A sample's grasp: gaps [m] of its fingertips; grasp and bounds (None when a fingertip
+    is farther than the contact tolerance)."""
+
+    gaps: np.ndarray
+    grasp: Grasp | None
+    bounds: Bounds | None
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def assemble_batch(ws: HandWorkspace, tips: FingerSet, inputs: Sequence[GraspInputs]) -> list[AssembledGrasp]:
+    """The grasps of many samples at their final postures, what :func:`grasp_at_posture
+    <handgrasp.hand_grasp.grasp_at_posture>` builds for each: contacts where the fingertip
+    spheres touch the object (positions about its reference point, inward normals, frames),
+    ``G``, ``J`` (rows ``R_i^T J_p`` and ``n^T J_w``), ``g(q)`` and the bounds. Pinocchio runs
+    once per sample; the geometry and the matrices are computed for all samples together."""
+    B, k = len(inputs), len(tips.fingers)
+    if B == 0:
+        return []
+    n = ws.hand.n
+    C = np.empty((B, k, 3))
+    Jf = np.empty((B, k, 6, n))
+    O = np.empty((B, k, 3))
+    g = np.empty((B, n))
+    oMf = ws.data.oMf
+    for b, inp in enumerate(inputs):
+        ws.update(inp.values, jacobians=True)
+        for i, f in enumerate(tips.frame_ids):
+            M = oMf[f]
+            O[b, i] = M.translation
+            C[b, i] = M.translation if tips.at_origin else M.rotation @ tips.centers[i] + M.translation
+            Jf[b, i] = pin.getFrameJacobian(ws.model, ws.data, f, _LWA)
+        g[b] = ws.gravity_torques(inp.values, inp.gravity)
+    _readonly(g)
+    # the closest surface points: spheres together, other objects one by one
+    D = np.empty((B, k))
+    Q = np.empty((B, k, 3))
+    N_out = np.empty((B, k, 3))
+    spheres = [b for b, inp in enumerate(inputs) if type(inp.object) is Sphere]
+    if spheres:
+        centre = np.array([inputs[b].object.pose.position for b in spheres])
+        radius = np.array([inputs[b].object.radius for b in spheres])  # type: ignore[attr-defined]
+        diff = C[spheres] - centre[:, None, :]
+        r = np.sqrt(np.einsum("bki,bki->bk", diff, diff))
+        safe = r > 1e-15
+        nrm = diff / np.where(safe, r, 1.0)[..., None]
+        D[spheres] = r - radius[:, None]
+        N_out[spheres] = nrm
+        Q[spheres] = centre[:, None, :] + radius[:, None, None] * nrm
+        for j in np.flatnonzero(~np.all(safe, axis=1)):  # a centre on the sphere's centre: the object decides
+            b = spheres[j]
+            D[b], Q[b], N_out[b] = closest_surfaces(inputs[b].object, C[b])
+    for b, inp in enumerate(inputs):
+        if type(inp.object) is not Sphere:
+            D[b], Q[b], N_out[b] = closest_surfaces(inp.object, C[b])
+    gaps = D - tips.radii
+    tol = np.array([inp.tolerance for inp in inputs])
+    touching = np.all(np.abs(gaps) <= tol[:, None], axis=1)
+    out: list[AssembledGrasp] = [AssembledGrasp(gaps[b].copy(), None, None) for b in range(B)]
+    S = np.flatnonzero(touching)
+    if not S.size:
+        return out
+    # contact frames [t1 t2 n] (the canonical t1 unless one is given), for all contacts at once
+    Nin = -N_out[S]
+    nn = Nin / np.sqrt(np.einsum("ski,ski->sk", Nin, Nin))[..., None]
+    E = _EYE[np.argmin(np.abs(nn), axis=2)]
+    given = [(s, i) for s, b in enumerate(S) for i, t in enumerate(inputs[b].t1) if t is not None]
+    for s, i in given:
+        E[s, i] = inputs[S[s]].t1[i]
+    T = E - np.einsum("ski,ski->sk", E, nn)[..., None] * nn
+    length = np.sqrt(np.einsum("ski,ski->sk", T, T))
+    for s, i in given:
+        t1 = inputs[S[s]].t1[i]
+        if length[s, i] < 1e-9 * max(1.0, float(np.linalg.norm(t1))):  # type: ignore[arg-type]
+            raise InvalidInputError(f"contacts[{i}].t1", list(t1), "must not be parallel to the normal")  # type: ignore[arg-type]
+    T = T / length[..., None]
+    F = _readonly(np.stack([T, _cross(nn, T), nn], axis=3))  # (s, k, xyz, axis)
+    centres = np.array([inputs[b].object.pose.position for b in S])
+    P = _readonly(Q[S] - centres[:, None, :])
+    nn = _readonly(nn)
+    # the hand Jacobian at the contact points: v_p = v_o + w x (p - o)
+    Jp = Jf[S, :, :3] - np.einsum("skab,skbn->skan", _skew_rows(Q[S] - O[S]), Jf[S, :, 3:])
+    Jw = Jf[S, :, 3:]
+    FD = np.swapaxes(F, 2, 3)  # rows t1 t2 n
+    M = _cross(P[:, :, None, :], FD)  # p x d
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for s, b in enumerate(S):
+        groups.setdefault(inputs[b].layout.models, []).append(s)
+    for models, members in groups.items():
+        layout = inputs[S[members[0]]].layout
+        idx = np.array(members)
+        m = layout.m
+        cols = layout.trans.reshape(-1)
+        G = np.zeros((idx.size, 6, m))
+        G[:, :3, cols] = np.swapaxes(FD[idx].reshape(idx.size, 3 * k, 3), 1, 2)
+        G[:, 3:, cols] = np.swapaxes(M[idx].reshape(idx.size, 3 * k, 3), 1, 2)
+        normals = nn[idx][:, layout.soft]  # (s, soft, xyz)
+        G[:, 3:, layout.torsion] = np.swapaxes(normals, 1, 2)
+        J = np.empty((idx.size, m, n))
+        J[:, cols] = np.einsum("skba,skbn->skan", F[idx], Jp[idx]).reshape(idx.size, 3 * k, n)
+        if layout.torsion.size:
+            J[:, layout.torsion] = np.einsum("ska,skan->skn", normals, Jw[idx][:, layout.soft])
+        _readonly(G)
+        _readonly(J)
+        for j, s in enumerate(members):
+            b = S[s]
+            inp = inputs[b]
+            contacts = []
+            for i in range(k):
+                c = object.__new__(Contact)
+                t1 = inp.t1[i]
+                if t1 is not None:
+                    t1 = _readonly(np.array(t1, dtype=float))
+                c.__dict__.update(
+                    position=P[s, i],
+                    normal=nn[s, i],
+                    model=models[i],
+                    mu=float(inp.mu[i]),
+                    mu_t=None if inp.mu_t[i] is None else float(inp.mu_t[i]),  # type: ignore[arg-type]
+                    t1=t1,
+                    frame=F[s, i],
+                )
+                contacts.append(c)
+            grasp = make_grasp(tuple(contacts), G[j])
+            bounds = make_bounds(inp.force_lower, inp.force_upper, J[j], g[b], inp.effort)
+            out[b] = AssembledGrasp(out[b].gaps, grasp, bounds)
+    return out

@@ -29,18 +29,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from .analyses import Assembled, Rows, analysis_columns, run_analyses
-from .kinematics import (
-    FingerSet,
-    HandWorkspace,
-    closest_surfaces,
-    contact_frames,
-    contact_ik,
-    grasp_map,
-    hand_jacobian,
-    make_bounds,
-    make_contacts,
-    make_grasp,
-)
+from .kinematics import FingerSet, GraspInputs, HandWorkspace, assemble_batch, contact_ik
 from .samples import SampleBuilder, SampleSetup
 from .spec import SweepSpec
 
@@ -222,34 +211,34 @@ def _nearest_done(coords: np.ndarray, done: list[int], r: int) -> int:
     return done[k]
 
 
-def _assemble(ctx: Context, setup: SampleSetup, values: np.ndarray, row: int) -> tuple[Assembled, np.ndarray]:
-    """The grasp at ``values``: contacts where the fingertips touch the object, ``G``, ``J``,
-    ``g(q)``, bounds; None (and the gaps) when a fingertip is beyond the contact tolerance."""
-    ws, tips, obj = ctx.workspace, ctx.contact_tips, setup.object
-    ws.update(values, jacobians=True)
-    centers = ws.centers(tips)
-    d, points, outward = closest_surfaces(obj, centers)
-    gaps = d - tips.radii
-    if np.any(np.abs(gaps) > setup.tolerance):
-        return None, gaps  # type: ignore[return-value]
-    fcs, layout = setup.contacts, setup.layout
-    t1 = [None if fc.t1 is None else np.asarray(fc.t1, dtype=float) for fc in fcs]
-    frames = contact_frames(-outward, t1)
-    P = points - obj.pose.position
-    contacts = make_contacts(P, -outward, layout.models, [fc.mu for fc in fcs], [fc.mu_t for fc in fcs], t1, frames)
-    G = grasp_map(P, frames[1], layout)
-    G.setflags(write=False)
-    grasp = make_grasp(contacts, G)
-    J = hand_jacobian(ws, tips, points, contacts, layout)
-    g = ws.gravity_torques(values, setup.gravity)
-    bounds = make_bounds(setup.force_lower, setup.force_upper, J, g, setup.effort)
-    return Assembled(row, grasp, bounds, setup.task_wrench, setup.gravity, setup.weights), gaps
+def grasp_inputs(setup: SampleSetup, values: np.ndarray) -> GraspInputs:
+    fcs = setup.contacts
+    return GraspInputs(
+        values,
+        setup.object,
+        setup.layout,
+        tuple(fc.mu for fc in fcs),
+        tuple(fc.mu_t for fc in fcs),
+        tuple(None if fc.t1 is None else np.asarray(fc.t1, dtype=float) for fc in fcs),
+        setup.gravity,
+        setup.force_lower,
+        setup.force_upper,
+        setup.effort,
+        setup.tolerance,
+    )
+
+
+def assemble(ctx: Context, setups: Sequence[SampleSetup], values: Sequence[np.ndarray]) -> list[Any]:
+    """The grasps of samples at their final postures (:func:`~.kinematics.assemble_batch`)."""
+    inputs = [grasp_inputs(s, v) for s, v in zip(setups, values)]
+    return assemble_batch(ctx.workspace, ctx.contact_tips, inputs)
 
 
 def compute_chunk(task: ChunkTask) -> Any:
     """The chunk's rows as a ``pyarrow.Table`` (schema :func:`table_columns`), with the spec
     hash, the chunk index and its timing in the table's metadata."""
     t_start = time.perf_counter()
+    cpu_start = time.process_time()
     ctx = context(task)
     spec = ctx.spec
     n = len(task.samples)
@@ -257,7 +246,7 @@ def compute_chunk(task: ChunkTask) -> Any:
     coords = np.array(task.coords, dtype=float).reshape(n, len(spec.parameters))
     faults = _faults()
     hand = ctx.hand
-    items: list[Assembled] = []
+    pending: list[tuple[int, SampleSetup, np.ndarray]] = []
     finals: dict[int, np.ndarray] = {}
     done: list[int] = []
     totals = {"setup": 0.0, "ik": 0.0, "kinematics": 0.0}
@@ -284,24 +273,18 @@ def compute_chunk(task: ChunkTask) -> Any:
                 rows.set(r, "status", STATUS_IK_FAILED)
                 rows.set(r, "error", _gap_message(ctx, rows, r))
                 continue
-            item, gaps = _assemble(ctx, setup, values, r)
-            for f, gap in zip(ctx.fingers, gaps):
-                rows.set(r, f"ik.gap.{f}", gap)
-            rows.set(r, "ik.max_gap", float(np.max(np.abs(gaps))))
-            t3 = time.perf_counter()
-            totals["kinematics"] += t3 - t2
-            rows.set(r, "kinematics.time", t3 - t2)
-            if item is None:
-                rows.set(r, "status", STATUS_NOT_IN_CONTACT)
-                rows.set(r, "error", _gap_message(ctx, rows, r, setup.tolerance))
-                continue
-            items.append(item)
+            pending.append((r, setup, values))
         except InvalidInputError as err:
             rows.set(r, "status", STATUS_INVALID)
             rows.set(r, "error", str(err))
         except Exception as err:  # noqa: BLE001 - a sample that fails is a row, the sweep goes on
             rows.fail(r, f"{type(err).__name__}: {err}")
+    t_kin = time.perf_counter()
+    items = _assemble_rows(ctx, rows, pending)
     t_an = time.perf_counter()
+    totals["kinematics"] = t_an - t_kin
+    for r, _, _ in pending:
+        rows.set(r, "kinematics.time", (t_an - t_kin) / len(pending))
     run_analyses(spec.analyses, rows, items, ctx.fingers, hand.joint_names, ctx.solver)
     t_end = time.perf_counter()
     solver_time = sum(
@@ -312,10 +295,48 @@ def compute_chunk(task: ChunkTask) -> Any:
         if v is not None and not math.isnan(v)
     )
     _mark_skipped(rows, ctx.columns)
-    timing = dict(totals, analyses=t_end - t_an, solver=solver_time, total=t_end - t_start, samples=n)
+    timing = dict(
+        totals,
+        analyses=t_end - t_an,
+        solver=solver_time,
+        total=t_end - t_start,
+        cpu=time.process_time() - cpu_start,
+        samples=n,
+    )
     from .storage import rows_to_table
 
     return rows_to_table(rows, ctx.columns, task.spec_hash, task.chunk, timing)
+
+
+def _assemble_rows(ctx: Context, rows: Rows, pending: list[tuple[int, SampleSetup, np.ndarray]]) -> list[Assembled]:
+    """The grasps of the samples in contact, in one batch (one by one if the batch raises)."""
+    try:
+        grasps = assemble(ctx, [p[1] for p in pending], [p[2] for p in pending])
+    except Exception:  # noqa: BLE001 - find the sample at fault
+        grasps = []
+        for r, setup, values in pending:
+            try:
+                grasps.append(assemble(ctx, [setup], [values])[0])
+            except InvalidInputError as err:
+                rows.set(r, "status", STATUS_INVALID)
+                rows.set(r, "error", str(err))
+                grasps.append(None)
+            except Exception as err:  # noqa: BLE001
+                rows.fail(r, f"{type(err).__name__}: {err}")
+                grasps.append(None)
+    items = []
+    for (r, setup, _), a in zip(pending, grasps):
+        if a is None:
+            continue
+        for f, gap in zip(ctx.fingers, a.gaps):
+            rows.set(r, f"ik.gap.{f}", gap)
+        rows.set(r, "ik.max_gap", float(np.max(np.abs(a.gaps))))
+        if a.grasp is None:
+            rows.set(r, "status", STATUS_NOT_IN_CONTACT)
+            rows.set(r, "error", _gap_message(ctx, rows, r, setup.tolerance))
+            continue
+        items.append(Assembled(r, a.grasp, a.bounds, setup.task_wrench, setup.gravity, setup.weights))
+    return items
 
 
 def _posture(

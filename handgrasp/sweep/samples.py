@@ -10,6 +10,7 @@ gravity, wrenches, effort limits, force bounds, weights, contact tolerance.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -23,7 +24,7 @@ from ..contacts import MODEL_DIMS
 from ..exceptions import InvalidInputError
 from ..hand import DEFAULT_GRAVITY, Hand
 from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact
-from ..objects import GraspObject, object_from_dict
+from ..objects import GraspObject, Pose, object_from_dict
 from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
 
@@ -128,7 +129,11 @@ class SampleBuilder:
         self._by_part: dict[str, list[int]] = {}
         for i, p in enumerate(spec.parameters):
             self._by_part.setdefault(p.top, []).append(i)
-        self._cache: dict[tuple[str, str], Any] = {}
+        self._cache: dict[Any, Any] = {}
+        # parameters that only move the object (object.position, object.position[i])
+        self._moves = [
+            p.top == "object" and len(p.steps) >= 2 and p.steps[1].key == "position" for p in spec.parameters
+        ]
         self.swept_joints = np.zeros(hand.n, dtype=bool)
         for p in spec.parameters:
             if p.top == "posture":
@@ -159,7 +164,7 @@ class SampleBuilder:
     def build(self, values: Sequence[Any]) -> SampleSetup:
         """The sample with these parameter values; raises :class:`InvalidInputError`."""
         hand = self.hand
-        obj = self._part("object", values, lambda d: object_from_dict(d, self.base_dir))
+        obj = self._object(values)
         key = "contacts" if "contacts" in self.spec.base else "fingers"
         contacts, layout = self._part(key, values, self._contacts)
         posture = self._part("posture", values, self._posture)
@@ -190,6 +195,33 @@ class SampleBuilder:
             holding = np.concatenate([-weight, -_cross(c, weight)])
             F = (np.zeros(6) if F is None else F) + holding
         return SampleSetup(obj, contacts, layout, posture, gravity, F, effort, lo, hi, weights, tolerance)
+
+    def _object(self, values: Sequence[Any]) -> GraspObject:
+        """The sample's object. A sweep of its position reuses the object parsed once for the
+        other values (pose validation is most of the parsing) and only moves it."""
+        indices = self._by_part.get("object", ())
+        moving = [i for i in indices if self._moves[i]]
+        if not moving:
+            return self._part("object", values, lambda d: object_from_dict(d, self.base_dir))
+        doc = self._doc_part("object", values)
+        if not isinstance(doc, Mapping):
+            return object_from_dict(doc, self.base_dir)
+        rest = tuple(values[i] for i in indices if not self._moves[i])
+        key: Any = ("object-template", rest)
+        try:
+            hash(key)
+        except TypeError:
+            key = ("object-template", json.dumps(list(rest), default=str))
+        if key not in self._cache:
+            self._cache[key] = object_from_dict(doc, self.base_dir)
+        template = self._cache[key]
+        position = _vector("object.position", doc.get("position", [0.0, 0.0, 0.0]), 3, "[m]")
+        position.setflags(write=False)
+        pose = object.__new__(Pose)
+        pose.__dict__.update(position=position, rotation=template.pose.rotation)
+        moved = copy.copy(template)
+        moved.__dict__["pose"] = pose
+        return moved
 
     def _contacts(self, doc: Any) -> tuple[tuple[FingerContact, ...], ContactLayout]:
         if not isinstance(doc, list) or not doc:
