@@ -301,8 +301,8 @@ class DaskEngine:
             alone = not inflight
             try:
                 table = fut.result()
-            except KilledWorker as err:
-                state.crashed([task], alone, f"Dask: {err}")
+            except KilledWorker:  # its message names workers and keys: not for a deterministic table
+                state.crashed([task], alone, "Dask reported KilledWorker")
             except Exception as err:  # noqa: BLE001 - compute_chunk failed on the worker: isolate
                 state.crashed([task], True, f"{type(err).__name__}: {err}")
             else:
