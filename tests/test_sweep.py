@@ -510,8 +510,68 @@ def test_plots(study, tmp_path, capsys):
         ]
     )
     assert code == 0
+    binned = tmp_path / "binned.png"
+    code = main(
+        [
+            "plot",
+            str(out),
+            "--x",
+            "object.position[0]",
+            "--y",
+            "object.radius",
+            "--bins",
+            "2",
+            "--value",
+            "min_friction.answer",
+            "--agg",
+            "max",
+            "--out",
+            str(binned),
+        ]
+    )
+    assert code == 0 and binned.read_bytes()[:4] == b"\x89PNG"
     code = main(["plot", str(out), "--x", "object.radiuss", "--value", "force_closure.margin"])
     err = capsys.readouterr().err
     assert code == 2 and "no such column" in err and "object.radius" in err
     code = main(["plot", str(out), "--x", "object.radius", "--value", "status"])
     assert code == 2 and "numeric or boolean" in capsys.readouterr().err
+
+
+def test_sweeping_models_mass_limits_and_a_joint(tmp_path):
+    """Contact models, the object's mass, the effort limits and one joint of a finger out of
+    contact: each lands where it should."""
+    base = yaml.safe_load(BASE.read_text())
+    base["contacts"] = [c for c in base["contacts"] if c["finger"] != "ring"]
+    base.pop("force_bounds")
+    spec = write_spec(
+        tmp_path,
+        base=base,
+        parameters={
+            "contacts[*].model": ["pcwf", "sfce"],
+            "object.mass": [0.1, 0.6],
+            "effort_limits": [15.0, 5.0],
+            "posture.joint_9.0": [0.3, 0.9],  # the ring finger: not in contact, not moved
+        },
+        analyses={"force_closure": True, "capacity": {"payload": {"direction": "payload"}}},
+        chunk_size=16,
+    )
+    rows = pq.read_table(run_sweep(spec, tmp_path / "o", engine="serial", progress=False).table_path).to_pylist()
+    assert len(rows) == 16 and all(r["status"] == "ok" for r in rows)
+    assert [r["q.joint_9.0"] for r in rows] == [0.3, 0.9] * 8
+    assert {r["contacts[*].model"] for r in rows} == {"pcwf", "sfce"}
+
+    def cap(model, mass, limit):
+        (r,) = [
+            r["capacity.payload.answer"]
+            for r in rows
+            if (r["contacts[*].model"], r["object.mass"], r["effort_limits"], r["posture.joint_9.0"])
+            == (model, mass, limit, 0.3)
+        ]
+        return r
+
+    for model in ("pcwf", "sfce"):
+        # the payload on top of the sphere: 0.5 kg less for a sphere 0.5 kg heavier
+        assert math.isclose(cap(model, 0.1, 15.0) - cap(model, 0.6, 15.0), 0.5, rel_tol=1e-6)
+        # a third of the torque, a third of the payload (gravity torques of the fingers aside)
+        assert cap(model, 0.1, 5.0) < 0.5 * cap(model, 0.1, 15.0)
+    assert cap("sfce", 0.1, 15.0) >= cap("pcwf", 0.1, 15.0)  # torsional friction can only help

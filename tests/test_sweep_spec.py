@@ -195,3 +195,13 @@ def test_ik_settings_follow_the_base_document():
     some = dict(BASE, ik={"fingers": ["index", "thumb"], "tolerance": 1e-7})
     s = parse_sweep_spec({"base": some, "analyses": {"force_closure": True}}, ROOT)
     assert s.ik.fingers == ("index", "thumb") and s.ik.tolerance == 1e-7
+
+
+def test_example_specs_validate():
+    from handgrasp.sweep.driver import prepare
+
+    for path in sorted((ROOT / "examples" / "sweeps").glob("*.yaml")):
+        prepared = prepare(path)
+        assert prepared.spec.n_samples > 0 and len(prepared.spec_hash) == 64
+    random = load_sweep_spec(ROOT / "examples" / "sweeps" / "allegro_friction_random.yaml")
+    assert random.sampling.mode == "random" and len(random.samples) == 400

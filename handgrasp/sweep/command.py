@@ -3,7 +3,7 @@
     handgrasp sweep SPEC --out DIR [--csv] [--workers N] [--engine local|serial|dask]
                     [--scheduler tcp://HOST:PORT] [--chunk-size K] [--overwrite] [--no-progress]
     handgrasp plot DIR --x PARAM [--y PARAM] --value COLUMN [--out FILE] [--where COL=VALUE ...]
-                   [--by PARAM] [--agg mean|min|max|median]
+                   [--by PARAM] [--agg mean|min|max|median] [--bins N]
 
 Only the standard library is imported here: the work is imported by the handlers.
 """
@@ -63,6 +63,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--by", metavar="PARAM", help="line plots: one line per value of this column")
     p.add_argument("--where", action="append", default=[], metavar="COL=VALUE", help="keep rows with COL == VALUE")
     p.add_argument("--agg", choices=("mean", "min", "max", "median"), default="mean", help="over the other parameters")
+    p.add_argument(
+        "--bins", type=_positive, metavar="N", help="group numeric --x/--y values into N bins (random samples)"
+    )
     p.add_argument("--title", help="figure title")
     p.add_argument("--out", metavar="FILE", help="PNG file (default: DIR/plot-<value>-<x>[-<y>].png)")
     p.set_defaults(handler=_plot)
@@ -109,6 +112,7 @@ def _plot(args: argparse.Namespace) -> int:
         by=args.by,
         agg=args.agg,
         title=args.title,
+        bins=args.bins,
     )
     print(path)
     return 0

@@ -118,9 +118,11 @@ def plot_sweep(
     by: str | None = None,
     agg: str = "mean",
     title: str | None = None,
+    bins: int | None = None,
 ) -> Path:
     """Plot ``value`` over ``x`` (and ``y``: a heatmap) from a sweep folder, a results file or
-    a ``pyarrow.Table``; returns the PNG's path."""
+    a ``pyarrow.Table``; returns the PNG's path. ``bins``: group numeric ``x`` and ``y`` into
+    that many equal bins (random samples), each shown at its centre."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -128,9 +130,9 @@ def plot_sweep(
         raise InvalidInputError("--agg", agg, f"must be one of {', '.join(_AGG)}")
     table, folder = _table(source)
     keep = _parse_where(table, where)
-    xs = _column(table, x, "--x")
+    xs = _binned(_column(table, x, "--x"), bins)
     vs = _numeric(_column(table, value, "--value"), value)
-    ys = _column(table, y, "--y") if y else None
+    ys = _binned(_column(table, y, "--y"), bins) if y else None
     bs = _column(table, by, "--by") if by else None
     rows = np.flatnonzero(keep)
     if rows.size == 0:
@@ -205,6 +207,26 @@ def plot_sweep(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
+    return out
+
+
+def _binned(values: list[Any], bins: int | None) -> list[Any]:
+    """Numeric values replaced by the centre of their bin (``bins`` equal bins over their range)."""
+    if not bins:
+        return values
+    if bins < 1:
+        raise InvalidInputError("--bins", bins, "must be >= 1")
+    numbers = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if not numbers:
+        return values
+    lo, hi = min(numbers), max(numbers)
+    width = (hi - lo) / bins or 1.0
+    out = []
+    for v in values:
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            k = min(int((v - lo) / width), bins - 1)
+            v = float(f"{lo + (k + 0.5) * width:.6g}")
+        out.append(v)
     return out
 
 
