@@ -186,12 +186,26 @@ def test_payload_round_trip_and_example_spec():
     assert load_sweep_spec(ROOT / "examples" / "sweeps" / "allegro_spheres.yaml", chunk_size=4).chunk_size == 4
 
 
+def test_fingers_is_an_alias_of_contacts():
+    base = dict(BASE)
+    base["fingers"] = base.pop("contacts")
+    s = parse_sweep_spec(
+        {"base": base, "parameters": {"fingers[*].mu": [0.3, 0.6]}, "analyses": {"force_closure": True}}, ROOT
+    )
+    assert s.contact_fingers == ("index", "middle", "ring", "thumb")
+    assert s.sample_document(s.samples.values[1])["fingers"][2]["mu"] == 0.6
+    with pytest.raises(SweepSpecError, match="fingers in contact are fixed"):
+        resolve_path(base, "fingers[0].finger")
+
+
 def test_ik_settings_follow_the_base_document():
     assert spec().ik.fingers == ("index", "middle", "ring", "thumb")
     assert spec(contact_ik=False).ik.fingers is None
     assert spec(contact_ik={"warm_start": False}).ik.warm_start is False
     no_ik = dict(BASE, ik=False)
     assert parse_sweep_spec({"base": no_ik, "analyses": {"force_closure": True}}, ROOT).ik.fingers is None
+    on = parse_sweep_spec({"base": no_ik, "contact_ik": True, "analyses": {"force_closure": True}}, ROOT)
+    assert on.ik.fingers == ("index", "middle", "ring", "thumb")
     some = dict(BASE, ik={"fingers": ["index", "thumb"], "tolerance": 1e-7})
     s = parse_sweep_spec({"base": some, "analyses": {"force_closure": True}}, ROOT)
     assert s.ik.fingers == ("index", "thumb") and s.ik.tolerance == 1e-7

@@ -48,7 +48,8 @@ done in the same chunk, in normalized parameter coordinates, else from the docum
 posture; swept posture joints keep their sample's value) and ``retry`` (default true: when a
 warm start fails, try again from the document's posture). ``contact_ik: false`` turns the IK
 off: the fingertips must touch the object at the document's posture (within
-``contact_tolerance``). Without ``ik`` in the base and without ``contact_ik``, no IK runs.
+``contact_tolerance``). Without ``ik`` in the base and without ``contact_ik``, no IK runs;
+``contact_ik: true`` (or a mapping) with no ``ik`` in the base moves every finger in contact.
 
 **analyses** (any subset):
 
@@ -128,7 +129,7 @@ DOCUMENT_KEYS = (
     "description",
 )
 #: Parts of the base document a sweep cannot vary.
-FIXED_KEYS = ("hand", "ik", "fingers", "name", "description")
+FIXED_KEYS = ("hand", "ik", "name", "description")
 ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction")
 DEFAULT_CHUNK_SIZE = 64
 FORMAT_VERSION = 1
@@ -274,7 +275,7 @@ def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
         )
     if top in FIXED_KEYS:
         raise _fail(where, path, f"{top!r} is fixed for a sweep (the hand and the fingers in contact do not vary)")
-    if top == "contacts" and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == "finger")):
+    if top in ("contacts", "fingers") and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == "finger")):
         raise _fail(where, path, "the fingers in contact are fixed for a sweep; sweep their model, mu, mu_t or t1")
     return tuple(steps)
 
