@@ -49,16 +49,10 @@ class Rows:
         self.n = n
 
     def set(self, row: int, name: str, value: Any) -> None:
-        kind = self.types[name]
-        if value is not None:
-            if kind == "float":
-                value = float(value)
-            elif kind == "int":
-                value = int(value)
-            elif kind == "bool":
-                value = bool(value)
-            elif kind == "str":
-                value = str(value)
+        """Store a value (numbers and booleans as given, NumPy scalars too: the table's column
+        types convert them; strings for ``str`` columns)."""
+        if value is not None and self.types[name] == "str" and not isinstance(value, str):
+            value = str(value)
         self.data[name][row] = value
 
     def get(self, row: int, name: str) -> Any:
