@@ -23,6 +23,7 @@ import json
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -51,14 +52,29 @@ def bench_spec(samples: int, chunk_size: int) -> dict:
     }
 
 
-def timed_run(spec_path: Path, out: Path, engine: str, workers: int) -> tuple[float, object]:
-    from handgrasp.sweep.driver import run_sweep
-
+def timed_run(spec_path: Path, out: Path, engine: str, workers: int) -> tuple[float, Path]:
+    """``handgrasp sweep`` in a fresh process with one BLAS and one numba thread (so that one
+    process is one core); wall time from the start of the command to the table on disk."""
     if out.exists():
         shutil.rmtree(out)
+    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+    command = [
+        sys.executable,
+        "-m",
+        "handgrasp.cli",
+        "sweep",
+        str(spec_path),
+        "--out",
+        str(out),
+        "--engine",
+        engine,
+        "--workers",
+        str(workers),
+        "--no-progress",
+    ]
     start = time.perf_counter()
-    report = run_sweep(spec_path, out, engine=engine, workers=workers, progress=False)
-    return time.perf_counter() - start, report
+    subprocess.run(command, check=True, env=env, capture_output=True, text=True)
+    return time.perf_counter() - start, out / "results.parquet"
 
 
 def shares(out: Path) -> dict[str, float]:
@@ -96,17 +112,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"1. {n} samples in {prepared.spec.n_chunks} chunks of {args.chunk_size}: force closure + optimal forces")
 
     # 2. one process --------------------------------------------------------------------------------
-    wall_serial, rep_serial = timed_run(spec_path, args.out / "serial", "serial", 1)
+    wall_serial, table_serial = timed_run(spec_path, args.out / "serial", "serial", 1)
     sh = shares(args.out / "serial")
     serial_rate = n / wall_serial
     steady_serial = n / sh["total"]
     print(
         f"2. one process: {wall_serial:.2f} s, {serial_rate:.0f} samples/s ({steady_serial:.0f} samples/s "
-        "in the chunks, without start-up)"
+        "in the chunks, without start-up: imports, the hand's URDF)"
     )
 
     # 3. every core -------------------------------------------------------------------------------
-    wall_par, rep_par = timed_run(spec_path, args.out / "parallel", "local", args.workers)
+    wall_par, table_par = timed_run(spec_path, args.out / "parallel", "local", args.workers)
     par_rate = n / wall_par
     sh_par = shares(args.out / "parallel")
     steady_par = args.workers * n / sh_par["total"]
@@ -114,16 +130,17 @@ def main(argv: list[str] | None = None) -> int:
         f"3. {args.workers} worker processes: {wall_par:.2f} s, {par_rate:.0f} samples/s "
         f"(workers busy {sh_par['total']:.2f} s in all: {steady_par:.0f} samples/s without start-up)"
     )
-    cpu_rate = n / sh["cpu"]  # samples per CPU second in one process: what one free core gives
+    # samples per CPU second of a worker (one thread each: BLAS and numba limited to one): what a free core gives
+    cpu_rate = n / sh_par["cpu"]
     load = os.getloadavg()[0]
     print(
-        f"   CPU time per sample in one process {1e6 / cpu_rate:.0f} us: {cpu_rate:.0f} samples/s per free core, "
+        f"   CPU time per sample in a worker {1e6 / cpu_rate:.0f} us: {cpu_rate:.0f} samples/s per free core, "
         f"{args.workers * cpu_rate:.0f} on {args.workers} free cores; load average {load:.2f} "
         "(other processes share these cores)"
     )
 
     # 4. where the time goes (one process) ----------------------------------------------------------
-    table = pq.read_table(rep_serial.table_path)
+    table = pq.read_table(table_serial)
     statuses = {s: table.column("status").to_pylist().count(s) for s in set(table.column("status").to_pylist())}
     ok = np.array([s == "ok" for s in table.column("status").to_pylist()])
     ik_time = np.array(table.column("ik.time").to_pylist())
@@ -148,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     # 5. cross check -----------------------------------------------------------------------------
-    a, b = pq.read_table(rep_serial.table_path), pq.read_table(rep_par.table_path)
+    a, b = pq.read_table(table_serial), pq.read_table(table_par)
     same = all(
         a.column(c).equals(b.column(c)) or a.column(c).to_pylist() == b.column(c).to_pylist()
         for c in a.column_names
@@ -180,10 +197,10 @@ def main(argv: list[str] | None = None) -> int:
         f"| one process (`--engine serial`) | {wall_serial:.2f} | {serial_rate:.0f} | {steady_serial:.0f} |",
         f"| {args.workers} processes (`--engine local`) | {wall_par:.2f} | {par_rate:.0f} | {steady_par:.0f} |",
         "",
-        f"CPU time per sample in one process: {1e6 / cpu_rate:.0f} us, that is {cpu_rate:.0f} samples/s per core "
-        f"when a core is free, {args.workers * cpu_rate:.0f} samples/s on {args.workers} free cores. The load "
-        f"average was {load:.2f} at the end of the run: other processes shared these cores, which is why the "
-        "pool's speed-up over one process is below the number of workers.",
+        f"CPU time per sample in a worker process: {1e6 / cpu_rate:.0f} us ({cpu_rate:.0f} samples/s per core, "
+        f"{args.workers * cpu_rate:.0f} on {args.workers} cores), against {1e6 / steady_serial:.0f} us per sample "
+        "in one process alone: the workers slow each other down (shared caches and memory bandwidth, and the "
+        f"machine's other load: load average {load:.2f} at the end of the run).",
         "",
         f"Target: {target} samples/s for these analyses on this machine: "
         f"{'reached' if max(par_rate, steady_par) >= target else 'not reached'} as measured "
@@ -199,9 +216,13 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         "",
         f"Rows: {statuses}. Contact IK: {ik_iters[ok].mean():.2f} iterations per sample in contact "
-        f"({1e6 * ik_time[ok].mean():.0f} us); samples out of reach cost "
-        f"{1e6 * ik_time[~ok].mean() if (~ok).any() else 0:.0f} us each (IK until it stalls, then again from the "
-        "document's posture).",
+        f"({1e6 * ik_time[ok].mean():.0f} us)"
+        + (
+            f"; samples out of reach cost {out_of_reach:.0f} us each (IK until it stalls, then again from the "
+            "document's posture)."
+            if (~ok).any()
+            else "; every sample reached."
+        ),
         "",
         f"Start-up of the worker processes (spawn, imports, the hand's URDF) is in the wall time: "
         f"{max(0.0, wall_par - sh_par['total'] / args.workers):.1f} s here.",
