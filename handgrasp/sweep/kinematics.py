@@ -1,21 +1,26 @@
 """The per-sample kinematics of a sweep, kept small: one Pinocchio ``Data`` reused sample after
-sample, the fingertip geometry of every finger at once, and the grasp built in one pass.
+sample, the fingertip geometry of every finger at once, and the grasps of a whole chunk built
+together.
 
-This is the same computation as :func:`handgrasp.contact_ik.solve_contact_ik` followed by
-:func:`handgrasp.hand_grasp.grasp_at_posture` (the tests check both against it), without the
+This is the computation of :func:`handgrasp.contact_ik.solve_contact_ik` followed by
+:func:`handgrasp.hand_grasp.grasp_at_posture` (the tests check both against them), without the
 per-call overheads that dominate at thousands of samples per second:
 
 - :class:`HandWorkspace` runs ``computeJointJacobians`` + ``updateFramePlacements`` once per
   evaluation on a reused ``Data`` (``Hand.at`` builds a new ``Data`` and runs three passes),
   and ``computeGeneralizedGravity`` on a model kept per gravity vector (``gravity_torques``
   copies the model on every call);
-- the signed distances of all fingertips to a sphere, box or cylinder are computed together
-  (:func:`closest_surfaces`), other objects use their own ``closest_surface``;
-- :func:`make_grasp` builds the :class:`~handgrasp.Contact` frames and the grasp map ``G`` of
-  all contacts with array operations. The contacts and grasp it returns are the ordinary
-  frozen dataclasses, holding exactly what their constructors would compute (checked by the
-  tests); their inputs were validated when the sweep was (unit normals from the geometry,
-  friction parameters checked per parameter value).
+- :func:`contact_ik` is the same damped least-squares iteration, on the joints that move the
+  chosen fingers only, with the sphere's gap computed without rotations; it stops when the
+  gaps stall (a finger out of reach) instead of creeping on to ``max_iterations``, and skips
+  the last Jacobian when the trial step already lands within the tolerance;
+- :func:`assemble_batch` builds the contacts, frames, ``G``, ``J``, ``g(q)`` and bounds of many
+  samples with array operations over the whole batch. The contacts, grasps and bounds it
+  returns are the ordinary frozen dataclasses holding what their constructors compute
+  (checked by the tests), built without running the constructors' checks again on inputs the
+  sweep validated (unit normals from the geometry, friction parameters per parameter value,
+  finite Jacobians). :func:`make_contacts`, :func:`make_grasp`, :func:`hand_jacobian` are the
+  same for one sample.
 """
 
 from __future__ import annotations
@@ -342,11 +347,6 @@ def contact_ik(
         merit = float(e @ e)
         merits.append(merit)
     return IKOutcome(values, e, iterations, bool(float(np.max(np.abs(e))) <= tolerance))
-
-
-def fingertip_gaps(ws: HandWorkspace, tips: FingerSet, values: np.ndarray, obj: GraspObject) -> np.ndarray:
-    """Gaps [m] of the fingertips at ``values`` (no IK)."""
-    return _gaps(ws, tips, obj, values, False)[0]
 
 
 # ---------------------------------------------------------------------------------------------

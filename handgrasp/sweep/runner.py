@@ -375,7 +375,7 @@ def _posture(
             out, start_row = again, -1
     rows.set(r, "ik.success", out.success)
     rows.set(r, "ik.iterations", iterations)
-    rows.set(r, "ik.start", -1 if start_row < 0 else ctx_sample(rows, start_row))
+    rows.set(r, "ik.start", -1 if start_row < 0 else int(rows.get(start_row, "sample")))
     for f, gap in zip(tips.fingers, out.gaps):
         if f in ctx.fingers:
             rows.set(r, f"ik.gap.{f}", gap)
@@ -384,10 +384,6 @@ def _posture(
         finals[r] = out.values
         done.append(r)
     return out.values, start_row, out.success
-
-
-def ctx_sample(rows: Rows, row: int) -> int:
-    return int(rows.get(row, "sample"))
 
 
 def _gap_message(ctx: Context, rows: Rows, r: int, tolerance: float | None = None) -> str:
