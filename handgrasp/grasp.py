@@ -18,15 +18,16 @@ RANK_RTOL = 1e-9
 
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
     """``G (6 x m)``: per contact ``[t1; p x t1], [t2; p x t2], [n; p x n]`` (+ ``[0; n]``)."""
+    P = np.array([c.position for c in contacts])  # (k, 3)
+    R = np.array([c.frame for c in contacts])  # (k, 3, 3), columns t1, t2, n
+    moments = np.cross(P[:, :, None], R, axisa=1, axisb=1, axisc=1)  # p x each column
+    blocks = np.concatenate([R, moments], axis=1)  # (k, 6, 3)
     columns = []
-    for c in contacts:
-        p = c.position
-        for axis in range(3):
-            d = c.frame[:, axis]
-            columns.append(np.concatenate([d, np.cross(p, d)]))
+    for c, block in zip(contacts, blocks):
+        columns.append(block)
         if c.is_soft:
-            columns.append(np.concatenate([np.zeros(3), c.normal]))
-    return np.array(columns).T
+            columns.append(np.concatenate([np.zeros(3), c.normal])[:, None])
+    return np.concatenate(columns, axis=1)
 
 
 @dataclass(frozen=True, eq=False)

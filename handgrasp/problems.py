@@ -94,9 +94,12 @@ class Bounds:
         return self.force_lower is None and self.force_upper is None and self.jacobian is None
 
     def inequalities(self, m: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """The bounds as ``A x <= b`` with a label per row; infinite rows are dropped."""
-        rows: list[np.ndarray] = []
-        rhs: list[float] = []
+        """The bounds as ``A x <= b`` with a label per row; infinite rows are dropped.
+
+        Rows: ``x_upper[l]``, then ``x_lower[l]``, then per joint ``tau_upper[j]``, ``tau_lower[j]``.
+        """
+        blocks: list[np.ndarray] = []
+        rhs: list[np.ndarray] = []
         labels: list[str] = []
         eye = np.eye(m)
         for value, sign, tag in ((self.force_upper, 1.0, "x_upper"), (self.force_lower, -1.0, "x_lower")):
@@ -104,29 +107,36 @@ class Bounds:
                 continue
             v = np.broadcast_to(value, (m,)) if np.ndim(value) == 0 else value
             if v.shape != (m,):
-                raise InvalidInputError(tag.replace("x_", "force_"), value.tolist(), f"must be a scalar or {m} numbers")
-            for l in range(m):
-                if np.isfinite(v[l]):
-                    rows.append(sign * eye[l])
-                    rhs.append(sign * float(v[l]))
-                    labels.append(f"{tag}[{l}]")
+                raise InvalidInputError(
+                    tag.replace("x_", "force_"), value.tolist(), f"must be a scalar or {m} numbers"
+                )
+            keep = np.flatnonzero(np.isfinite(v))
+            blocks.append(sign * eye[keep])
+            rhs.append(sign * v[keep])
+            labels += [f"{tag}[{l}]" for l in keep]
         if self.jacobian is not None:
             J = self.jacobian
             if J.shape[0] != m:
-                raise InvalidInputError("jacobian", J.shape, f"must have {m} rows (one per contact wrench component)")
+                raise InvalidInputError(
+                    "jacobian", J.shape, f"must have {m} rows (one per contact wrench component)"
+                )
             assert self.gravity is not None and self.effort_lower is not None and self.effort_upper is not None
-            for j in range(J.shape[1]):
-                if np.isfinite(self.effort_upper[j]):
-                    rows.append(J[:, j])
-                    rhs.append(float(self.effort_upper[j] - self.gravity[j]))
-                    labels.append(f"tau_upper[{j}]")
-                if np.isfinite(self.effort_lower[j]):
-                    rows.append(-J[:, j])
-                    rhs.append(float(self.gravity[j] - self.effort_lower[j]))
-                    labels.append(f"tau_lower[{j}]")
-        if not rows:
+            n = J.shape[1]
+            # interleaved per joint: upper then lower, finite rows only
+            A = np.empty((2 * n, m))
+            A[0::2], A[1::2] = J.T, -J.T
+            b = np.empty(2 * n)
+            b[0::2] = self.effort_upper - self.gravity
+            b[1::2] = self.gravity - self.effort_lower
+            finite = np.empty(2 * n, dtype=bool)
+            finite[0::2], finite[1::2] = np.isfinite(self.effort_upper), np.isfinite(self.effort_lower)
+            keep = np.flatnonzero(finite)
+            blocks.append(A[keep])
+            rhs.append(b[keep])
+            labels += [f"tau_{'upper' if k % 2 == 0 else 'lower'}[{k // 2}]" for k in keep]
+        if not labels:
             return np.zeros((0, m)), np.zeros(0), []
-        return np.array(rows), np.array(rhs), labels
+        return np.concatenate(blocks), np.concatenate(rhs), labels
 
     def joint_torques(self, x: np.ndarray) -> np.ndarray | None:
         """``tau = J^T x + g_ext`` [N m], or None without a Jacobian."""

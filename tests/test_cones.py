@@ -167,3 +167,21 @@ def test_dual_arrow_pieces_describe_the_dual_cone(model):
         s = rng.normal(size=c.dim)
         inside = all(p.c @ s - np.linalg.norm(p.D @ s) >= 0 for p in dual_arrow_pieces(c))
         assert inside == (dual_cone_margin(c, s) >= 0)
+
+
+def test_grasp_map_columns_follow_the_design():
+    """G's columns written one by one from DESIGN.md: [t1; p x t1], [t2; p x t2], [n; p x n], [0; n]."""
+    from handgrasp import Grasp
+
+    rng = np.random.default_rng(21)
+    contacts = [
+        Contact(rng.normal(size=3), rng.normal(size=3), m, 0.5, None if m == "pcwf" else 0.02)
+        for m in ("pcwf", "sfce", "sfcl", "pcwf")
+    ]
+    cols = []
+    for c in contacts:
+        for d in c.frame.T:
+            cols.append(np.concatenate([d, np.cross(c.position, d)]))
+        if c.model != "pcwf":
+            cols.append(np.concatenate([np.zeros(3), c.normal]))
+    assert np.allclose(Grasp(tuple(contacts)).G, np.array(cols).T, atol=1e-15)

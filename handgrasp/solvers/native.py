@@ -1283,10 +1283,13 @@ def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
 
 
 def _closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
-    """``x = x0 + N z`` spanning ``{G x = 0, sum of normal components = 1}``.
+    """``x = x0 + N z`` spanning ``{G x = 0, sum of normal components = 1}`` (cached on the grasp).
 
     Returns x0, N and whether the normalization can be met at all.
     """
+    cached = grasp.__dict__.get("_closure_basis")
+    if cached is not None:
+        return cached
     m = grasp.m
     E = np.zeros(m)
     E[grasp.normal_index] = 1.0
@@ -1296,7 +1299,9 @@ def _closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
     rhs = np.zeros(7)
     rhs[-1] = 1.0
     x0 = Vt[:r].T @ ((U[:, :r].T @ rhs) / sv[:r])
-    return x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8)
+    basis = (x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8))
+    grasp.__dict__["_closure_basis"] = basis  # a Grasp is immutable: safe to memoize
+    return basis
 
 
 def _closure_dim(grasp: Grasp) -> int:
