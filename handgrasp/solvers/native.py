@@ -28,12 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _maxdet
-from ..exceptions import InvalidInputError
 from ..cones import stack_cone_pieces
+from ..exceptions import InvalidInputError
 from ..grasp import Grasp
 from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-from ._maxdet import scale_of as _scale_of
 from ..results import (
     INFEASIBLE,
     MAX_ITERATIONS,
@@ -47,6 +45,8 @@ from ..results import (
     ForceClosureResult,
     OptimizationResult,
 )
+from . import _maxdet
+from ._maxdet import scale_of as _scale_of
 
 #: MAXDET methods of NativeSolver.
 MAXDET_METHODS = ("primal-dual", "barrier")
@@ -542,7 +542,6 @@ class NativeSolver:
     def _existence_group(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
         start = time.perf_counter()
         B = len(problems)
-        grasps = [p.grasp for p in problems]
         results: list[ExistenceResult | None] = [None] * B
         solvable = []
         for i, prob in enumerate(problems):
