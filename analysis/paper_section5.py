@@ -168,7 +168,7 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     figure = RESULTS / "paper_section5.png"
     plot_histories(histories, figure)
-    say(f"Figure: `{figure.relative_to(ROOT)}` (normal forces over the phase II Newton iterations).")
+    say(f"Figure: `{figure.relative_to(ROOT)}` (normal forces over the solver's iterations).")
     say("")
 
     # 5. timings -------------------------------------------------------------------------
@@ -222,7 +222,7 @@ def plot_histories(histories: dict[str, np.ndarray], path: Path) -> None:
         for i in range(hist.shape[1]):
             ax.plot(np.arange(len(hist)), hist[:, i], marker=".", label=f"finger {i + 1}")
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel("Newton iteration (phase II)")
+        ax.set_xlabel("solver iteration")
         ax.set_ylabel("normal force [N]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
