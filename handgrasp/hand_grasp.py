@@ -34,7 +34,7 @@ from .grasp import Grasp
 from .hand import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, HandPosture, load_hand
 from .objects import GraspObject, object_from_dict, sphere_contact
 from .problems import Bounds
-from .spec import GraspSpec
+from .spec import HAND_DOCUMENT_KEYS, GraspSpec
 
 #: Largest ``|gap|`` between a fingertip and the object still taken as contact [m].
 DEFAULT_CONTACT_TOLERANCE = 1e-3
@@ -157,7 +157,8 @@ def _as_finger_contact(item: FingerContact | Mapping[str, Any] | str, where: str
         raise InvalidInputError(f"{where}.{err.field}", err.value, err.reason) from err
 
 
-def _force_bounds(value: object, m: int, where: str = "force_bounds") -> tuple[Any, Any]:
+def parse_force_bounds(value: object, m: int, where: str = "force_bounds") -> tuple[Any, Any]:
+    """``[lower, upper]`` or ``{lower, upper}`` (numbers or m numbers each) as two arrays."""
     if value is None:
         return None, None
     if isinstance(value, Mapping):
@@ -325,7 +326,7 @@ def grasp_at_posture(
     effort = (
         hand.effort_limits if effort_limits is None else hand.with_limits(effort_limits=effort_limits).effort_limits
     )
-    lo, hi = _force_bounds(force_bounds, grasp.m)
+    lo, hi = parse_force_bounds(force_bounds, grasp.m)
     w_arr = None
     if weights is not None:
         try:
@@ -424,26 +425,10 @@ def joint_torque_report(spec: GraspSpec | HandGrasp, x: Sequence[float] | np.nda
 # ---------------------------------------------------------------------------------------------
 # Hand grasp documents
 
-_DOC_KEYS = {
-    "hand",
-    "posture",
-    "object",
-    "contacts",
-    "fingers",
-    "ik",
-    "wrench",
-    "external_wrench",
-    "gravity",
-    "effort_limits",
-    "force_bounds",
-    "weights",
-    "contact_tolerance",
-    "name",
-    "description",
-}
+_DOC_KEYS = set(HAND_DOCUMENT_KEYS)
 
 
-def _hand_from_doc(value: object, base_dir: Path) -> Hand:
+def hand_from_document(value: object, base_dir: Path) -> Hand:
     if isinstance(value, str):
         if value in KNOWN_HANDS:
             return load_hand(value)
@@ -529,7 +514,7 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     if not isinstance(contact_items, Sequence) or isinstance(contact_items, str) or not contact_items:
         raise InvalidInputError(contacts_key, contact_items, "must be a non-empty list of {finger, model, mu, mu_t}")
 
-    hand = _hand_from_doc(doc["hand"], base_dir)
+    hand = hand_from_document(doc["hand"], base_dir)
     if doc.get("effort_limits") is not None:
         hand = hand.with_limits(effort_limits=doc["effort_limits"])
     obj = object_from_dict(doc["object"], base_dir)

@@ -10,7 +10,6 @@ import pytest
 
 from handgrasp.grasp_file import read_document
 from handgrasp.sweep.spec import (
-    DOCUMENT_KEYS,
     SweepSpecError,
     assign,
     load_sweep_spec,
@@ -27,12 +26,6 @@ def spec(**fields):
     doc = {"base": str(BASE_PATH), "analyses": {"force_closure": True}}
     doc.update(fields)
     return parse_sweep_spec(doc, ROOT)
-
-
-def test_document_keys_are_those_of_hand_grasp_documents():
-    from handgrasp.hand_grasp import _DOC_KEYS
-
-    assert set(DOCUMENT_KEYS) == set(_DOC_KEYS)
 
 
 @pytest.mark.parametrize(

@@ -112,9 +112,9 @@ def load_spec_hand(spec: SweepSpec) -> Any:
     """The sweep's hand, as the base document names it (``hand`` and ``effort_limits`` aside)."""
     from pathlib import Path
 
-    from ..hand_grasp import _hand_from_doc
+    from ..hand_grasp import hand_from_document
 
-    return _hand_from_doc(spec.base["hand"], Path(spec.base_dir))
+    return hand_from_document(spec.base["hand"], Path(spec.base_dir))
 
 
 def make_context(spec: SweepSpec, hand: Any = None) -> Context:

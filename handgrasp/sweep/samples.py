@@ -23,7 +23,7 @@ import numpy as np
 from ..contacts import MODEL_DIMS
 from ..exceptions import InvalidInputError
 from ..hand import DEFAULT_GRAVITY, Hand
-from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact
+from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, parse_force_bounds
 from ..objects import GraspObject, Pose, object_from_dict
 from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
@@ -94,30 +94,6 @@ def _finger_contact(item: Any, where: str) -> FingerContact:
         raise InvalidInputError(f"{where}.{err.field}", err.value, err.reason) from err
 
 
-def _force_bounds(value: Any, m: int) -> tuple[Any, Any]:
-    where = "force_bounds"
-    if value is None:
-        return None, None
-    if isinstance(value, Mapping):
-        lo, hi = value.get("lower", -np.inf), value.get("upper", np.inf)
-    elif isinstance(value, (list, tuple)) and len(value) == 2:
-        lo, hi = value
-    else:
-        raise InvalidInputError(where, value, "must be [lower, upper] (numbers or lists of m numbers)")
-    out = []
-    for name, v in (("lower", lo), ("upper", hi)):
-        try:
-            a = np.array(v, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise InvalidInputError(f"{where}.{name}", v, "must be a number or m numbers") from err
-        if a.ndim not in (0, 1) or (a.ndim == 1 and a.shape != (m,)) or np.any(np.isnan(a)):
-            raise InvalidInputError(f"{where}.{name}", v, f"must be a number or {m} numbers")
-        out.append(a)
-    if np.any(out[0] > out[1]):
-        raise InvalidInputError(where, value, "lower > upper")
-    return out[0], out[1]
-
-
 class SampleBuilder:
     """Parses sample documents of one sweep, reusing the parts no parameter changes."""
 
@@ -181,7 +157,7 @@ class SampleBuilder:
             lambda d: hand.effort_limits if d is None else np.array(hand.with_limits(effort_limits=d).effort_limits),
         )
         m = sum(MODEL_DIMS[c.model] for c in contacts)
-        lo, hi = self._part("force_bounds", values, _force_bounds, m)
+        lo, hi = self._part("force_bounds", values, parse_force_bounds, m)
         weights = self._part("weights", values, self._weights, len(contacts))
         tolerance = self._part("contact_tolerance", values, self._tolerance)
         F: np.ndarray | None = None

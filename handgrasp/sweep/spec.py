@@ -107,27 +107,12 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import GraspFileError, InvalidInputError
+from ..spec import HAND_DOCUMENT_KEYS
 
 #: Keys of a sweep spec.
 SPEC_KEYS = ("name", "description", "base", "parameters", "sampling", "contact_ik", "analyses", "chunk_size")
-#: Keys of a hand grasp document (``handgrasp.hand_grasp``); checked against it by the tests.
-DOCUMENT_KEYS = (
-    "hand",
-    "posture",
-    "object",
-    "contacts",
-    "fingers",
-    "ik",
-    "wrench",
-    "external_wrench",
-    "gravity",
-    "effort_limits",
-    "force_bounds",
-    "weights",
-    "contact_tolerance",
-    "name",
-    "description",
-)
+#: Keys of a hand grasp document.
+DOCUMENT_KEYS = HAND_DOCUMENT_KEYS
 #: Parts of the base document a sweep cannot vary.
 FIXED_KEYS = ("hand", "ik", "name", "description")
 ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction")

@@ -76,7 +76,7 @@ def view_file(
     hand = obj = None
     error = None
     if "hand" in document:
-        from ..hand_grasp import _hand_from_doc, spec_from_hand_document
+        from ..hand_grasp import hand_from_document, spec_from_hand_document
         from ..objects import object_from_dict
 
         try:
@@ -89,7 +89,7 @@ def view_file(
             except HandgraspError:
                 raise err from None
             error = str(err)
-        hand = _hand_from_doc(document["hand"], path.parent)
+        hand = hand_from_document(document["hand"], path.parent)
         obj = object_from_dict(document["object"], path.parent)
     else:
         spec = load_grasp_file(path)
