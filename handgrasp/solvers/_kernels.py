@@ -851,9 +851,8 @@ if AVAILABLE:
                     for i in range(p):
                         v[i] += dv[i]
                 break
-            lam = math.sqrt(max(lam2, 0.0))
-            alpha = 1.0 / (1.0 + lam) if lam > 0.25 else 1.0
-            alpha = min(alpha, 0.99 * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
+            # a full Newton step, kept strictly feasible and backtracked (Armijo)
+            alpha = min(1.0, 0.99 * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
             accepted = False
             for _ls in range(60):
                 for i in range(p):

@@ -55,6 +55,10 @@ GAP_TOL = 1e-10
 #: Gap (scaled) at which a well-centered point still answers when centering at a larger tau
 #: fails for lack of floating-point precision.
 GAP_FALLBACK = 1e-8
+#: Newton decrement ``lambda^2 / 2`` at which an intermediate centering of a path stops.
+LOOSE_NEWTON_TOL = 1e-4
+#: Centerings within this factor of the final gap use the tight tolerance.
+CENTERING_SLACK = 1e3
 #: Newton decrement ``lambda^2 / 2`` at which a centering stops.
 NEWTON_TOL = 1e-13
 #: Weight of the pull ``sum_j (s_j - t)`` in phase I and the capacity (scaled units). Small:
@@ -247,9 +251,9 @@ def _newton_center(
             break
         idx, vi, dv, lam2, f0 = idx[move], vi[move], dv[move], lam2[move], f0[move]
         sub = _take(bar, idx)
-        lam = np.sqrt(np.maximum(lam2, 0.0))
-        alpha = np.where(lam > 0.25, 1.0 / (1.0 + lam), 1.0)
-        alpha = np.minimum(alpha, 0.99 * sub.max_step(vi, dv))
+        # a full Newton step, kept strictly feasible and backtracked (Armijo): fewer steps than
+        # the damped 1 / (1 + lambda) of the self-concordance theory, measured
+        alpha = np.minimum(1.0, 0.99 * sub.max_step(vi, dv))
         for _ls in range(60):
             trial = vi + alpha[:, None] * dv
             f1 = sub.value(trial, c[idx], tau, a_cone)
@@ -357,10 +361,15 @@ def _maximize_margin(
     converged = np.zeros(B, dtype=bool)
     unbounded = np.zeros(B, dtype=bool)
     taus = np.zeros(B)
+    v_prev = None
     v_good = v.copy()  # the last well-centered point and its tau
     tau_good = np.zeros(B)
     for _ in range(max_outer):
-        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, max_iter=max_iter, kernel=kernel)
+        # centering between tau steps need not be tight (the path is only followed); the
+        # centering that ends the run is (NEWTON_TOL)
+        last = nu / tau <= gap_tol * CENTERING_SLACK
+        tol = NEWTON_TOL if last else LOOSE_NEWTON_TOL
+        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, tol=tol, max_iter=max_iter, kernel=kernel)
         iterations += steps
         taus[active] = tau
         good = active & ok
@@ -382,6 +391,15 @@ def _maximize_margin(
         active &= ~finished
         if not np.any(active):
             break
+        if v_prev is not None:
+            # predictor: on the central path x(tau) ~ x* + d / tau, so x(mu tau) ~ x + (x - x_prev) / mu
+            step = (v - v_prev) / mu
+            alpha = np.minimum(1.0, 0.9 * bar.max_step(v, step))
+            alpha = np.where(active & np.isfinite(alpha), alpha, 0.0)
+            v_prev = v.copy()
+            v = v + alpha[:, None] * step
+        else:
+            v_prev = v.copy()
         tau *= mu
     return _MarginRun(v, v[:, -1].copy(), taus, iterations, converged, unbounded)
 
