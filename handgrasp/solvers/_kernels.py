@@ -750,7 +750,7 @@ if AVAILABLE:
         return best
 
     @njit(cache=True, error_model="numpy")
-    def newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter):
+    def newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full):
         """``native._newton_center`` for one problem: damped Newton on
         ``tau c.v + c0.v + a_cone B_cone + B_lin`` from strictly feasible ``v`` (updated in place).
         Returns (steps, converged)."""
@@ -851,8 +851,10 @@ if AVAILABLE:
                     for i in range(p):
                         v[i] += dv[i]
                 break
-            # a full Newton step, kept strictly feasible and backtracked (Armijo)
-            alpha = min(1.0, 0.99 * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
+            # full: a Newton step backtracked (Armijo); else the damped step 1 / (1 + lambda)
+            lam = math.sqrt(max(lam2, 0.0))
+            alpha = 1.0 if (full or lam <= 0.25) else 1.0 / (1.0 + lam)
+            alpha = min(alpha, 0.99 * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
             accepted = False
             for _ls in range(60):
                 for i in range(p):
@@ -871,23 +873,27 @@ if AVAILABLE:
         return steps, converged
 
     @njit(cache=True, error_model="numpy")
-    def newton_center_serial(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, active, steps, converged):
+    def newton_center_serial(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
+    ):
         """``newton_center_one`` on the active problems of a batch, one after the other."""
         for b in range(v.shape[0]):
             if active[b]:
                 st, ok = newton_center_one(
-                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter
+                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
                 )
                 steps[b] = st
                 converged[b] = ok
 
     @njit(cache=True, error_model="numpy", parallel=True)
-    def newton_center_batch(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, active, steps, converged):
+    def newton_center_batch(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
+    ):
         """``newton_center_one`` on the active problems of a batch, in parallel."""
         for b in prange(v.shape[0]):
             if active[b]:
                 st, ok = newton_center_one(
-                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter
+                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
                 )
                 steps[b] = st
                 converged[b] = ok

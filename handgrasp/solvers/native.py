@@ -180,8 +180,12 @@ def _newton_center(
     max_iter: int = 100,
     history: list[np.ndarray] | None = None,
     kernel: str = "numpy",
+    full_steps: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimize ``tau c.v + a_cone B_cone + B_lin`` from strictly feasible ``v``.
+
+    full_steps: Newton steps of length 1 backtracked (fewer steps on the margin paths); else the
+    damped ``1 / (1 + lambda)`` of self-concordance, which MAXDET from far away needs.
 
     kernel ``numba``: the same iteration compiled (``_kernels.newton_center_one``), per problem
     in parallel; used unless a history is recorded.
@@ -212,6 +216,7 @@ def _newton_center(
             float(a_cone),
             float(tol),
             int(max_iter),
+            bool(full_steps),
             np.ascontiguousarray(active),
             steps,
             converged,
@@ -251,9 +256,9 @@ def _newton_center(
             break
         idx, vi, dv, lam2, f0 = idx[move], vi[move], dv[move], lam2[move], f0[move]
         sub = _take(bar, idx)
-        # a full Newton step, kept strictly feasible and backtracked (Armijo): fewer steps than
-        # the damped 1 / (1 + lambda) of the self-concordance theory, measured
-        alpha = np.minimum(1.0, 0.99 * sub.max_step(vi, dv))
+        lam = np.sqrt(np.maximum(lam2, 0.0))
+        alpha = np.ones_like(lam) if full_steps else np.where(lam > 0.25, 1.0 / (1.0 + lam), 1.0)
+        alpha = np.minimum(alpha, 0.99 * sub.max_step(vi, dv))
         for _ls in range(60):
             trial = vi + alpha[:, None] * dv
             f1 = sub.value(trial, c[idx], tau, a_cone)
@@ -369,7 +374,9 @@ def _maximize_margin(
         # centering that ends the run is (NEWTON_TOL)
         last = nu / tau <= gap_tol * CENTERING_SLACK
         tol = NEWTON_TOL if last else LOOSE_NEWTON_TOL
-        v, steps, ok = _newton_center(bar, v, c, tau, 1.0, active, tol=tol, max_iter=max_iter, kernel=kernel)
+        v, steps, ok = _newton_center(
+            bar, v, c, tau, 1.0, active, tol=tol, max_iter=max_iter, kernel=kernel, full_steps=True
+        )
         iterations += steps
         taus[active] = tau
         good = active & ok
