@@ -131,19 +131,23 @@ class BoundLayout:
 
 
 def bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
-    hi_rows, hi_at, lo_rows, lo_at, general = [], [], [], [], []
-    for i, row in enumerate(A):
-        nz = np.flatnonzero(row)
-        if nz.size == 1 and abs(row[nz[0]]) == 1.0:
-            (hi_rows if row[nz[0]] > 0 else lo_rows).append(i)
-            (hi_at if row[nz[0]] > 0 else lo_at).append(index[nz[0]])
-        else:
-            general.append(i)
-    Ag = np.zeros((len(general), n))
-    if general:
+    """Sort the rows of ``A``: unit rows ``+-e_j`` go to the box, the rest are general rows."""
+    A = np.asarray(A, dtype=float)
+    if A.shape[0] == 0:
+        empty = np.zeros(0, dtype=int)
+        return BoundLayout(n, empty, empty, empty, empty, empty, np.zeros((0, n)))
+    nonzero = A != 0
+    count = nonzero.sum(axis=1)
+    col = np.argmax(nonzero, axis=1)  # the one non-zero column of a unit row
+    value = A[np.arange(A.shape[0]), col]
+    unit = (count == 1) & (np.abs(value) == 1.0)
+    hi_rows = np.flatnonzero(unit & (value > 0))
+    lo_rows = np.flatnonzero(unit & (value < 0))
+    general = np.flatnonzero(~unit)
+    Ag = np.zeros((general.size, n))
+    if general.size:
         Ag[:, index] = A[general]
-    ints = lambda v: np.array(v, dtype=int)  # noqa: E731
-    return BoundLayout(n, ints(hi_rows), ints(hi_at), ints(lo_rows), ints(lo_at), ints(general), Ag)
+    return BoundLayout(n, hi_rows, index[col[hi_rows]], lo_rows, index[col[lo_rows]], general, Ag)
 
 
 def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):
