@@ -1298,11 +1298,15 @@ def _acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
     """``w^T x - ln det P(x)`` (maxdet) or ``w^T x`` (linear), from the closed forms."""
-    from ..cones import log_det_block
-
     value = float(problem.weight_vector @ x)
     if problem.objective == "maxdet":
-        value -= sum(log_det_block(c, xi) for c, xi in zip(problem.grasp.contacts, problem.grasp.split(x)))
+        cones = problem.grasp.cones  # every arrow piece at once: (q - 2) ln s + ln(s^2 - |u|^2)
+        s = cones.C @ x
+        u = np.einsum("jam,m->ja", cones.D, x)
+        delta = s * s - np.einsum("ja,ja->j", u, u)
+        if np.any(s <= 0) or np.any(delta <= 0):
+            return np.inf
+        value -= float(np.sum((cones.q - 2) * np.log(s) + np.log(delta)))
     return value
 
 
