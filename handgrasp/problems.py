@@ -7,7 +7,7 @@ Build, then solve: every backend takes these objects and returns the results of
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Literal
 
 import numpy as np
@@ -113,7 +113,8 @@ class Bounds:
             keep = np.flatnonzero(np.isfinite(v))
             blocks.append(sign * eye[keep])
             rhs.append(sign * v[keep])
-            labels += [f"{tag}[{l}]" for l in keep]
+            names = _row_labels(tag, m)
+            labels += [names[l] for l in keep]
         if self.jacobian is not None:
             J = self.jacobian
             if J.shape[0] != m:
@@ -133,7 +134,8 @@ class Bounds:
             keep = np.flatnonzero(finite)
             blocks.append(A[keep])
             rhs.append(b[keep])
-            labels += [f"tau_{'upper' if k % 2 == 0 else 'lower'}[{k // 2}]" for k in keep]
+            names = _row_labels("tau", n)
+            labels += [names[k] for k in keep]
         if not labels:
             return np.zeros((0, m)), np.zeros(0), []
         return np.concatenate(blocks), np.concatenate(rhs), labels
@@ -144,6 +146,14 @@ class Bounds:
             return None
         assert self.gravity is not None
         return self.jacobian.T @ x + self.gravity
+
+
+@lru_cache(maxsize=64)
+def _row_labels(tag: str, n: int) -> tuple[str, ...]:
+    """Row names: ``x_upper[l]`` ... for the box; ``tau_upper[j]``, ``tau_lower[j]`` interleaved."""
+    if tag == "tau":
+        return tuple(f"tau_{side}[{j}]" for j in range(n) for side in ("upper", "lower"))
+    return tuple(f"{tag}[{l}]" for l in range(n))
 
 
 NO_BOUNDS = Bounds()
