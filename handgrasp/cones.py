@@ -110,6 +110,27 @@ def arrow_pieces(contact: Contact) -> list[ArrowPiece]:
     ]
 
 
+def arrow_step(s: np.ndarray, u: np.ndarray, ds: np.ndarray, du: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Largest ``alpha`` keeping each arrow piece strictly inside: ``s + alpha ds > |u + alpha du|``.
+
+    Elementwise over pieces (``s, ds`` (..., np); ``u, du`` (..., np, 3); ``q`` (np,) block sizes):
+    the smallest positive root of ``(s + a ds)^2 - |u + a du|^2``, in a cancellation-free form,
+    and ``s + a ds > 0``; a first-order piece (``q = 1``) only needs the latter. ``inf`` if none.
+    """
+    a = ds * ds - np.sum(du * du, axis=-1)
+    b = 2.0 * (s * ds - np.sum(u * du, axis=-1))
+    c = s * s - np.sum(u * u, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+        qroot = -0.5 * (b + np.copysign(disc, b))
+        r1 = np.where(qroot != 0, c / qroot, np.inf)
+        r2 = np.where(a != 0, qroot / a, np.inf)
+        r1 = np.where(r1 > 0, r1, np.inf)
+        r2 = np.where(r2 > 0, r2, np.inf)
+        positive = np.where(ds < 0, -s / ds, np.inf)  # s itself stays positive (not the other nappe)
+        return np.where(q == 1, positive, np.minimum(np.minimum(r1, r2), positive))
+
+
 def cone_margin(contact: Contact, x_i: np.ndarray) -> float:
     """Smallest eigenvalue of ``P_i(x_i)`` in closed form: ``>= 0`` iff ``x_i`` is in the cone."""
     x_i = np.asarray(x_i, dtype=float)

@@ -136,7 +136,8 @@ def hand_jacobian(posture: HandPosture, located: Sequence[FingertipContact], con
 # The grasp at a posture
 
 
-def _as_finger_contact(item: FingerContact | Mapping[str, Any] | str, where: str) -> FingerContact:
+def as_finger_contact(item: FingerContact | Mapping[str, Any] | str, where: str) -> FingerContact:
+    """A finger contact from itself, a finger name or ``{finger, model, mu, mu_t, t1}``."""
     if isinstance(item, FingerContact):
         return item
     if isinstance(item, str):
@@ -280,7 +281,7 @@ def grasp_at_posture(
     """
     hand = posture.hand
     fn = field_name
-    finger_contacts = tuple(_as_finger_contact(c, f"{fn}[{i}]") for i, c in enumerate(contacts))
+    finger_contacts = tuple(as_finger_contact(c, f"{fn}[{i}]") for i, c in enumerate(contacts))
     if not finger_contacts:
         raise InvalidInputError(fn, [], "a grasp needs at least one finger in contact")
     names = [hand.fingertip(fc.finger, f"{fn}[{i}].finger").finger for i, fc in enumerate(finger_contacts)]
@@ -520,7 +521,7 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     obj = object_from_dict(doc["object"], base_dir)
     finger_contacts = []
     for i, item in enumerate(contact_items):
-        fc = _as_finger_contact(item, f"{contacts_key}[{i}]")
+        fc = as_finger_contact(item, f"{contacts_key}[{i}]")
         hand.fingertip(fc.finger, f"{contacts_key}[{i}].finger")
         finger_contacts.append(fc)
     posture = hand.at(doc["posture"])

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cones import arrow_pieces
+from ..cones import arrow_pieces, arrow_step
 from ..grasp import Grasp
 
 #: Run outcome codes.
@@ -281,23 +281,7 @@ def _pieces(batch: MaxdetBatch, x: np.ndarray) -> np.ndarray:
 
 def _cone_step(y: np.ndarray, dy: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Largest ``alpha`` with ``y + alpha dy`` strictly in every piece's cone, per problem."""
-    s, u = y[..., 0], y[..., 1:]
-    ds, du = dy[..., 0], dy[..., 1:]
-    a = ds * ds - np.sum(du * du, axis=-1)
-    b = 2.0 * (s * ds - np.sum(u * du, axis=-1))
-    c = s * s - np.sum(u * u, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
-        qroot = -0.5 * (b + np.copysign(disc, b))
-        r1 = np.where(qroot != 0, c / qroot, np.inf)
-        r2 = np.where(a != 0, qroot / a, np.inf)
-        r1 = np.where(r1 > 0, r1, np.inf)
-        r2 = np.where(r2 > 0, r2, np.inf)
-        alpha = np.minimum(r1, r2)
-        # s itself must stay positive (the root pair may lie on the negative nappe)
-        alpha = np.minimum(alpha, np.where(ds < 0, -s / ds, np.inf))
-        alpha = np.where(q == 1, np.where(ds < 0, -s / ds, np.inf), alpha)
-    return alpha.min(axis=1)
+    return arrow_step(y[..., 0], y[..., 1:], dy[..., 0], dy[..., 1:], q).min(axis=1)
 
 
 def _ratio(s: np.ndarray, ds: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:

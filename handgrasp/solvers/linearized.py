@@ -144,17 +144,6 @@ def stack_pyramid_facets(grasp: Grasp, k: int = 8) -> tuple[np.ndarray, np.ndarr
     return np.vstack(blocks), np.array(owner)
 
 
-def _row_weights(grasp: Grasp) -> np.ndarray:
-    """``D = diag(1, 1, 1, 1/L, 1/L, 1/L)``, ``L`` the largest contact distance [m] (1 if all 0).
-
-    Force and moment rows then share one unit, so ranks and ranges do not depend on the length
-    unit (the grasp map's convention).
-    """
-    L = max(float(np.linalg.norm(c.position)) for c in grasp.contacts)
-    L = L if L > 0.0 else 1.0
-    return np.array([1.0, 1.0, 1.0] + [1.0 / L] * 3)
-
-
 @dataclass(frozen=True)
 class _Equalities:
     """``M v = rhs`` as full-rank rows ``Q v = q`` with ``Q = B^T D M``, ``q = B^T D rhs``.
@@ -332,7 +321,7 @@ class LinearizedSolver:
         """
         grasp = problem.grasp
         W, _ = stack_pyramid_facets(grasp, self.k)
-        Gr = _equalities(grasp.G, np.zeros(6), _row_weights(grasp)).Q
+        Gr = _equalities(grasp.G, np.zeros(6), grasp.row_weights).Q
         e = np.zeros(grasp.m)
         e[grasp.normal_index] = 1.0
         M = np.vstack([Gr, e])
@@ -385,7 +374,7 @@ class LinearizedSolver:
         started = time.perf_counter()
         grasp, F = problem.grasp, problem.wrench
         A, b, _ = problem.inequalities
-        eq = _equalities(grasp.G, F, _row_weights(grasp))
+        eq = _equalities(grasp.G, F, grasp.row_weights)
         if eq.outside(F):
             cert: Certificate | None = eq.range_certificate(A.shape[0])
             message = (
@@ -489,7 +478,7 @@ class LinearizedSolver:
         grasp, F = problem.grasp, problem.wrench
         A, b, _ = problem.inequalities
         w = problem.weight_vector
-        eq = _equalities(grasp.G, F, _row_weights(grasp))
+        eq = _equalities(grasp.G, F, grasp.row_weights)
         if eq.outside(F):
             return OptimizationResult(
                 INFEASIBLE,
@@ -580,7 +569,7 @@ class LinearizedSolver:
         A, b, _ = problem.inequalities
         m = grasp.m
         M = np.hstack([grasp.G, -d[:, None]])  # M (x, s) = F0
-        eq = _equalities(M, F0, _row_weights(grasp))
+        eq = _equalities(M, F0, grasp.row_weights)
         if eq.outside(F0):
             return CapacityResult(
                 INFEASIBLE,

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cones import stack_cone_pieces
+from ..cones import arrow_step, stack_cone_pieces
 from ..exceptions import InvalidInputError
 from ..grasp import Grasp
 from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
@@ -147,22 +147,8 @@ class _Barrier:
         s, u, r = self.pieces(v)
         ds = np.einsum("bjp,bp->bj", self.Sv, dv)
         du = np.einsum("bjap,bp->bja", self.Uv, dv)
-        a = ds * ds - np.sum(du * du, axis=-1)
-        b = 2.0 * (s * ds - np.sum(u * du, axis=-1))
-        c = s * s - np.sum(u * u, axis=-1)
+        alpha = np.min(arrow_step(s, u, ds, du, self.q), axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
-            # roots of a x^2 + b x + c, in a cancellation-free form
-            qroot = -0.5 * (b + np.copysign(disc, b))
-            r1 = np.where(qroot != 0, c / qroot, np.inf)
-            r2 = np.where(a != 0, qroot / a, np.inf)
-            roots = np.stack([r1, r2], axis=-1)
-            roots = np.where(roots > 0, roots, np.inf)
-            alpha_cone = np.min(roots, axis=-1)
-            # a first-order piece (u = 0) only needs s > 0
-            lin_piece = np.where(ds < 0, -s / ds, np.inf)
-            alpha_cone = np.where(self.q == 1, lin_piece, alpha_cone)
-            alpha = np.min(alpha_cone, axis=1)
             if r.shape[1]:
                 dr = -np.einsum("bkp,bp->bk", self.Rv, dv)
                 alpha = np.minimum(alpha, np.min(np.where(dr < 0, -r / dr, np.inf), axis=1))

@@ -23,7 +23,7 @@ import numpy as np
 from ..contacts import MODEL_DIMS
 from ..exceptions import InvalidInputError
 from ..hand import DEFAULT_GRAVITY, Hand
-from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, parse_force_bounds
+from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, as_finger_contact, parse_force_bounds
 from ..objects import GraspObject, Pose, object_from_dict
 from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
@@ -75,23 +75,6 @@ def _vector(where: str, value: Any, n: int, unit: str) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise InvalidInputError(where, value, "must be finite")
     return a
-
-
-def _finger_contact(item: Any, where: str) -> FingerContact:
-    if isinstance(item, str):
-        return FingerContact(item)
-    if not isinstance(item, Mapping):
-        raise InvalidInputError(where, item, "must be {finger, model, mu, mu_t} or a finger name")
-    unknown = set(item) - {"finger", "model", "mu", "mu_t", "t1"}
-    if unknown:
-        key = sorted(unknown)[0]
-        raise InvalidInputError(f"{where}.{key}", item[key], "unknown key; use finger, model, mu, mu_t, t1")
-    try:
-        return FingerContact(
-            str(item["finger"]), item.get("model", "pcwf"), item.get("mu", 0.5), item.get("mu_t"), item.get("t1")
-        )
-    except InvalidInputError as err:
-        raise InvalidInputError(f"{where}.{err.field}", err.value, err.reason) from err
 
 
 class SampleBuilder:
@@ -202,7 +185,7 @@ class SampleBuilder:
     def _contacts(self, doc: Any) -> tuple[tuple[FingerContact, ...], ContactLayout]:
         if not isinstance(doc, list) or not doc:
             raise InvalidInputError("contacts", doc, "must be a non-empty list of {finger, model, mu, mu_t}")
-        out = tuple(_finger_contact(item, f"contacts[{i}]") for i, item in enumerate(doc))
+        out = tuple(as_finger_contact(item, f"contacts[{i}]") for i, item in enumerate(doc))
         for i, fc in enumerate(out):
             self.hand.fingertip(fc.finger, f"contacts[{i}].finger")
         names = tuple(self.hand.fingertip(fc.finger).finger for fc in out)
