@@ -65,3 +65,16 @@ def test_non_finite_wrenches_are_rejected_before_solving(value):
 
     with pytest.raises(InvalidInputError, match="wrench"):
         check_existence(equator_triangle(), [0, 0, value, 0, 0, 0])
+
+
+@pytest.mark.parametrize("solver", ["native", "cvxpy", "linearized"])
+def test_off_range_certificates_verify_at_any_length_scale(solver):
+    """A wrench outside range(G) (torque about the axis of two point contacts 1 cm apart): every
+    backend's "no" carries the separating wrench of the grasp, which verifies."""
+    from handgrasp import Contact, Grasp
+
+    g = Grasp((Contact([0, 0, 0.01], [0, 0, -1], "pcwf", 0.5), Contact([0.003, 0, -0.01], [0, 0, 1], "pcwf", 0.5)))
+    F = np.array([0.2, 0.1, 0.0, 0.001, 0.0, 0.004])
+    r = get_solver(solver).existence(ExistenceProblem(g, Bounds(-5, 5), F))
+    assert not r.feasible
+    assert r.certificate is not None and r.verify_certificate()

@@ -418,7 +418,7 @@ class CvxpySolver:
         residual = grasp.wrench_residual(F)
         norm_r = float(np.linalg.norm(residual))
         if norm_r > RANGE_RTOL * max(float(np.linalg.norm(F)), 1e-300):
-            cert: Certificate | None = Certificate(residual / norm_r, np.zeros(A.shape[0]))
+            cert: Certificate | None = Certificate(grasp.separating_wrench(F), np.zeros(A.shape[0]))
             message = f"the wrench is not in range(G) (rank {grasp.rank}); residual {norm_r:.3g}"
             if not cert.verify(grasp, F, problem.bounds):
                 message = _join(message, "the range certificate did not verify")
