@@ -126,8 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     import pyarrow.parquet as pq
 
     from handgrasp import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-    from handgrasp.hand_grasp import spec_from_hand_document
-    from handgrasp.solvers.native import NativeSolver
+    from handgrasp.files.hand_document import spec_from_hand_document
+    from handgrasp.solvers.native.solver import NativeSolver
     from handgrasp.sweep.driver import run_sweep
     from handgrasp.sweep.plots import plot_sweep
     from handgrasp.sweep.storage import SweepStorageError
@@ -177,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     limiting = Counter(r["capacity.payload.limiting_bound"] for r in closure if r["capacity.payload.limiting_bound"])
     limiting_joint_finger = Counter()
     finger_of = {}
-    from handgrasp.hand import load_hand
+    from handgrasp.hand.model import load_hand
 
     hand = load_hand("allegro_right_hand")
     for f in FINGERS:

@@ -33,7 +33,7 @@ from handgrasp import (
     OptimizationProblem,
     get_solver,
 )
-from handgrasp.grasp_file import load_grasp_file
+from handgrasp.files.grasp_file import load_grasp_file
 
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"

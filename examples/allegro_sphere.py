@@ -19,10 +19,10 @@ import numpy as np
 import pinocchio as pin
 
 from handgrasp import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem, get_solver
-from handgrasp.contact_ik import solve_contact_ik
-from handgrasp.hand import load_hand
-from handgrasp.hand_grasp import FingerContact, grasp_at_posture, joint_torque_report
-from handgrasp.objects import Pose, Sphere
+from handgrasp.hand.contact_ik import solve_contact_ik
+from handgrasp.hand.hand_grasp import FingerContact, grasp_at_posture, joint_torque_report
+from handgrasp.hand.model import load_hand
+from handgrasp.hand.objects import Pose, Sphere
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 ROUGH_POSTURE = {f"joint_{i}.0": v for i, v in enumerate([0, 0.6, 0.6, 0.6] * 3 + [1.0, 0.6, 0.5, 0.5])}

@@ -1,8 +1,8 @@
 """handgrasp: exact grasp analysis of multi-fingered hands with friction cones as LMIs."""
 
-from .cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
-from .contacts import MODEL_DIMS, Contact, canonical_tangent
-from .exceptions import (
+from .core.cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
+from .core.contacts import MODEL_DIMS, Contact, canonical_tangent
+from .core.exceptions import (
     GraspFileError,
     HandgraspError,
     InvalidInputError,
@@ -10,15 +10,15 @@ from .exceptions import (
     SolverNotAvailableError,
     UnknownSolverError,
 )
-from .grasp import Grasp, compute_grasp_map
-from .problems import (
+from .core.grasp import Grasp, compute_grasp_map
+from .core.problems import (
     Bounds,
     CapacityProblem,
     ExistenceProblem,
     ForceClosureProblem,
     OptimizationProblem,
 )
-from .results import (
+from .core.results import (
     CapacityResult,
     Certificate,
     ExistenceResult,
@@ -27,26 +27,27 @@ from .results import (
     OptimizationResult,
     check_force,
 )
-from .solve import check_existence, check_force_closure, optimize_forces, wrench_capacity
+from .core.solve import check_existence, check_force_closure, optimize_forces, wrench_capacity
 from .solvers import get_solver
 
 __version__ = "0.1.0"
 
 #: Hand-level names, imported on first use so that ``import handgrasp`` stays free of Pinocchio.
 _LAZY = {
-    "Hand": "handgrasp.hand",
-    "HandPosture": "handgrasp.hand",
-    "load_hand": "handgrasp.hand",
-    "Pose": "handgrasp.objects",
-    "Sphere": "handgrasp.objects",
-    "Box": "handgrasp.objects",
-    "Cylinder": "handgrasp.objects",
-    "solve_contact_ik": "handgrasp.contact_ik",
-    "FingerContact": "handgrasp.hand_grasp",
-    "grasp_at_posture": "handgrasp.hand_grasp",
-    "joint_torque_report": "handgrasp.hand_grasp",
-    "spec_from_hand_document": "handgrasp.hand_grasp",
-    "load_grasp_file": "handgrasp.grasp_file",
+    "Hand": "handgrasp.hand.model",
+    "HandPosture": "handgrasp.hand.model",
+    "load_hand": "handgrasp.hand.model",
+    "Pose": "handgrasp.hand.objects",
+    "Sphere": "handgrasp.hand.objects",
+    "Box": "handgrasp.hand.objects",
+    "Cylinder": "handgrasp.hand.objects",
+    "solve_contact_ik": "handgrasp.hand.contact_ik",
+    "FingerContact": "handgrasp.hand.hand_grasp",
+    "grasp_at_posture": "handgrasp.hand.hand_grasp",
+    "joint_torque_report": "handgrasp.hand.hand_grasp",
+    "spec_from_hand_document": "handgrasp.files.hand_document",
+    "hand_from_document": "handgrasp.files.hand_document",
+    "load_grasp_file": "handgrasp.files.grasp_file",
 }
 
 

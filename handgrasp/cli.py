@@ -14,12 +14,12 @@ from collections.abc import Sequence
 from importlib import import_module
 from pathlib import Path
 
-from .exceptions import GraspFileError, HandgraspError, InvalidInputError
+from .core.exceptions import GraspFileError, HandgraspError, InvalidInputError
 
 #: Modules that add subcommands: each has ``register(subparsers)``, which adds its parsers and
 #: sets ``handler=`` (a function of the parsed arguments returning the exit status). Their
 #: top level imports only the standard library, so that ``handgrasp --help`` stays fast.
-COMMAND_MODULES = ("handgrasp.viz.command", "handgrasp.sweep.command", "handgrasp.bench_command")
+COMMAND_MODULES = ("handgrasp.viz.command", "handgrasp.sweep.command", "handgrasp.bench.command")
 
 EXIT_INTERNAL = 1
 EXIT_INPUT = 2
@@ -34,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     a = sub.add_parser("analyze", help="force closure, existence and optimal forces of a grasp file")
     a.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
-    a.add_argument("--json", action="store_true", help="print the DESIGN.md JSON object")
+    a.add_argument("--json", action="store_true", help="print one JSON object (docs/json_output.md)")
     a.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
     d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
@@ -91,8 +91,8 @@ def _one_line(err: BaseException) -> str:
 
 
 def _analyze(args: argparse.Namespace) -> int:
-    from .analyze import analyze, format_table
-    from .grasp_file import load_grasp_file
+    from .core.analyze import analyze, format_table
+    from .files.grasp_file import load_grasp_file
 
     spec = load_grasp_file(args.file)
     result = analyze(spec, args.solver)
@@ -104,8 +104,8 @@ def _analyze(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .analyze import analyze, format_table
-    from .grasp_file import load_grasp_file
+    from .core.analyze import analyze, format_table
+    from .files.grasp_file import load_grasp_file
 
     folder = _examples_folder()
     files = sorted(folder.glob("*.json"))

@@ -96,7 +96,7 @@ def random_interior_force(
     normal_range: tuple[float, float] = (0.5, 2.0),
 ) -> np.ndarray:
     """A contact wrench strictly inside every cone: the cone "radius" used is ``fill < 1`` of the
-    allowed one, from the physical inequalities of DESIGN.md's table (not from the LMIs)."""
+    allowed one, from the physical inequalities of the cone table of docs/concepts.md (not from the LMIs)."""
     parts = []
     for c in grasp.contacts:
         x3 = rng.uniform(*normal_range)

@@ -203,7 +203,7 @@ def judge(case: StressCase, native, reference) -> list[Verdict]:
         elif a.status != "optimal":
             verdicts.append(Verdict("optimization", "undecided", f"native {a.status}"))
         else:
-            from handgrasp.solvers.native import objective_value
+            from handgrasp.solvers.native.solver import objective_value
 
             # native must be as good as the reference's force, evaluated exactly
             ref_value = objective_value(op, b.force)

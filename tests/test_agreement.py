@@ -17,8 +17,7 @@ from handgrasp import (
     OptimizationProblem,
     get_solver,
 )
-
-from .problems import random_grasp, random_interior_force
+from tests.problems import random_grasp, random_interior_force
 
 SEEDS = range(24)
 
@@ -99,7 +98,7 @@ def test_maxdet_agrees(solvers, seed):
         c = lmi.optimization(problem)
         assert a.objective == pytest.approx(c.objective, rel=1e-6, abs=1e-6)
     # native's own optimum is no worse than the reference's force, evaluated exactly
-    from handgrasp.solvers.native import objective_value
+    from handgrasp.solvers.native.solver import objective_value
 
     assert a.objective <= objective_value(problem, b.force) + 1e-9 * max(1.0, abs(a.objective))
 

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from handgrasp.bench import (
+from handgrasp.bench.runner import (
     MARGIN_METHODS,
     MAXDET_METHODS,
     BenchConfig,

@@ -95,10 +95,10 @@ def page_camera(page: str):
 def test_allegro_page_renders_hand_sphere_cones_and_arrows(tmp_path):
     from PIL import Image
 
-    from handgrasp.analyze import analyze
     from handgrasp.cli import main
-    from handgrasp.grasp_file import load_grasp_file, read_document
-    from handgrasp.objects import object_from_dict
+    from handgrasp.core.analyze import analyze
+    from handgrasp.files.grasp_file import load_grasp_file, read_document
+    from handgrasp.hand.objects import object_from_dict
     from handgrasp.viz.scene import build_scene
 
     html = tmp_path / "allegro.html"

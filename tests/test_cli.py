@@ -1,4 +1,4 @@
-"""The command line as a user meets it: the JSON object of DESIGN.md, tables, and bad input."""
+"""The command line as a user meets it: the JSON object of docs/json_output.md, tables, and bad input."""
 
 from __future__ import annotations
 
@@ -42,8 +42,8 @@ def test_every_example_prints_the_design_object(capsys, path):
 
 
 def test_json_matches_the_python_api(capsys):
-    from handgrasp.analyze import analyze
-    from handgrasp.grasp_file import load_grasp_file
+    from handgrasp.core.analyze import analyze
+    from handgrasp.files.grasp_file import load_grasp_file
 
     path = ROOT / "examples" / "grasps" / "four_finger_box.json"
     code, out, _ = run(capsys, "analyze", str(path), "--json")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from handgrasp import Contact, InvalidInputError, cone_basis_matrices, lmi_block, lmi_matrix
-from handgrasp.cones import cone_inequality, cone_margin, dual_cone_margin, log_det_block
+from handgrasp.core.cones import cone_inequality, cone_margin, dual_cone_margin, log_det_block
 
 MODELS = ("pcwf", "sfce", "sfcl")
 
@@ -16,7 +16,7 @@ def make(model: str, mu: float = 0.6, mu_t: float = 0.08) -> Contact:
 
 
 def explicit_block(c: Contact, x: np.ndarray) -> np.ndarray:
-    """DESIGN.md's table, written out entry by entry."""
+    """the cone table of docs/concepts.md, written out entry by entry."""
     if c.model == "pcwf":
         m3 = c.mu * x[2]
         return np.array([[m3, 0, x[0]], [0, m3, x[1]], [x[0], x[1], m3]])
@@ -159,7 +159,7 @@ def test_invalid_contacts_name_the_field(kwargs, field):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_dual_arrow_pieces_describe_the_dual_cone(model):
-    from handgrasp.cones import dual_arrow_pieces
+    from handgrasp.core.cones import dual_arrow_pieces
 
     c = make(model)
     rng = np.random.default_rng(6)
@@ -170,7 +170,7 @@ def test_dual_arrow_pieces_describe_the_dual_cone(model):
 
 
 def test_grasp_map_columns_follow_the_design():
-    """G's columns written one by one from DESIGN.md: [t1; p x t1], [t2; p x t2], [n; p x n], [0; n]."""
+    """G's columns written one by one from docs/concepts.md: [t1; p x t1], [t2; p x t2], [n; p x n], [0; n]."""
     from handgrasp import Grasp
 
     rng = np.random.default_rng(21)

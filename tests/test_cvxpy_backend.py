@@ -3,7 +3,7 @@ independent computations (certificates, bisection, a second solver).
 
 Tolerances, and why:
 - objectives and margins: 1e-6 relative between the LMI and SOC forms, 1e-4 relative against SCS;
-- MAXDET forces: Clarabel's MAXDET optimum is flat (DESIGN.md): at tol 1e-10 the objective is
+- MAXDET forces: Clarabel's MAXDET optimum is flat (docs/solvers.md): at tol 1e-10 the objective is
   right to ~1e-10 but the forces only to ~1e-5, so closed-form forces are checked to 1e-5 with
   Clarabel at tol 1e-12 (measured <= 1.2e-6), and to 1e-7 with SCS at eps 1e-8;
 - certificates: ``Certificate.verify`` at its default 1e-9; sampled
@@ -30,8 +30,7 @@ from handgrasp import (
     lmi_matrix,
 )
 from handgrasp.solvers.cvxpy_backend import CvxpySolver, ParametrizedMaxdet
-
-from .problems import (
+from tests.problems import (
     MODELS,
     equator_triangle,
     random_grasp,
@@ -44,7 +43,7 @@ LMI = CvxpySolver(form="lmi")
 SOC = CvxpySolver(form="soc")
 FORMS = {"lmi": LMI, "soc": SOC}
 #: Clarabel at 1e-12: the MAXDET forces to ~1e-6 (~1e-5 at 1e-10); it may then say
-#: "optimal_inaccurate" (DESIGN.md: the answers are still right), so both statuses are accepted.
+#: "optimal_inaccurate" (docs/solvers.md: the answers are still right), so both statuses are accepted.
 TIGHT = {"lmi": CvxpySolver(form="lmi", tol=1e-12), "soc": CvxpySolver(form="soc", tol=1e-12)}
 SOLVED = ("optimal", "inaccurate")
 
@@ -183,7 +182,7 @@ def test_maxdet_squeeze_at_the_poles(form: str, model: str, weights: tuple[float
 
 
 def test_maxdet_squeeze_forces_with_scs() -> None:
-    """SCS gets the MAXDET forces far closer than Clarabel (DESIGN.md): 1e-7 on the closed form."""
+    """SCS gets the MAXDET forces far closer than Clarabel (docs/solvers.md): 1e-7 on the closed form."""
     solver = CvxpySolver(solver="SCS", form="soc", tol=1e-8)
     for model in MODELS:
         grasp = sphere_poles(model)
@@ -234,7 +233,7 @@ def test_capacity_closed_forms(form: str) -> None:
 
 def dual_cone_min(grasp: Grasp, s: np.ndarray) -> float:
     """``min s.x`` over the cones with ``|x|_inf <= 1``, the cones written from the physical
-    inequalities of DESIGN.md's table (not the backend's LMIs or arrow pieces)."""
+    inequalities of the cone table of docs/concepts.md (not the backend's LMIs or arrow pieces)."""
     x = cp.Variable(grasp.m)
     constraints = [cp.norm(x, "inf") <= 1]
     for c, start in zip(grasp.contacts, grasp.offsets[:-1], strict=True):
@@ -498,7 +497,7 @@ def test_parametrized_maxdet_matches_fresh_solves(form: str) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Against the native solver (DESIGN.md: native and cvxpy agree to about 1e-6 on the objective)
+# Against the native solver (docs/solvers.md: native and cvxpy agree to about 1e-6 on the objective)
 
 
 @pytest.mark.parametrize("seed", [1, 3, 8, 9])

@@ -10,11 +10,10 @@ import numpy as np
 import pytest
 
 from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, OptimizationProblem, get_solver
-from handgrasp.analyze import analyze
 from handgrasp.cli import main
-from handgrasp.grasp_file import load_grasp_file
-
-from .problems import equator_triangle
+from handgrasp.core.analyze import analyze
+from handgrasp.files.grasp_file import load_grasp_file
+from tests.problems import equator_triangle
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "grasps" / "three_finger_antipodal.json"
 
@@ -43,7 +42,7 @@ def test_a_cvxpy_failure_is_a_status():
 
 
 def test_cli_exits_3_with_the_status_when_no_answer_can_be_given(capsys, monkeypatch):
-    from handgrasp.solvers import native
+    from handgrasp.solvers.native import solver as native
 
     original = native.NativeSolver.__init__
 

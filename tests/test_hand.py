@@ -9,10 +9,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from handgrasp.contact_ik import solve_contact_ik
-from handgrasp.exceptions import InvalidInputError
-from handgrasp.hand import KNOWN_HANDS, Hand, example_robot_data_dir, load_hand
-from handgrasp.objects import (
+from handgrasp.core.exceptions import InvalidInputError
+from handgrasp.hand.contact_ik import solve_contact_ik
+from handgrasp.hand.model import KNOWN_HANDS, Hand, example_robot_data_dir, load_hand
+from handgrasp.hand.objects import (
     Box,
     Cylinder,
     MeshObject,
@@ -25,7 +25,7 @@ from handgrasp.objects import (
 )
 
 REPO = Path(__file__).resolve().parent.parent
-THREE_FINGER_URDF = REPO / "urdf" / "three_finger_hand.urdf"
+THREE_FINGER_URDF = REPO / "handgrasp" / "hand" / "urdf" / "three_finger_hand.urdf"
 
 #: The Allegro sphere grasp used by examples/allegro_sphere.yaml: a sphere of radius 0.04 m
 #: at (0.08, 0, 0.06) m in palm_link, reached by contact IK from this rough posture.

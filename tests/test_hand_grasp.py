@@ -11,21 +11,21 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from handgrasp.contact_ik import solve_contact_ik
-from handgrasp.exceptions import InvalidInputError
-from handgrasp.grasp import compute_grasp_map
-from handgrasp.hand import Hand, HandPosture, load_hand
-from handgrasp.hand_grasp import (
+from handgrasp.core.exceptions import InvalidInputError
+from handgrasp.core.grasp import compute_grasp_map
+from handgrasp.core.solve import check_existence, optimize_forces
+from handgrasp.files.hand_document import spec_from_hand_document
+from handgrasp.hand.contact_ik import solve_contact_ik
+from handgrasp.hand.hand_grasp import (
     HandGrasp,
     grasp_at_posture,
     joint_torque_report,
-    spec_from_hand_document,
 )
-from handgrasp.objects import Pose, Sphere, rotation_from_rpy
-from handgrasp.solve import check_existence, optimize_forces
+from handgrasp.hand.model import Hand, HandPosture, load_hand
+from handgrasp.hand.objects import Pose, Sphere, rotation_from_rpy
 
 REPO = Path(__file__).resolve().parent.parent
-THREE_FINGER_URDF = REPO / "urdf" / "three_finger_hand.urdf"
+THREE_FINGER_URDF = REPO / "handgrasp" / "hand" / "urdf" / "three_finger_hand.urdf"
 
 ALLEGRO_SPHERE = {"type": "sphere", "radius": 0.04, "position": [0.08, 0.0, 0.06]}
 ALLEGRO_ROUGH = {
@@ -53,7 +53,7 @@ def _available(module: str) -> bool:
 
 SOLVERS = [
     s
-    for s, m in (("native", "handgrasp.solvers.native"), ("cvxpy", "handgrasp.solvers.cvxpy_backend"))
+    for s, m in (("native", "handgrasp.solvers.native.solver"), ("cvxpy", "handgrasp.solvers.cvxpy_backend"))
     if _available(m)
 ]
 SOLVER = SOLVERS[0] if SOLVERS else "native"

@@ -32,7 +32,7 @@ from handgrasp import (
     optimize_forces,
     wrench_capacity,
 )
-from handgrasp.cones import cone_inequality
+from handgrasp.core.cones import cone_inequality
 from handgrasp.solvers.linearized import (
     LINEAR_OBJECTIVE_MESSAGE,
     LinearizedSolver,

@@ -18,9 +18,8 @@ from handgrasp import (
     optimize_forces,
     wrench_capacity,
 )
-from handgrasp.solvers.native import NativeSolver
-
-from .problems import equator_triangle, random_grasp, random_interior_force, single_finger, sphere_poles
+from handgrasp.solvers.native.solver import NativeSolver
+from tests.problems import equator_triangle, random_grasp, random_interior_force, single_finger, sphere_poles
 
 
 @pytest.mark.parametrize("model, margin", [("sfce", 0.5), ("sfcl", 0.25)])
@@ -141,7 +140,7 @@ def test_maxdet_optimum_satisfies_kkt_computed_with_lapack():
 
 def test_bounded_maxdet_is_feasible_and_better_than_random_feasible_points():
     rng = np.random.default_rng(4)
-    from handgrasp.solvers.native import objective_value
+    from handgrasp.solvers.native.solver import objective_value
 
     for _ in range(8):
         g = random_grasp(rng, 4)
@@ -224,7 +223,7 @@ def test_maxdet_never_reports_a_point_outside_the_cones():
     """Regression: the compiled primal-dual path once converged to a force outside a cone (seed
     1500 of the property tests, a pcwf and an sfce finger); every fast path now falls back."""
     from handgrasp import Grasp
-    from handgrasp.solvers.native import MaxdetBatchSolver
+    from handgrasp.solvers.native.solver import MaxdetBatchSolver
 
     rng = np.random.default_rng(1500)
     g = random_grasp(rng, int(rng.integers(2, 7)))

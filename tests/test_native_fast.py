@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from handgrasp import Bounds, OptimizationProblem
-from handgrasp.solvers import _maxdet
-from handgrasp.solvers.native import MaxdetBatchSolver, MaxdetSolver, NativeSolver
-
-from .problems import random_grasp, random_interior_force, single_finger, sphere_poles
+from handgrasp.solvers.native import maxdet as _maxdet
+from handgrasp.solvers.native.solver import MaxdetBatchSolver, MaxdetSolver, NativeSolver
+from tests.problems import random_grasp, random_interior_force, single_finger, sphere_poles
 
 
 def cases(seed: int, count: int = 9):

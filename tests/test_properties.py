@@ -8,8 +8,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from handgrasp import Bounds, Contact, Grasp, check_existence, check_force_closure, optimize_forces
-
-from .problems import random_grasp, random_interior_force
+from tests.problems import random_grasp, random_interior_force
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from handgrasp import get_solver
-
-from .stress_sets import FAMILIES, family_boundary, judge
+from tests.stress_sets import FAMILIES, family_boundary, judge
 
 N_PER_FAMILY = 4
 

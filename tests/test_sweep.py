@@ -24,11 +24,12 @@ from handgrasp import (
     OptimizationProblem,
 )
 from handgrasp.cli import main
-from handgrasp.contact_ik import solve_contact_ik
-from handgrasp.hand import load_hand
-from handgrasp.hand_grasp import FingerContact, grasp_at_posture, spec_from_hand_document
-from handgrasp.objects import Box, Cylinder, Pose, Sphere
-from handgrasp.solvers.native import NativeSolver
+from handgrasp.files.hand_document import spec_from_hand_document
+from handgrasp.hand.contact_ik import solve_contact_ik
+from handgrasp.hand.hand_grasp import FingerContact, grasp_at_posture
+from handgrasp.hand.model import load_hand
+from handgrasp.hand.objects import Box, Cylinder, Pose, Sphere
+from handgrasp.solvers.native.solver import NativeSolver
 from handgrasp.sweep.driver import prepare, run_sweep
 from handgrasp.sweep.kinematics import (
     FingerSet,
@@ -343,7 +344,7 @@ def test_a_sample_that_raises_is_recorded_and_the_sweep_goes_on(tmp_path, monkey
 
 def test_solver_failure_on_one_sample_is_recorded(tmp_path, monkeypatch):
     """A batch that raises is solved problem by problem: only the culprit fails."""
-    from handgrasp.solvers import native
+    from handgrasp.solvers.native import solver as native
 
     original = native.NativeSolver.force_closure_batch
     calls = []

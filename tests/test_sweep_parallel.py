@@ -16,8 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from handgrasp.sweep.driver import run_sweep
-
-from .test_sweep import write_spec
+from tests.test_sweep import write_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handgrasp.grasp_file import read_document
+from handgrasp.files.grasp_file import read_document
 from handgrasp.sweep.spec import (
     SweepSpecError,
     assign,

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from handgrasp import Contact, Grasp
-from handgrasp.cones import cone_inequality
+from handgrasp.core.cones import cone_inequality
 from handgrasp.viz import geometry as geo
 from handgrasp.viz.scene import build_scene, contact_views, forces_of
 
@@ -258,7 +258,7 @@ def test_default_cone_height_holds_every_admissible_arrow():
 
 def test_wrench_arrow_at_the_reference_point():
     spec_grasp = two_finger()
-    from handgrasp.spec import GraspSpec
+    from handgrasp.core.spec import GraspSpec
 
     spec = GraspSpec(spec_grasp, wrench=np.array([0, 0, 2.0, 0, 0, 0]))
     scene = build_scene(spec, np.array([0, 0, 1.0, 0, 0, 0, 3.0, 0]), force_scale=0.1)
@@ -272,8 +272,8 @@ def test_wrench_arrow_at_the_reference_point():
 
 
 def test_forces_of_results():
-    from handgrasp.analyze import analyze
-    from handgrasp.grasp_file import load_grasp_file
+    from handgrasp.core.analyze import analyze
+    from handgrasp.files.grasp_file import load_grasp_file
 
     spec = load_grasp_file(EXAMPLES / "grasps" / "two_finger_sfce.json")
     result = analyze(spec)
@@ -289,7 +289,7 @@ def test_forces_of_results():
 
 
 def test_hand_spec_contacts_are_in_the_base_frame():
-    from handgrasp.grasp_file import load_grasp_file
+    from handgrasp.files.grasp_file import load_grasp_file
 
     spec = load_grasp_file(ALLEGRO)
     contacts, origin = contact_views(spec)
@@ -402,10 +402,10 @@ def test_serve_starts_meshcat_and_sends_the_scene():
 
 @needs_meshcat
 def test_animate_postures(tmp_path):
-    from handgrasp.grasp_file import load_grasp_file, read_document
-    from handgrasp.hand import Hand
-    from handgrasp.hand_grasp import grasp_at_posture
-    from handgrasp.objects import object_from_dict
+    from handgrasp.files.grasp_file import load_grasp_file, read_document
+    from handgrasp.hand.hand_grasp import grasp_at_posture
+    from handgrasp.hand.model import Hand
+    from handgrasp.hand.objects import object_from_dict
     from handgrasp.viz import animate_postures
 
     spec = load_grasp_file(ALLEGRO)

@@ -1,4 +1,4 @@
-"""Solver backends, chosen by name; each takes the problems of ``handgrasp.problems``.
+"""Solver backends, chosen by name; each takes the problems of ``handgrasp.core.problems``.
 
 A backend is a class with ``force_closure``, ``existence``, ``optimization`` and
 ``capacity`` methods (one problem in, one result out). Backends are imported only when
@@ -10,9 +10,9 @@ from __future__ import annotations
 from importlib import import_module
 from typing import Any, Protocol
 
-from ..exceptions import SolverNotAvailableError, UnknownSolverError
-from ..problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-from ..results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
+from ..core.exceptions import SolverNotAvailableError, UnknownSolverError
+from ..core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..core.results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
 
 #: name -> (module, class, pip requirement that provides it)
 BACKENDS: dict[str, tuple[str, str, str]] = {

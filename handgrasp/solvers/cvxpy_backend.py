@@ -1,11 +1,11 @@
 """The ``cvxpy`` backend: the reference solver, on Clarabel by default (SCS, MOSEK if installed).
 
-Two equivalent formulations of the friction cones (DESIGN.md, "Contact models and their LMIs"):
+Two equivalent formulations of the friction cones (docs/concepts.md, "Contact models and their cones"):
 
 - ``form="lmi"``, the paper's form: one PSD constraint per contact block
-  ``P_i(x) = sum_j x_ij S_ij`` (``handgrasp.cones.cone_basis_matrices``) and ``cp.log_det``
+  ``P_i(x) = sum_j x_ij S_ij`` (``handgrasp.core.cones.cone_basis_matrices``) and ``cp.log_det``
   of each block for the MAXDET barrier;
-- ``form="soc"``: every arrow block ``[[s I, u], [u^T, s]]`` of ``handgrasp.cones.arrow_pieces``
+- ``form="soc"``: every arrow block ``[[s I, u], [u^T, s]]`` of ``handgrasp.core.cones.arrow_pieces``
   as ``cp.SOC(s, u)``, and its log determinant in closed form,
   ``ln det = (q - 1) ln s + ln(s - |u|^2 / s)`` (``ln s`` for a 1 x 1 piece), written in DCP.
 
@@ -29,17 +29,17 @@ import cvxpy as cp
 import cvxpy.settings as cps
 import numpy as np
 
-from ..cones import arrow_pieces, cone_basis_matrices, log_det_block
-from ..exceptions import InvalidInputError, SolverNotAvailableError
-from ..grasp import Grasp
-from ..problems import (
+from ..core.cones import arrow_pieces, cone_basis_matrices, log_det_block
+from ..core.exceptions import InvalidInputError, SolverNotAvailableError
+from ..core.grasp import Grasp
+from ..core.problems import (
     Bounds,
     CapacityProblem,
     ExistenceProblem,
     ForceClosureProblem,
     OptimizationProblem,
 )
-from ..results import (
+from ..core.results import (
     INACCURATE,
     INFEASIBLE,
     MAX_ITERATIONS,
@@ -196,7 +196,7 @@ def log_det_expression(grasp: Grasp, x: cp.Expression, form: str = "lmi") -> cp.
                 terms.append(cp.log(s))
                 continue
             # ln det = (q - 1) ln s + ln(s - |u|^2/s); the reshape works around cvxpy 1.9.3
-            # failing to canonicalize log(s - quad_over_lin(u, s)) (DESIGN.md).
+            # failing to canonicalize log(s - quad_over_lin(u, s)) (docs/solvers.md).
             inner = s - cp.quad_over_lin(piece.D @ xi, s)
             terms.append((piece.q - 1) * cp.log(s) + cp.log(cp.reshape(inner, (), order="F")))
     return cp.sum(cp.hstack(terms))
@@ -867,7 +867,7 @@ def _normalized(y: np.ndarray | None, nu: np.ndarray | None) -> Certificate | No
 def dual_cone_constraints(grasp: Grasp, s: cp.Expression, sigma: cp.Expression | float = 0.0) -> list[cp.Constraint]:
     """``s_i - sigma e3 in K_i*`` for every contact (dual-cone margin ``>= sigma``).
 
-    The dual cones in closed form (``handgrasp.cones.dual_cone_margin``): pcwf
+    The dual cones in closed form (``handgrasp.core.cones.dual_cone_margin``): pcwf
     ``mu |s_t| <= s3``; sfce ``|(mu s1, mu s2, mu_t s4)| <= s3``; sfcl ``mu |s_t| <= s3`` and
     ``mu_t |s4| <= s3``.
     """

@@ -25,7 +25,7 @@ pyramid counterpart of the smallest eigenvalue of ``P_i(x_i)`` (``cones.cone_mar
 sfce (exact: ``x3 - |(x_t / mu, x4 / mu_t)|``), and for sfcl ``mu x3 - |x_t|_k - mu |x4| / mu_t``
 together with the row ``x3`` (exact: ``min(x3, mu x3 - |x_t| - mu |x4| / mu_t)``). So for every
 ``x``, ``pyramid_margin <= cone_margin``: every pyramid margin below is a lower bound on the
-exact margin of DESIGN.md, and the force that attains it is a witness for the exact cones.
+exact margin of docs/concepts.md, and the force that attains it is a witness for the exact cones.
 
 Every problem becomes an LP (or, for force optimization, a QP with a tiny regularization),
 solved with ``proxsuite.proxqp.dense``. Each LP here is feasible and bounded by construction
@@ -42,11 +42,11 @@ from dataclasses import dataclass
 import numpy as np
 from proxsuite import proxqp
 
-from ..contacts import Contact
-from ..exceptions import InvalidInputError, SolverError
-from ..grasp import RANK_RTOL, Grasp
-from ..problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-from ..results import (
+from ..core.contacts import Contact
+from ..core.exceptions import InvalidInputError, SolverError
+from ..core.grasp import RANK_RTOL, Grasp
+from ..core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..core.results import (
     INACCURATE,
     INFEASIBLE,
     MAX_ITERATIONS,

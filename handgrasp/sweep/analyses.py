@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..grasp import Grasp
-from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-from ..results import Certificate
+from ..core.grasp import Grasp
+from ..core.problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..core.results import Certificate
 from .kinematics import with_friction
 from .spec import Analyses
 

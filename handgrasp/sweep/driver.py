@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import InvalidInputError
+from ..core.exceptions import InvalidInputError
 from .engines import make_engine
 from .runner import _CONTEXTS, chunk_task, load_spec_hand, make_context, table_columns
 from .samples import validate

@@ -23,7 +23,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..exceptions import HandgraspError
+from ..core.exceptions import HandgraspError
 from .runner import ChunkTask, compute_chunk, failed_table
 
 BLAS_ENV = (

@@ -2,8 +2,8 @@
 sample, the fingertip geometry of every finger at once, and the grasps of a whole chunk built
 together.
 
-This is the computation of :func:`handgrasp.contact_ik.solve_contact_ik` followed by
-:func:`handgrasp.hand_grasp.grasp_at_posture` (the tests check both against them), without the
+This is the computation of :func:`handgrasp.hand.contact_ik.solve_contact_ik` followed by
+:func:`handgrasp.hand.hand_grasp.grasp_at_posture` (the tests check both against them), without the
 per-call overheads that dominate at thousands of samples per second:
 
 - :class:`HandWorkspace` runs ``computeJointJacobians`` + ``updateFramePlacements`` once per
@@ -32,12 +32,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import MODEL_DIMS, Contact
-from ..exceptions import InvalidInputError
-from ..grasp import RANK_RTOL, Grasp
-from ..hand import Hand
-from ..objects import Box, Cylinder, GraspObject, Sphere
-from ..problems import Bounds
+from ..core.contacts import MODEL_DIMS, Contact
+from ..core.exceptions import InvalidInputError
+from ..core.grasp import RANK_RTOL, Grasp
+from ..core.problems import Bounds
+from ..hand.model import Hand
+from ..hand.objects import Box, Cylinder, GraspObject, Sphere
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EYE = np.eye(3)
@@ -282,7 +282,7 @@ def contact_ik(
 ) -> IKOutcome:
     """Bring the fingertips of ``tips`` onto ``obj`` from the joint values ``start``.
 
-    The algorithm of :func:`handgrasp.contact_ik.solve_contact_ik` (damped least squares on the
+    The algorithm of :func:`handgrasp.hand.contact_ik.solve_contact_ik` (damped least squares on the
     gaps ``e_i = d(c_i) - r_i``, steps limited to ``max_step`` [rad], halved until the gaps
     decrease, projected onto the joint limits, joints pushed against a limit frozen), with one
     addition: it gives up when the sum of squared gaps has shrunk by less than ``stall_ratio``
@@ -362,7 +362,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def contact_frames(normals: np.ndarray, t1: Sequence[np.ndarray | None]) -> tuple[np.ndarray, np.ndarray]:
     """Unit normals (k, 3) and frames ``[t1 t2 n]`` (k, 3, 3) as :class:`Contact` builds them:
-    the canonical ``t1`` (DESIGN.md) unless one is given, projected and normalized."""
+    the canonical ``t1`` (docs/concepts.md) unless one is given, projected and normalized."""
     n = normals / np.sqrt(np.einsum("ki,ki->k", normals, normals))[:, None]
     e = _EYE[np.argmin(np.abs(n), axis=1)]  # e_k, k = argmin |n_k| (the first on ties)
     given = [i for i, t in enumerate(t1) if t is not None]
@@ -497,7 +497,7 @@ def hand_jacobian(
     layout: ContactLayout | None = None,
 ) -> np.ndarray:
     """``J (m x n)``: ``R_i^T J_p`` per contact (+ ``n^T J_w`` for soft fingers), the rows of
-    :func:`handgrasp.hand_grasp.hand_jacobian`."""
+    :func:`handgrasp.hand.hand_grasp.hand_jacobian`."""
     layout = layout or ContactLayout([c.model for c in contacts])
     J6 = ws.point_jacobians(tips, points)
     F = np.array([c.frame for c in contacts])
@@ -548,7 +548,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def assemble_batch(ws: HandWorkspace, tips: FingerSet, inputs: Sequence[GraspInputs]) -> list[AssembledGrasp]:
     """The grasps of many samples at their final postures, what :func:`grasp_at_posture
-    <handgrasp.hand_grasp.grasp_at_posture>` builds for each: contacts where the fingertip
+    <handgrasp.hand.hand_grasp.grasp_at_posture>` builds for each: contacts where the fingertip
     spheres touch the object (positions about its reference point, inward normals, frames),
     ``G``, ``J`` (rows ``R_i^T J_p`` and ``n^T J_w``), ``g(q)`` and the bounds. Pinocchio runs
     once per sample; the geometry and the matrices are computed for all samples together."""

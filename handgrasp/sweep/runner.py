@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
+from ..core.exceptions import InvalidInputError
 from .analyses import Assembled, Rows, analysis_columns, run_analyses
 from .kinematics import FingerSet, GraspInputs, HandWorkspace, assemble_batch, contact_ik
 from .samples import SampleBuilder, SampleSetup
@@ -112,13 +112,13 @@ def load_spec_hand(spec: SweepSpec) -> Any:
     """The sweep's hand, as the base document names it (``hand`` and ``effort_limits`` aside)."""
     from pathlib import Path
 
-    from ..hand_grasp import hand_from_document
+    from ..files.hand_document import hand_from_document
 
     return hand_from_document(spec.base["hand"], Path(spec.base_dir))
 
 
 def make_context(spec: SweepSpec, hand: Any = None) -> Context:
-    from ..solvers.native import NativeSolver
+    from ..solvers.native.solver import NativeSolver
 
     hand = hand if hand is not None else load_spec_hand(spec)
     ws = HandWorkspace(hand)

@@ -2,9 +2,9 @@
 
 The base document is parsed once; per sample only the parts that a parameter changes are
 parsed again (and cached by their values), the way
-:func:`handgrasp.hand_grasp.spec_from_hand_document` parses them: the object with
-:func:`~handgrasp.objects.object_from_dict`, the contacts as
-:class:`~handgrasp.hand_grasp.FingerContact`, the posture with ``Hand.values`` and its limits,
+:func:`handgrasp.files.hand_document.spec_from_hand_document` parses them: the object with
+:func:`~handgrasp.hand.objects.object_from_dict`, the contacts as
+:class:`~handgrasp.hand.hand_grasp.FingerContact`, the posture with ``Hand.values`` and its limits,
 gravity, wrenches, effort limits, force bounds, weights, contact tolerance.
 """
 
@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from ..contacts import MODEL_DIMS
-from ..exceptions import InvalidInputError
-from ..hand import DEFAULT_GRAVITY, Hand
-from ..hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, as_finger_contact, parse_force_bounds
-from ..objects import GraspObject, Pose, object_from_dict
+from ..core.contacts import MODEL_DIMS
+from ..core.exceptions import InvalidInputError
+from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, as_finger_contact, parse_force_bounds
+from ..hand.model import DEFAULT_GRAVITY, Hand
+from ..hand.objects import GraspObject, Pose, object_from_dict
 from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
 

@@ -20,7 +20,7 @@ A sweep spec is a YAML (or JSON) file::
       min_friction: {lower: 0.05, upper: 2.0, tolerance: 0.002}
     chunk_size: 64
 
-**base** is a hand grasp document (``handgrasp.hand_grasp.spec_from_hand_document``): ``hand``,
+**base** is a hand grasp document (``handgrasp.files.hand_document.spec_from_hand_document``): ``hand``,
 ``posture``, ``object``, ``contacts``, ``ik``, ``wrench``, ``external_wrench``, ``gravity``,
 ``effort_limits``, ``force_bounds``, ``weights``, ``contact_tolerance``. Each sample is that
 document with the parameter values put in.
@@ -106,8 +106,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import GraspFileError, InvalidInputError
-from ..spec import HAND_DOCUMENT_KEYS
+from ..core.exceptions import GraspFileError, InvalidInputError
+from ..files.hand_document import HAND_DOCUMENT_KEYS
 
 #: Keys of a sweep spec.
 SPEC_KEYS = ("name", "description", "base", "parameters", "sampling", "contact_ik", "analyses", "chunk_size")
@@ -885,7 +885,7 @@ def _build(
 
 def _read(path: Path, what: str | None) -> dict[str, Any]:
     """The mapping of a YAML/JSON file; errors name ``what`` (None: the file's own error)."""
-    from ..grasp_file import read_document
+    from ..files.grasp_file import read_document
 
     try:
         return read_document(path)

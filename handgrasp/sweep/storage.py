@@ -22,7 +22,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import HandgraspError
+from ..core.exceptions import HandgraspError
 
 MANIFEST = "sweep.json"
 CHUNKS = "chunks"

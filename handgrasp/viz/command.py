@@ -66,9 +66,9 @@ def view_file(
     contact IK) or a grasp the solver cannot answer is still drawn, the failure in the title.
     Files that cannot be read, and bad hands, objects or contact lists, raise as in
     ``handgrasp analyze``."""
-    from ..analyze import analyze
-    from ..exceptions import HandgraspError, InvalidInputError
-    from ..grasp_file import load_grasp_file, read_document
+    from ..core.analyze import analyze
+    from ..core.exceptions import HandgraspError, InvalidInputError
+    from ..files.grasp_file import load_grasp_file, read_document
     from .meshcat_view import view_grasp
 
     path = Path(path)
@@ -76,8 +76,8 @@ def view_file(
     hand = obj = None
     error = None
     if "hand" in document:
-        from ..hand_grasp import hand_from_document, spec_from_hand_document
-        from ..objects import object_from_dict
+        from ..files.hand_document import hand_from_document, spec_from_hand_document
+        from ..hand.objects import object_from_dict
 
         try:
             spec = load_grasp_file(path)
@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         view = view_file(args.file, args.solver, args.force_scale, args.view_from)
     except ValueError as err:
-        from ..exceptions import HandgraspError
+        from ..core.exceptions import HandgraspError
 
         if isinstance(err, HandgraspError):
             raise

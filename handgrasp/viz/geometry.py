@@ -2,7 +2,7 @@
 colours of contact forces, the force scale and the camera. No Meshcat here, so every shape
 can be checked numerically.
 
-Conventions (drawn as in DESIGN.md, base frame of the hand or the grasp's frame):
+Conventions (drawn as in docs/concepts.md, base frame of the hand or the grasp's frame):
 
 - **Friction cone**: the cone of admissible finger forces ``f = x1 t1 + x2 t2 + x3 n``
   (``x3 >= 0``, ``|(x1, x2)| <= mu x3``) contains the inward normal ``n`` and so opens *into*

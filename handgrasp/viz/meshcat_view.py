@@ -33,7 +33,7 @@ try:
         import umsgpack
         from meshcat.servers.tree import SceneTree, find_node, walk
 except ImportError as err:  # pragma: no cover - exercised only without the extra
-    from ..exceptions import SolverNotAvailableError
+    from ..core.exceptions import SolverNotAvailableError
 
     raise SolverNotAvailableError("handgrasp.viz needs Meshcat: pip install 'handgrasp[viz]' (meshcat>=0.3)") from err
 
@@ -394,7 +394,7 @@ def view_grasp(
 ) -> GraspView:
     """Draw a grasp with Meshcat; write it as offline HTML (``html=``) and/or serve it live.
 
-    grasp: a :class:`~handgrasp.Grasp`, :class:`~handgrasp.spec.GraspSpec` or HandGrasp;
+    grasp: a :class:`~handgrasp.Grasp`, :class:`~handgrasp.core.spec.GraspSpec` or HandGrasp;
     result: an Analysis, a result or a contact wrench ``x``; hand, posture, obj, force_scale
     [m/N], cone_height [m], title, error: as in :func:`~handgrasp.viz.scene.build_scene`;
     view_from: direction from the grasp to the camera (default: the view least hidden by the
@@ -438,7 +438,7 @@ def animate_postures(
     """A sequence of hand postures as a Meshcat animation, one frame per posture at ``fps``
     frames per second, with the contacts and forces of each frame; exportable to HTML.
 
-    hand: a :class:`~handgrasp.hand.Hand`; postures: one per frame (HandPosture, mapping joint
+    hand: a :class:`~handgrasp.hand.model.Hand`; postures: one per frame (HandPosture, mapping joint
     name -> value, or a vector in model order); grasps: None, or one per frame: None (no
     contacts in that frame) or a GraspSpec / HandGrasp / Grasp whose contacts are drawn (hand
     specs carry base-frame points; a plain grasp is placed at ``obj``'s reference point);

@@ -1,8 +1,8 @@
 """What a grasp view shows, as plain data: contacts, forces, glyph meshes, title and legend.
 
 :func:`build_scene` turns a grasp (a :class:`~handgrasp.Grasp`, a
-:class:`~handgrasp.spec.GraspSpec`, or a :class:`~handgrasp.hand_grasp.HandGrasp`) and a result
-(an :class:`~handgrasp.analyze.Analysis`, a single result, or a contact wrench ``x``) into a
+:class:`~handgrasp.core.spec.GraspSpec`, or a :class:`~handgrasp.hand.hand_grasp.HandGrasp`) and a result
+(an :class:`~handgrasp.core.analyze.Analysis`, a single result, or a contact wrench ``x``) into a
 :class:`GraspScene`. Nothing here imports Meshcat: :mod:`handgrasp.viz.meshcat_view` draws a
 scene. Drawing conventions: :mod:`handgrasp.viz.geometry`.
 
@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from ..grasp import Grasp
-from ..spec import GraspSpec
+from ..core.grasp import Grasp
+from ..core.spec import GraspSpec
 from . import geometry as geo
 from .geometry import ArrowStyle, Mesh
 
@@ -122,8 +122,8 @@ def forces_of(result: Any, spec: GraspSpec | None) -> tuple[np.ndarray | None, s
     wrench is asked), ``feasible`` (an existence force when optimization gave none), ``given``
     (a vector), ``none``. status: a one-line summary for the title.
     """
-    from ..analyze import Analysis
-    from ..results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
+    from ..core.analyze import Analysis
+    from ..core.results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
 
     if result is None:
         return None, "none", ""
@@ -191,7 +191,7 @@ def _as_spec(grasp: Any) -> tuple[GraspSpec, Any, Any]:
         return grasp, None, None
     if isinstance(grasp, Grasp):
         return GraspSpec(grasp), None, None
-    from ..hand_grasp import HandGrasp
+    from ..hand.hand_grasp import HandGrasp
 
     if isinstance(grasp, HandGrasp):
         return grasp.to_spec(), grasp.posture, grasp.object
@@ -375,7 +375,7 @@ def build_scene(
 ) -> GraspScene:
     """The scene of ``grasp`` (Grasp, GraspSpec or HandGrasp) with the forces of ``result``.
 
-    result: an :class:`~handgrasp.analyze.Analysis` (optimal forces, else the internal force of
+    result: an :class:`~handgrasp.core.analyze.Analysis` (optimal forces, else the internal force of
     the force-closure margin when no wrench is asked), a single result, a contact wrench ``x``
     (m numbers, contact frames), or None (cones only). hand, posture: the hand and its posture
     (HandPosture, mapping or vector; default ``spec.matrices["posture"]``); obj: the object;

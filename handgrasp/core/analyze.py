@@ -1,4 +1,4 @@
-"""The three questions for one grasp spec, as the JSON object of DESIGN.md and as a table."""
+"""The three questions for one grasp spec, as the JSON object of docs/json_output.md and as a table."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ..solvers import Solver, get_solver
 from .problems import ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from .results import (
     INFEASIBLE,
@@ -16,7 +17,6 @@ from .results import (
     ForceClosureResult,
     OptimizationResult,
 )
-from .solvers import Solver, get_solver
 from .spec import GraspSpec
 
 #: Statuses that answer the question asked (anything else exits non-zero in the CLI).

@@ -6,7 +6,7 @@ Everything is expressed in the hand's base frame (the URDF root, Pinocchio's wor
   with the contact model and friction of :class:`FingerContact`. Contact positions are taken
   relative to the object's reference point (its frame's origin), so ``G`` maps contact
   wrenches to the object wrench about that point, in base-frame axes.
-- Hand Jacobian ``J (m x n)``, rows in the order of ``x`` (DESIGN.md): for contact ``i`` with
+- Hand Jacobian ``J (m x n)``, rows in the order of ``x`` (docs/concepts.md): for contact ``i`` with
   frame ``R_i = [t1 t2 n]`` the rows ``R_i^T J_p`` with ``J_p`` the translational Jacobian
   (LOCAL_WORLD_ALIGNED) of the contact point taken as a point of the fingertip's link, and for
   a soft finger the row ``n^T J_w`` (angular Jacobian of that link).
@@ -22,19 +22,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .contact_ik import solve_contact_ik
-from .contacts import MODEL_DIMS, Contact
-from .exceptions import InvalidInputError
-from .grasp import Grasp
-from .hand import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, HandPosture, load_hand
-from .objects import GraspObject, object_from_dict, sphere_contact
-from .problems import Bounds
-from .spec import HAND_DOCUMENT_KEYS, GraspSpec
+from ..core.contacts import MODEL_DIMS, Contact
+from ..core.exceptions import InvalidInputError
+from ..core.grasp import Grasp
+from ..core.problems import Bounds
+from ..core.spec import GraspSpec
+from .model import DEFAULT_GRAVITY, HandPosture
+from .objects import GraspObject, sphere_contact
 
 #: Largest ``|gap|`` between a fingertip and the object still taken as contact [m].
 DEFAULT_CONTACT_TOLERANCE = 1e-3
@@ -421,144 +419,3 @@ def joint_torque_report(spec: GraspSpec | HandGrasp, x: Sequence[float] | np.nda
         )
         for j in range(tau.size)
     )
-
-
-# ---------------------------------------------------------------------------------------------
-# Hand grasp documents
-
-_DOC_KEYS = set(HAND_DOCUMENT_KEYS)
-
-
-def hand_from_document(value: object, base_dir: Path) -> Hand:
-    if isinstance(value, str):
-        if value in KNOWN_HANDS:
-            return load_hand(value)
-        path = Path(value).expanduser()
-        if path.suffix.lower() != ".urdf":
-            raise InvalidInputError(
-                "hand", value, f"unknown hand; known hands: {', '.join(KNOWN_HANDS)}, or a .urdf path"
-            )
-        return Hand(path if path.is_absolute() else base_dir / path, (base_dir,))
-    if not isinstance(value, Mapping):
-        raise InvalidInputError("hand", value, "must be a known hand name or {urdf, package_dirs, fingertips}")
-    unknown = set(value) - {"name", "urdf", "package_dirs", "fingertips", "position_limits"}
-    if unknown:
-        key = sorted(unknown)[0]
-        raise InvalidInputError(
-            f"hand.{key}", value[key], "unknown key; use name, urdf, package_dirs, fingertips, position_limits"
-        )
-    fingertips = value.get("fingertips")
-    if fingertips is not None and not isinstance(fingertips, Mapping):
-        raise InvalidInputError("hand.fingertips", fingertips, "must be a mapping finger -> {frame, radius}")
-    position_limits = value.get("position_limits")
-    if position_limits is not None and not isinstance(position_limits, Mapping):
-        raise InvalidInputError("hand.position_limits", position_limits, "must be a mapping joint -> [lower, upper]")
-    if "urdf" in value:
-        if "name" in value and value["name"] in KNOWN_HANDS:
-            raise InvalidInputError("hand", dict(value), "give either a known name or a urdf, not both")
-        path = Path(str(value["urdf"])).expanduser()
-        path = path if path.is_absolute() else base_dir / path
-        dirs = value.get("package_dirs", [])
-        if isinstance(dirs, str) or not isinstance(dirs, Sequence):
-            raise InvalidInputError("hand.package_dirs", dirs, "must be a list of folders")
-        package_dirs = [Path(str(d)).expanduser() for d in dirs]
-        package_dirs = [d if d.is_absolute() else base_dir / d for d in package_dirs] or [base_dir]
-        return Hand(path, package_dirs, fingertips=fingertips, position_limits=position_limits, name=value.get("name"))
-    name = value.get("name")
-    if name not in KNOWN_HANDS:
-        raise InvalidInputError(
-            "hand.name", name, f"unknown hand; known hands: {', '.join(KNOWN_HANDS)} (or give urdf)"
-        )
-    return Hand.from_name(str(name), fingertips=fingertips, position_limits=position_limits)
-
-
-def _number(where: str, value: object, positive: bool = True) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as err:
-        raise InvalidInputError(where, value, "must be a number") from err
-    if not math.isfinite(v) or (positive and v <= 0):
-        raise InvalidInputError(where, value, "must be a finite number" + (" > 0" if positive else ""))
-    return v
-
-
-def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec:
-    """A :class:`GraspSpec` from a hand grasp document (the dict of a YAML/JSON file).
-
-    Keys: ``hand`` (known name, a .urdf path, or ``{urdf, package_dirs, fingertips:
-    {finger: {frame, radius}}, position_limits}``), ``posture`` (joint name -> value, or a
-    list in model order), ``object`` (``{type, radius | size | height | file, position,
-    orientation, mass, center_of_mass}``), ``contacts`` (or ``fingers``: list of ``{finger,
-    model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations}``),
-    ``wrench`` (what the fingers apply, ``F = G x``), ``external_wrench`` (acting on the
-    object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` (number, mapping or
-    list), ``force_bounds`` (``[lower, upper]``), ``weights``, ``contact_tolerance`` [m].
-    Relative paths are taken from ``base_dir``. Every bad input raises
-    :class:`InvalidInputError` naming the field.
-    """
-    if not isinstance(doc, Mapping):
-        raise InvalidInputError("document", type(doc).__name__, "a hand grasp document must be a mapping")
-    base_dir = Path(base_dir)
-    unknown = set(doc) - _DOC_KEYS
-    if unknown:
-        key = sorted(unknown)[0]
-        raise InvalidInputError(
-            key, doc[key], f"unknown key; keys of a hand grasp document: {', '.join(sorted(_DOC_KEYS))}"
-        )
-    for key in ("hand", "posture", "object"):
-        if key not in doc:
-            raise InvalidInputError(key, None, "is required in a hand grasp document")
-    if "contacts" in doc and "fingers" in doc:
-        raise InvalidInputError("fingers", doc["fingers"], "give contacts or fingers, not both")
-    contacts_key = "contacts" if "contacts" in doc else "fingers"
-    contact_items = doc.get(contacts_key)
-    if not isinstance(contact_items, Sequence) or isinstance(contact_items, str) or not contact_items:
-        raise InvalidInputError(contacts_key, contact_items, "must be a non-empty list of {finger, model, mu, mu_t}")
-
-    hand = hand_from_document(doc["hand"], base_dir)
-    if doc.get("effort_limits") is not None:
-        hand = hand.with_limits(effort_limits=doc["effort_limits"])
-    obj = object_from_dict(doc["object"], base_dir)
-    finger_contacts = []
-    for i, item in enumerate(contact_items):
-        fc = as_finger_contact(item, f"{contacts_key}[{i}]")
-        hand.fingertip(fc.finger, f"{contacts_key}[{i}].finger")
-        finger_contacts.append(fc)
-    posture = hand.at(doc["posture"])
-    tolerance = _number("contact_tolerance", doc.get("contact_tolerance", DEFAULT_CONTACT_TOLERANCE))
-
-    ik = doc.get("ik", False)
-    if ik not in (False, None):
-        options: dict[str, Any] = {}
-        if ik is True:
-            fingers = [fc.finger for fc in finger_contacts]
-        elif isinstance(ik, Mapping):
-            unknown_ik = set(ik) - {"fingers", "tolerance", "max_iterations"}
-            if unknown_ik:
-                key = sorted(unknown_ik)[0]
-                raise InvalidInputError(f"ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations")
-            fingers = list(ik.get("fingers", [fc.finger for fc in finger_contacts]))
-            if "tolerance" in ik:
-                options["tolerance"] = _number("ik.tolerance", ik["tolerance"])
-            if "max_iterations" in ik:
-                options["max_iterations"] = int(_number("ik.max_iterations", ik["max_iterations"]))
-        else:
-            raise InvalidInputError("ik", ik, "must be true, false or {fingers, tolerance, max_iterations}")
-        result = solve_contact_ik(hand, posture, obj, fingers, **options)
-        if not result.success:
-            raise InvalidInputError("ik", ik, result.message())
-        posture = result.posture
-
-    grasp = grasp_at_posture(
-        posture,
-        obj,
-        finger_contacts,
-        gravity=doc.get("gravity", DEFAULT_GRAVITY),
-        wrench=doc.get("wrench"),
-        external_wrench=doc.get("external_wrench"),
-        force_bounds=doc.get("force_bounds"),
-        weights=doc.get("weights"),
-        tolerance=tolerance,
-        field_name=contacts_key,
-    )
-    return grasp.to_spec()

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import InvalidInputError
-from .hand import Hand, HandPosture
+from ..core.exceptions import InvalidInputError
+from .model import Hand, HandPosture
 from .objects import GraspObject
 
 

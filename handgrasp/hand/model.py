@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidInputError
+from ..core.exceptions import InvalidInputError
 
 #: Tolerance on joint limits when a posture is checked [rad or m].
 LIMIT_TOLERANCE = 1e-6
@@ -37,7 +37,8 @@ LIMIT_TOLERANCE = 1e-6
 #: Default gravity in the hand's base frame [m/s^2].
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 
-_REPO_URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
+#: URDF files shipped inside the package (package data), such as the three-finger test hand.
+PACKAGE_URDF_DIR = Path(__file__).resolve().parent / "urdf"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -49,7 +50,7 @@ class HandDescription:
     """A hand handgrasp knows by name: where its URDF is and which frames are fingertips.
 
     urdf: path relative to ``root`` (``"example-robot-data"``: the installed package's share
-    folder; ``"handgrasp"``: the project's ``urdf/`` folder); fingertips: finger name -> tip
+    folder; ``"handgrasp"``: the package's ``hand/urdf/`` folder); fingertips: finger name -> tip
     frame; radius: fingertip radius [m] when the URDF gives none (None: read the URDF).
     """
 
@@ -92,7 +93,7 @@ KNOWN_HANDS: Mapping[str, HandDescription] = MappingProxyType(
             "handgrasp",
             "three_finger_hand.urdf",
             {"f0": "f0_tip", "f1": "f1_tip", "f2": "f2_tip"},
-            note="handgrasp's own planar three-finger test hand (urdf/three_finger_hand.urdf).",
+            note="handgrasp's own planar three-finger test hand (shipped in handgrasp/hand/urdf/).",
         ),
     }
 )
@@ -126,7 +127,7 @@ def known_hand_paths(name: str) -> tuple[Path, tuple[Path, ...]]:
     if d.root == "example-robot-data":
         share = example_robot_data_dir()
         return share / d.urdf, (share.parent,)
-    return _REPO_URDF_DIR / d.urdf, (_REPO_URDF_DIR,)
+    return PACKAGE_URDF_DIR / d.urdf, (PACKAGE_URDF_DIR,)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Friction cones as linear matrix inequalities (DESIGN.md, paper eqs. 7-15).
+"""Friction cones as linear matrix inequalities (docs/concepts.md; the paper's eqs. 7-15).
 
 Every contact block ``P_i(x_i) = sum_j x_ij S_ij`` is block diagonal in *arrow* matrices
 ``[[s I, u], [u^T, s]]`` with ``s`` linear and ``u`` a linear vector of ``x_i``. Such an arrow
@@ -36,7 +36,7 @@ def _sym(n: int, pairs: Sequence[tuple[int, int]]) -> np.ndarray:
 def cone_basis_matrices(contact: Contact) -> np.ndarray:
     """The constant symmetric matrices ``S_ij`` of eqs. 11-13, shape ``(m_i, q_i, q_i)``.
 
-    With DESIGN.md's correction ``a = 1/mu``, ``b = 1/mu_t`` for the elliptic soft finger.
+    With the correction of docs/concepts.md, ``a = 1/mu``, ``b = 1/mu_t`` for the elliptic soft finger.
     """
     mu = contact.mu
     if contact.model == "pcwf":
@@ -138,7 +138,7 @@ def cone_margin(contact: Contact, x_i: np.ndarray) -> float:
 
 
 def cone_inequality(contact: Contact, x_i: np.ndarray) -> float:
-    """The cone inequality of DESIGN.md's table as ``lhs - rhs`` (``<= 0`` inside the cone).
+    """The cone inequality of the cone table of docs/concepts.md as ``lhs - rhs`` (``<= 0`` inside the cone).
 
     Written from the physical inequalities, independently of the LMI blocks.
     """
@@ -154,7 +154,7 @@ def cone_inequality(contact: Contact, x_i: np.ndarray) -> float:
 
 
 def log_det_block(contact: Contact, x_i: np.ndarray) -> float:
-    """``ln det P_i(x_i)`` by the closed forms of DESIGN.md; ``-inf`` outside the open cone."""
+    """``ln det P_i(x_i)`` by the closed forms of docs/concepts.md; ``-inf`` outside the open cone."""
     total = 0.0
     for p in arrow_pieces(contact):
         s = float(p.c @ x_i)

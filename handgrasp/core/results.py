@@ -114,7 +114,7 @@ class ForceClosureResult(_Result):
     problem: ForceClosureProblem
     has_force_closure: bool
     rank: int
-    margin: float  # t* of DESIGN.md, in the units of P (force)
+    margin: float  # t* of docs/concepts.md, in the units of P (force)
     internal_force: np.ndarray | None  # x with G x = 0, sum of normals 1
     message: str = ""
 

@@ -2,7 +2,7 @@
 
     handgrasp bench [--quick] [--json] [--out DIR]
 
-Only the standard library is imported here: the work is in ``handgrasp.bench``.
+Only the standard library is imported here: the work is in ``handgrasp.bench.runner``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .bench import main
+    from .runner import main
 
     return main(quick=args.quick, as_json=args.json, out=args.out)

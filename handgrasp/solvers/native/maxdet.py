@@ -1,6 +1,6 @@
 """MAXDET by a primal-dual interior-point method in the contact space (the native fast path).
 
-Problem (DESIGN.md, Sec. 4.3), in scaled units ``x = x_phys / scale``:
+Problem (docs/concepts.md, the paper's Sec. 4.3), in scaled units ``x = x_phys / scale``:
 
     min  w.x - sum_j ln det_j(x)   s.t.  Gr x = Fr,  lo <= x <= hi,  Ag x <= bg
 
@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cones import arrow_pieces, arrow_step
-from ..grasp import Grasp
+from ...core.cones import arrow_pieces, arrow_step
+from ...core.grasp import Grasp
 
 #: Run outcome codes.
 CONVERGED, MAX_ITER, DIVERGED, NUMERICAL = 0, 1, 2, 3
@@ -598,7 +598,7 @@ KERNELS = ("auto", "numba", "numpy")
 
 def compiled_available() -> bool:
     """Whether the numba kernels can be used (numba installed and importable)."""
-    from . import _kernels
+    from . import kernels as _kernels
 
     return _kernels.AVAILABLE
 
@@ -606,13 +606,13 @@ def compiled_available() -> bool:
 def resolve_kernel(kernel: str) -> str:
     """``auto`` -> ``numba`` when numba is installed, else ``numpy``."""
     if kernel not in KERNELS:
-        from ..exceptions import InvalidInputError
+        from ...core.exceptions import InvalidInputError
 
         raise InvalidInputError("kernel", kernel, f"choose one of {', '.join(KERNELS)}")
     if kernel == "auto":
         return "numba" if compiled_available() else "numpy"
     if kernel == "numba" and not compiled_available():
-        from ..exceptions import SolverNotAvailableError
+        from ...core.exceptions import SolverNotAvailableError
 
         raise SolverNotAvailableError("kernel 'numba' needs numba: pip install handgrasp[fast]")
     return kernel
@@ -635,7 +635,7 @@ def solve(
         st, iterations, codes = solve_numpy(batch, start(batch, state, modes), max_iter, history)
         obj = np.where(codes == CONVERGED, objective(batch, st.x), np.nan)
         return st, iterations, codes, obj
-    from . import _kernels
+    from . import kernels as _kernels
 
     st = state.copy()
     sh = batch.shape

@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from .contacts import Contact
-from .grasp import Grasp
-from .problems import Bounds, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..core.contacts import Contact
+from ..core.grasp import Grasp
+from ..core.problems import Bounds, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 
 CONTACTS = (2, 3, 4, 5, 8, 12, 20)
 MODELS = ("pcwf", "sfce", "sfcl")
@@ -196,7 +196,7 @@ def machine_info() -> dict[str, Any]:
             info["blas"] = [{"internal_api": v.get("name"), "version": v.get("version")} for v in deps.values()]
         except Exception:  # an older NumPy: no dict form
             info["blas"] = "unknown (install threadpoolctl)"
-    from .solvers import _maxdet
+    from ..solvers.native import maxdet as _maxdet
 
     info["native_kernel"] = _maxdet.resolve_kernel("auto")
     try:
@@ -233,7 +233,7 @@ def _accuracy(
 ) -> dict[str, Any]:
     """Worst differences to the Clarabel reference; ``force_best`` takes, per problem, the closer
     of Clarabel and SCS (at 1e-9; asked only where Clarabel's forces differ by more than 1e-6):
-    DESIGN.md notes that Clarabel's forces are good to about 1e-5 only, SCS's to about 1e-8."""
+    docs/solvers.md notes that Clarabel's forces are good to about 1e-5 only, SCS's to about 1e-8."""
     obj, force, best, statuses = [], [], [], []
     for (x, f), ref, ref2 in zip(native, reference, second):
         statuses.append(ref.status)
@@ -256,9 +256,9 @@ def _accuracy(
 
 
 def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Callable[[str], None]) -> _SetResult:
-    from .solvers.cvxpy_backend import CvxpySolver, ParametrizedMaxdet
-    from .solvers.linearized import LinearizedSolver
-    from .solvers.native import MaxdetBatchSolver, MaxdetSolver, NativeSolver
+    from ..solvers.cvxpy_backend import CvxpySolver, ParametrizedMaxdet
+    from ..solvers.linearized import LinearizedSolver
+    from ..solvers.native.solver import MaxdetBatchSolver, MaxdetSolver, NativeSolver
 
     problems = make_problems(k, model, bounds, cfg.problems, cfg.seed)
     out = _SetResult(k, model, bounds, problems[0].grasp.m, len(problems[0].inequalities[1]))
@@ -322,7 +322,7 @@ def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Ca
 
 def _scs_reference(problem: OptimizationProblem) -> Any | None:
     try:
-        from .solvers.cvxpy_backend import CvxpySolver
+        from ..solvers.cvxpy_backend import CvxpySolver
 
         return CvxpySolver(solver="SCS", form="soc", tol=1e-9).optimization(problem)
     except Exception:  # SCS not installed, or it failed: Clarabel alone then
@@ -330,9 +330,9 @@ def _scs_reference(problem: OptimizationProblem) -> Any | None:
 
 
 def _bench_margin_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Callable[[str], None]) -> dict[str, Any]:
-    from .solvers.cvxpy_backend import CvxpySolver
-    from .solvers.linearized import LinearizedSolver
-    from .solvers.native import NativeSolver
+    from ..solvers.cvxpy_backend import CvxpySolver
+    from ..solvers.linearized import LinearizedSolver
+    from ..solvers.native.solver import NativeSolver
 
     problems = make_problems(k, model, bounds, cfg.margin_problems, cfg.seed + 1)
     native = NativeSolver()

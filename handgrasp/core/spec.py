@@ -11,26 +11,6 @@ from .grasp import Grasp
 from .problems import NO_BOUNDS, Bounds
 
 
-#: Keys of a hand grasp document (``handgrasp.hand_grasp``; the sweep specs vary its fields).
-HAND_DOCUMENT_KEYS = (
-    "hand",
-    "posture",
-    "object",
-    "contacts",
-    "fingers",
-    "ik",
-    "wrench",
-    "external_wrench",
-    "gravity",
-    "effort_limits",
-    "force_bounds",
-    "weights",
-    "contact_tolerance",
-    "name",
-    "description",
-)
-
-
 @dataclass(frozen=True, eq=False)
 class GraspSpec:
     """A grasp with its task: wrench [N, N m] (optional), bounds, normal-force weights.

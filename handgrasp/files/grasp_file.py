@@ -1,7 +1,7 @@
-"""Grasp files (JSON or YAML): plain grasps as in DESIGN.md, and hand grasps.
+"""Grasp files (JSON or YAML): plain grasps (docs/grasp_files.md), and hand grasps.
 
 A document with a ``hand`` key is a hand grasp (URDF hand, posture, object; see
-``handgrasp.hand_grasp``); any other is a plain grasp::
+``handgrasp.hand.hand_grasp``); any other is a plain grasp::
 
     {"contacts": [{"position": [0, 0, -1], "normal": [0, 0, 1], "model": "sfce",
                    "mu": 0.5, "mu_t": 0.05, "t1": [1, 0, 0]}],
@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from .contacts import Contact
-from .exceptions import GraspFileError, InvalidInputError
-from .grasp import Grasp
-from .problems import Bounds, as_wrench
-from .spec import GraspSpec
+from ..core.contacts import Contact
+from ..core.exceptions import GraspFileError, InvalidInputError
+from ..core.grasp import Grasp
+from ..core.problems import Bounds, as_wrench
+from ..core.spec import GraspSpec
 
 PLAIN_FIELDS = {
     "contacts",
@@ -75,7 +75,7 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
     path = Path(path)
     document = read_document(path)
     if "hand" in document:
-        from .hand_grasp import spec_from_hand_document
+        from .hand_document import spec_from_hand_document
 
         spec = spec_from_hand_document(document, path.parent)
     else:
@@ -138,7 +138,7 @@ def parse_contact(entry: Any, index: int) -> Contact:
 
 
 def spec_from_document(document: Mapping[str, Any]) -> GraspSpec:
-    """A plain grasp document (DESIGN.md format) as a :class:`GraspSpec`."""
+    """A plain grasp document (docs/grasp_files.md) as a :class:`GraspSpec`."""
     unknown = set(document) - PLAIN_FIELDS
     if unknown:
         key = sorted(unknown)[0]

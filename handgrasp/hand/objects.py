@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import InvalidInputError
+from ..core.exceptions import InvalidInputError
 
 
 def _vec(name: str, value: object, n: int = 3) -> np.ndarray:

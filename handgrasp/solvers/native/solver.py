@@ -2,7 +2,7 @@
 
 Every problem is written as ``x = x0 + N v`` (``N`` spans the null space of ``G``, plus a
 column for a capacity's ``s``; ``v`` may end with a margin variable ``t``). The friction cones
-enter through the closed-form log determinants of their arrow blocks (DESIGN.md):
+enter through the closed-form log determinants of their arrow blocks (docs/concepts.md):
 ``ln det [[s I, u], [u^T, s]] = (q - 2) ln s + ln(s^2 - |u|^2)``, the bounds through
 ``-ln(b - A x)``. One routine minimizes ``tau c.v + a_cone B_cone(v) + B_lin(v)`` by damped
 Newton steps, vectorized over a batch of problems of the same shape:
@@ -28,11 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cones import arrow_step, stack_cone_pieces
-from ..exceptions import InvalidInputError
-from ..grasp import Grasp
-from ..problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
-from ..results import (
+from ...core.cones import arrow_step, stack_cone_pieces
+from ...core.exceptions import InvalidInputError
+from ...core.grasp import Grasp
+from ...core.problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ...core.results import (
     INFEASIBLE,
     MAX_ITERATIONS,
     NO_INTERIOR,
@@ -45,8 +45,8 @@ from ..results import (
     ForceClosureResult,
     OptimizationResult,
 )
-from . import _maxdet
-from ._maxdet import scale_of as _scale_of
+from . import maxdet as _maxdet
+from .maxdet import scale_of as _scale_of
 
 #: MAXDET methods of NativeSolver.
 MAXDET_METHODS = ("primal-dual", "barrier")
@@ -181,7 +181,7 @@ def _newton_center(
     """
     B, p = v.shape
     if history is None and kernel == "numba":
-        from . import _kernels
+        from . import kernels as _kernels
 
         steps = np.zeros(B, dtype=np.int64)
         converged = np.zeros(B, dtype=np.bool_)
@@ -1240,7 +1240,7 @@ def _capacity_without_interior(prob: CapacityProblem, iterations: int, elapsed: 
     cones' image at once): a barrier method cannot walk on it, so ask the conic solver."""
     note = "no interior for the barrier method"
     try:
-        from .cvxpy_backend import CvxpySolver
+        from ..cvxpy_backend import CvxpySolver
 
         r = CvxpySolver().capacity(prob)
     except ImportError:

@@ -34,7 +34,7 @@ def _vector3(name: str, value: object) -> np.ndarray:
 
 
 def canonical_tangent(normal: np.ndarray) -> np.ndarray:
-    """The canonical first tangent of DESIGN.md: ``e_k``, ``k = argmin |n_k|``, projected."""
+    """The canonical first tangent of docs/concepts.md: ``e_k``, ``k = argmin |n_k|``, projected."""
     k = int(np.argmin(np.abs(normal)))
     e = np.zeros(3)
     e[k] = 1.0

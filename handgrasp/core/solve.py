@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from ..solvers import Solver, get_solver
 from .grasp import Grasp
 from .problems import (
     NO_BOUNDS,
@@ -18,7 +19,6 @@ from .problems import (
     OptimizationProblem,
 )
 from .results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
-from .solvers import Solver, get_solver
 
 
 def check_force_closure(grasp: Grasp, solver: str | Solver = "native", **options: Any) -> ForceClosureResult:
