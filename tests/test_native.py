@@ -223,7 +223,7 @@ def test_maxdet_never_reports_a_point_outside_the_cones():
     """Regression: the compiled primal-dual path once converged to a force outside a cone (seed
     1500 of the property tests, a pcwf and an sfce finger); every fast path now falls back."""
     from handgrasp import Grasp
-    from handgrasp.solvers.native.solver import MaxdetBatchSolver
+    from handgrasp.solvers.native import MaxdetBatchSolver
 
     rng = np.random.default_rng(1500)
     g = random_grasp(rng, int(rng.integers(2, 7)))

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from handgrasp import Bounds, OptimizationProblem
+from handgrasp.solvers.native import MaxdetBatchSolver, MaxdetSolver, NativeSolver
 from handgrasp.solvers.native import maxdet as _maxdet
-from handgrasp.solvers.native.solver import MaxdetBatchSolver, MaxdetSolver, NativeSolver
 from tests.problems import random_grasp, random_interior_force, single_finger, sphere_poles
 
 

@@ -258,7 +258,7 @@ def _accuracy(
 def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Callable[[str], None]) -> _SetResult:
     from ..solvers.cvxpy_backend import CvxpySolver, ParametrizedMaxdet
     from ..solvers.linearized import LinearizedSolver
-    from ..solvers.native.solver import MaxdetBatchSolver, MaxdetSolver, NativeSolver
+    from ..solvers.native import MaxdetBatchSolver, MaxdetSolver, NativeSolver
 
     problems = make_problems(k, model, bounds, cfg.problems, cfg.seed)
     out = _SetResult(k, model, bounds, problems[0].grasp.m, len(problems[0].inequalities[1]))

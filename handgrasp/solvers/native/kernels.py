@@ -1,8 +1,9 @@
-"""Compiled kernels (numba) of the native solver: the MAXDET primal-dual method of
-``_maxdet.py`` and the barrier centering of ``native._newton_center``, one problem per loop
-iteration, problems in parallel.
+"""Compiled kernels (numba) of the native solver's MAXDET primal-dual method (``maxdet.py``),
+one problem per loop iteration, problems in parallel. The barrier centering is compiled in
+``barrier_kernels.py``, the shared small linear algebra in ``linalg_kernels.py``; every
+constant comes from ``constants.py``.
 
-The arithmetic is that of ``_maxdet.solve_numpy`` written out with loops (Cholesky instead of
+The arithmetic is that of ``maxdet.solve_numpy`` written out with loops (Cholesky instead of
 LU for the small symmetric systems), so both give the same iterates up to rounding. Importing
 this module needs numba (``pip install handgrasp[fast]``); ``AVAILABLE`` says whether it loaded.
 """
@@ -13,6 +14,18 @@ import math
 
 import numpy as np
 
+from .constants import (
+    CENTERING_FLOOR,
+    CONVERGED,
+    DIVERGED,
+    INSIDE_RTOL,
+    MAX_ITER,
+    NUMERICAL,
+    PARALLEL_MIN,  # noqa: F401  (re-exported: the callers choose serial or parallel by it)
+    SLACK_FLOOR,
+)
+from .linalg_kernels import backward, cho_solve, cone_alpha, factor, forward, step_ratio
+
 try:
     import numba
     from numba import njit, prange
@@ -21,131 +34,8 @@ try:
 except ImportError:  # pragma: no cover - the NumPy path is used instead
     AVAILABLE = False
 
-#: Below this many problems the batch kernels run serially: waking worker threads costs more
-#: than it saves (and on a loaded machine a woken thread may wait a whole time slice).
-PARALLEL_MIN = 64
-
-# keep in step with _maxdet.py
-CONVERGED, MAX_ITER, DIVERGED, NUMERICAL = 0, 1, 2, 3
-
 
 if AVAILABLE:
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _cholesky(M, n):
-        """In-place lower Cholesky factor of ``M[:n, :n]``; False when not positive definite."""
-        for j in range(n):
-            d = M[j, j]
-            for p in range(j):
-                d -= M[j, p] * M[j, p]
-            if not d > 0.0:
-                return False
-            d = math.sqrt(d)
-            M[j, j] = d
-            for i in range(j + 1, n):
-                v = M[i, j]
-                for p in range(j):
-                    v -= M[i, p] * M[j, p]
-                M[i, j] = v / d
-        return True
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _factor(M, n, work):
-        """Cholesky of ``M`` into ``work``, with a diagonal shift on failure."""
-        for i in range(n):
-            for j in range(n):
-                work[i, j] = M[i, j]
-        if _cholesky(work, n):
-            return True
-        trace = 0.0
-        for i in range(n):
-            trace += abs(M[i, i])
-        shift = 1e-13 * max(trace / n, 1e-300)
-        for _ in range(8):
-            for i in range(n):
-                for j in range(n):
-                    work[i, j] = M[i, j]
-                work[i, i] += shift
-            if _cholesky(work, n):
-                return True
-            shift *= 100.0
-        return False
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _cho_solve(Lc, n, v):
-        """Solve ``L L^T y = v`` in place (``v`` of length n)."""
-        for i in range(n):
-            t = v[i]
-            for p in range(i):
-                t -= Lc[i, p] * v[p]
-            v[i] = t / Lc[i, i]
-        for i in range(n - 1, -1, -1):
-            t = v[i]
-            for p in range(i + 1, n):
-                t -= Lc[p, i] * v[p]
-            v[i] = t / Lc[i, i]
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _forward(Lc, n, v):
-        """``v <- L^-1 v``."""
-        for i in range(n):
-            t = v[i]
-            for p in range(i):
-                t -= Lc[i, p] * v[p]
-            v[i] = t / Lc[i, i]
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _backward(Lc, n, v):
-        """``v <- L^-T v``."""
-        for i in range(n - 1, -1, -1):
-            t = v[i]
-            for p in range(i + 1, n):
-                t -= Lc[p, i] * v[p]
-            v[i] = t / Lc[i, i]
-
-    @njit(cache=True, error_model="numpy")
-    def _cone_alpha(y, dy, q, npc):
-        """Largest step keeping every piece strictly inside its cone (``_maxdet._cone_step``)."""
-        best = np.inf
-        for j in range(npc):
-            s = y[j, 0]
-            ds = dy[j, 0]
-            lin = -s / ds if ds < 0.0 else np.inf
-            if q[j] == 1.0:
-                if lin < best:
-                    best = lin
-                continue
-            a = ds * ds
-            b = s * ds
-            c = s * s
-            for t in range(1, 4):
-                a -= dy[j, t] * dy[j, t]
-                b -= y[j, t] * dy[j, t]
-                c -= y[j, t] * y[j, t]
-            b *= 2.0
-            disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
-            qroot = -0.5 * (b + math.copysign(disc, b))
-            r1 = c / qroot if qroot != 0.0 else np.inf
-            r2 = qroot / a if a != 0.0 else np.inf
-            if not r1 > 0.0:
-                r1 = np.inf
-            if not r2 > 0.0:
-                r2 = np.inf
-            alpha = min(r1, r2, lin)
-            if alpha < best:
-                best = alpha
-        return best
-
-    @njit(cache=True, error_model="numpy")
-    def _ratio(s, ds, fin, n):
-        best = np.inf
-        for i in range(n):
-            if fin[i] > 0.0 and ds[i] < 0.0:
-                v = -s[i] / ds[i]
-                if v < best:
-                    best = v
-        return best
-
     @njit(cache=True, error_model="numpy")
     def start_one(L, q, pc, pad, w, lo, hi, Ag, bg, x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g, mode, warm_floor):
         """The starting point (``_maxdet.start``): 0 cold, 1 from ``x``, 2 from the whole state."""
@@ -176,7 +66,7 @@ if AVAILABLE:
                         else:
                             uu += t * t
                     margin = y0 if q[j] == 1.0 else y0 - math.sqrt(uu)
-                    if not margin > 1e-9 * max(size, 1e-300):
+                    if not margin > INSIDE_RTOL * max(size, 1e-300):
                         inside = False
         if mode == 2 and inside:
             for i in range(n):
@@ -213,7 +103,7 @@ if AVAILABLE:
                 for a in range(4):
                     x[4 * c + a] = 0.0
                 x[4 * c + 2] = x3
-        floor = 1e-2
+        floor = SLACK_FLOOR
         for i in range(n):
             if np.isfinite(hi[i]):
                 s_hi[i] = max(hi[i] - x[i], floor)
@@ -484,10 +374,10 @@ if AVAILABLE:
                         if ai != 0.0:
                             for jj in range(n):
                                 K[i, jj] += ai * Ag[e, jj]
-                ok = _factor(K, n, Kl)
+                ok = factor(K, n, Kl)
             else:
                 for c in range(k):
-                    if not _factor(Kb[c], 4, Kbl[c]):
+                    if not factor(Kb[c], 4, Kbl[c]):
                         ok = False
             if not ok:
                 code = NUMERICAL
@@ -497,10 +387,10 @@ if AVAILABLE:
                 for i in range(n):
                     col[i] = Gr[e, i]
                 if dense:
-                    _forward(Kl, n, col)
+                    forward(Kl, n, col)
                 else:
                     for c in range(k):
-                        _forward(Kbl[c], 4, col[4 * c : 4 * c + 4])
+                        forward(Kbl[c], 4, col[4 * c : 4 * c + 4])
                 for i in range(n):
                     KiG[i, e] = col[i]
             for e in range(r):
@@ -510,7 +400,7 @@ if AVAILABLE:
                         t += KiG[i, e] * KiG[i, f]
                     S[e, f] = t
                     S[f, e] = t
-            if r > 0 and not _factor(S, r, Sl):
+            if r > 0 and not factor(S, r, Sl):
                 code = NUMERICAL
                 break
             # ---- predictor (affine) then corrector
@@ -551,17 +441,17 @@ if AVAILABLE:
                         g[i] = 0.0
                 # h = L^-1 g; dnu = S^-1 (M^T h + r_e); dx = L^-T (h - M dnu)
                 if dense:
-                    _forward(Kl, n, g)
+                    forward(Kl, n, g)
                 else:
                     for c in range(k):
-                        _forward(Kbl[c], 4, g[4 * c : 4 * c + 4])
+                        forward(Kbl[c], 4, g[4 * c : 4 * c + 4])
                 for e in range(r):
                     t = r_e[e]
                     for i in range(n):
                         t += KiG[i, e] * g[i]
                     rhs[e] = t
                 if r > 0:
-                    _cho_solve(Sl, r, rhs)
+                    cho_solve(Sl, r, rhs)
                 for e in range(r):
                     dnu[e] = rhs[e]
                 for i in range(n):
@@ -570,10 +460,10 @@ if AVAILABLE:
                         t -= KiG[i, e] * dnu[e]
                     dx[i] = t
                 if dense:
-                    _backward(Kl, n, dx)
+                    backward(Kl, n, dx)
                 else:
                     for c in range(k):
-                        _backward(Kbl[c], 4, dx[4 * c : 4 * c + 4])
+                        backward(Kbl[c], 4, dx[4 * c : 4 * c + 4])
                 for i in range(n):
                     t = dx[i]
                     ds_hi[i] = fin_hi[i] * (-r_hi[i] - t)
@@ -594,12 +484,12 @@ if AVAILABLE:
                         for b in range(4):
                             t += L[j, a, b] * dx[4 * c + b]
                         dy[j, a] = t
-                a_max = _cone_alpha(y, dy, q, npc)
-                a_max = min(a_max, _ratio(s_hi, ds_hi, fin_hi, n), _ratio(s_lo, ds_lo, fin_lo, n))
-                a_max = min(a_max, _ratio(z_hi, dz_hi, fin_hi, n), _ratio(z_lo, dz_lo, fin_lo, n))
+                a_max = cone_alpha(y, dy, q, npc)
+                a_max = min(a_max, step_ratio(s_hi, ds_hi, fin_hi, n), step_ratio(s_lo, ds_lo, fin_lo, n))
+                a_max = min(a_max, step_ratio(z_hi, dz_hi, fin_hi, n), step_ratio(z_lo, dz_lo, fin_lo, n))
                 if ng > 0:
                     ones = np.ones(ng)
-                    a_max = min(a_max, _ratio(s_g, ds_g, ones, ng), _ratio(z_g, dz_g, ones, ng))
+                    a_max = min(a_max, step_ratio(s_g, ds_g, ones, ng), step_ratio(z_g, dz_g, ones, ng))
                 if stage == 0 and n_dir == 2:
                     a_aff = min(1.0, a_max)
                     comp_aff = 0.0
@@ -613,7 +503,7 @@ if AVAILABLE:
                     if mu > 0.0:
                         ratio = min(max(mu_aff / mu, 0.0), 1.0)
                         sigma = ratio * ratio * ratio
-                    sm = max(sigma * mu, 0.1 * mu_tol)
+                    sm = max(sigma * mu, CENTERING_FLOOR * mu_tol)
                 else:
                     alpha = min(1.0, fraction * a_max)
             if not np.isfinite(alpha):
@@ -679,221 +569,3 @@ if AVAILABLE:
         """Threads used by the parallel batch kernel."""
         numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
 
-
-if AVAILABLE:
-
-    @njit(cache=True, error_model="numpy")
-    def _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone):
-        """``native._Barrier.value`` for one problem."""
-        npc = s0.shape[0]
-        p = v.shape[0]
-        value = 0.0
-        for i in range(p):
-            value += (tau * c[i] + c0[i]) * v[i]
-        cone = 0.0
-        for j in range(npc):
-            s = s0[j]
-            for i in range(p):
-                s += Sv[j, i] * v[i]
-            uu = 0.0
-            for a in range(3):
-                u = u0[j, a]
-                for i in range(p):
-                    u += Uv[j, a, i] * v[i]
-                uu += u * u
-            delta = s * s - uu
-            if not (s > 0.0 and delta > 0.0):
-                return np.inf
-            cone -= (q[j] - 2.0) * math.log(s) + math.log(delta)
-        lin = 0.0
-        for e in range(r0.shape[0]):
-            r = r0[e]
-            for i in range(p):
-                r -= Rv[e, i] * v[i]
-            if not r > 0.0:
-                return np.inf
-            lin -= math.log(r)
-        return value + a_cone * cone + lin
-
-    @njit(cache=True, error_model="numpy")
-    def _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv):
-        """``native._Barrier.max_step`` for one problem."""
-        npc = s0.shape[0]
-        p = v.shape[0]
-        y = np.empty((npc, 4))
-        dy = np.empty((npc, 4))
-        for j in range(npc):
-            s = s0[j]
-            ds = 0.0
-            for i in range(p):
-                s += Sv[j, i] * v[i]
-                ds += Sv[j, i] * dv[i]
-            y[j, 0] = s
-            dy[j, 0] = ds
-            for a in range(3):
-                u = u0[j, a]
-                du = 0.0
-                for i in range(p):
-                    u += Uv[j, a, i] * v[i]
-                    du += Uv[j, a, i] * dv[i]
-                y[j, a + 1] = u
-                dy[j, a + 1] = du
-        best = _cone_alpha(y, dy, q, npc)
-        for e in range(r0.shape[0]):
-            r = r0[e]
-            dr = 0.0
-            for i in range(p):
-                r -= Rv[e, i] * v[i]
-                dr -= Rv[e, i] * dv[i]
-            if dr < 0.0:
-                best = min(best, -r / dr)
-        return best
-
-    @njit(cache=True, error_model="numpy")
-    def newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full):
-        """``native._newton_center`` for one problem: damped Newton on
-        ``tau c.v + c0.v + a_cone B_cone + B_lin`` from strictly feasible ``v`` (updated in place).
-        Returns (steps, converged)."""
-        npc = s0.shape[0]
-        p = v.shape[0]
-        nl = r0.shape[0]
-        grad = np.empty(p)
-        hess = np.empty((p, p))
-        Lc = np.empty((p, p))
-        dv = np.empty(p)
-        trial = np.empty(p)
-        Lj = np.empty((4, p))
-        HL = np.empty((4, p))
-        H = np.empty((4, 4))
-        g4 = np.empty(4)
-        steps = 0
-        converged = False
-        for _ in range(max_iter):
-            # derivatives
-            for i in range(p):
-                grad[i] = tau * c[i] + c0[i]
-                for k2 in range(p):
-                    hess[i, k2] = 0.0
-            for j in range(npc):
-                s = s0[j]
-                for i in range(p):
-                    s += Sv[j, i] * v[i]
-                    Lj[0, i] = Sv[j, i]
-                uu = 0.0
-                u = np.empty(3)
-                for a in range(3):
-                    t = u0[j, a]
-                    for i in range(p):
-                        t += Uv[j, a, i] * v[i]
-                        Lj[a + 1, i] = Uv[j, a, i]
-                    u[a] = t
-                    uu += t * t
-                inv_d = 1.0 / (s * s - uu)
-                qq = q[j]
-                g4[0] = -((qq - 2.0) / s + 2.0 * s * inv_d)
-                H[0, 0] = (qq - 2.0) / (s * s) - 2.0 * inv_d + 4.0 * s * s * inv_d * inv_d
-                for a in range(3):
-                    g4[a + 1] = 2.0 * u[a] * inv_d
-                    h = -4.0 * s * u[a] * inv_d * inv_d
-                    H[0, a + 1] = h
-                    H[a + 1, 0] = h
-                    for b in range(3):
-                        H[a + 1, b + 1] = 4.0 * inv_d * inv_d * u[a] * u[b]
-                    H[a + 1, a + 1] += 2.0 * inv_d
-                for i in range(p):
-                    t = 0.0
-                    for a in range(4):
-                        t += Lj[a, i] * g4[a]
-                    grad[i] += a_cone * t
-                for a in range(4):
-                    for i in range(p):
-                        t = 0.0
-                        for b in range(4):
-                            t += H[a, b] * Lj[b, i]
-                        HL[a, i] = t
-                for i in range(p):
-                    for k2 in range(i + 1):
-                        t = 0.0
-                        for a in range(4):
-                            t += Lj[a, i] * HL[a, k2]
-                        hess[i, k2] += a_cone * t
-            for e in range(nl):
-                r = r0[e]
-                for i in range(p):
-                    r -= Rv[e, i] * v[i]
-                inv_r = 1.0 / r
-                for i in range(p):
-                    wi = Rv[e, i] * inv_r
-                    grad[i] += wi
-                    if wi != 0.0:
-                        for k2 in range(i + 1):
-                            hess[i, k2] += wi * Rv[e, k2] * inv_r
-            trace = 0.0
-            for i in range(p):
-                for k2 in range(i):
-                    hess[k2, i] = hess[i, k2]
-                trace += hess[i, i]
-            reg = 1e-14 * max(trace / p, 1e-300)
-            for i in range(p):
-                hess[i, i] += reg
-            ok = _factor(hess, p, Lc)
-            for i in range(p):
-                dv[i] = -grad[i]
-            if ok:
-                _cho_solve(Lc, p, dv)
-            lam2 = 0.0
-            for i in range(p):
-                lam2 -= grad[i] * dv[i]
-            f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
-            if not ok or not np.isfinite(lam2) or lam2 / 2.0 <= max(tol, 1e-14 * abs(f0)):
-                converged = ok and np.isfinite(lam2)
-                if converged and _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv) > 1.0:
-                    for i in range(p):
-                        v[i] += dv[i]
-                break
-            # full: a Newton step backtracked (Armijo); else the damped step 1 / (1 + lambda)
-            lam = math.sqrt(max(lam2, 0.0))
-            alpha = 1.0 if (full or lam <= 0.25) else 1.0 / (1.0 + lam)
-            alpha = min(alpha, 0.99 * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
-            accepted = False
-            for _ls in range(60):
-                for i in range(p):
-                    trial[i] = v[i] + alpha * dv[i]
-                f1 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, trial, c, tau, a_cone)
-                if f1 <= f0 - 0.01 * alpha * lam2 + 1e-15 * abs(f0):
-                    accepted = True
-                    break
-                alpha *= 0.5
-            steps += 1
-            if not accepted:
-                converged = lam2 / 2.0 < 1e-6
-                break
-            for i in range(p):
-                v[i] = trial[i]
-        return steps, converged
-
-    @njit(cache=True, error_model="numpy")
-    def newton_center_serial(
-        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
-    ):
-        """``newton_center_one`` on the active problems of a batch, one after the other."""
-        for b in range(v.shape[0]):
-            if active[b]:
-                st, ok = newton_center_one(
-                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
-                )
-                steps[b] = st
-                converged[b] = ok
-
-    @njit(cache=True, error_model="numpy", parallel=True)
-    def newton_center_batch(
-        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
-    ):
-        """``newton_center_one`` on the active problems of a batch, in parallel."""
-        for b in prange(v.shape[0]):
-            if active[b]:
-                st, ok = newton_center_one(
-                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
-                )
-                steps[b] = st
-                converged[b] = ok

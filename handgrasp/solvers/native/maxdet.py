@@ -23,7 +23,7 @@ one 4 x 4 block per contact: the work per iteration is linear in the number of c
 A run that has not converged to tight KKT residuals (infeasible, no interior, unbounded, or
 just slow) reports so; the caller then falls back to the robust phase I / path-following.
 Two implementations give the same iterates: NumPy (vectorized over the batch, here) and a
-compiled one (``_kernels.py``, numba, one problem per loop iteration, parallel over problems).
+compiled one (``kernels.py``, numba, one problem per loop iteration, parallel over problems).
 """
 
 from __future__ import annotations
@@ -34,19 +34,25 @@ import numpy as np
 
 from ...core.cones import arrow_pieces, arrow_step
 from ...core.grasp import Grasp
-
-#: Run outcome codes.
-CONVERGED, MAX_ITER, DIVERGED, NUMERICAL = 0, 1, 2, 3
-#: Relative KKT residual (equilibrium, bounds, stationarity) at which a run stops.
-RESIDUAL_TOL = 1e-10
-#: Mean complementarity ``s.z / n_rows`` (scaled objective units) at which a run stops.
-MU_TOL = 1e-12
-#: Iteration limit of one run.
-MAX_ITERATIONS = 80
-#: Fraction of the step to the boundary that is taken.
-STEP_FRACTION = 0.99
-#: Scaled magnitude past which a run is declared diverging (unbounded or infeasible).
-DIVERGENCE = 1e9
+from .constants import (
+    CENTERING_FLOOR,
+    COLD,
+    CONVERGED,
+    DIVERGED,
+    DIVERGENCE,
+    INSIDE_RTOL,
+    MAX_ITER,
+    MAX_ITERATIONS,
+    MU_TOL,
+    NUMERICAL,
+    RESIDUAL_TOL,
+    SHIFT,
+    SLACK_FLOOR,
+    STEP_FRACTION,
+    WARM_FLOOR,
+    WARM_STATE,
+    WARM_X,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,7 +226,7 @@ def initial_state(batch: MaxdetBatch, x: np.ndarray) -> MaxdetState:
     """Slacks ``max(b - A x, floor)`` and duals ``1 / s`` (``mu = 1``) around ``x``."""
     B, n = batch.w.shape
     fin_hi, fin_lo = np.isfinite(batch.hi), np.isfinite(batch.lo)
-    floor = 1e-2
+    floor = SLACK_FLOOR
     with np.errstate(invalid="ignore"):
         s_hi = np.where(fin_hi, np.maximum(batch.hi - x, floor), 1.0)
         s_lo = np.where(fin_lo, np.maximum(x - batch.lo, floor), 1.0)
@@ -231,11 +237,6 @@ def initial_state(batch: MaxdetBatch, x: np.ndarray) -> MaxdetState:
     nu = np.zeros(batch.Fr.shape)
     return MaxdetState(x.copy(), nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g)
 
-
-#: Start modes: on the cones' axes; from a given ``x``; from a whole previous state.
-COLD, WARM_X, WARM_STATE = 0, 1, 2
-#: Slacks and duals of a whole-state warm start are lifted to at least this (scaled units).
-WARM_FLOOR = 1e-8
 
 
 def start(batch: MaxdetBatch, state: MaxdetState, modes: np.ndarray) -> MaxdetState:
@@ -461,7 +462,7 @@ def solve_numpy(
             mu_aff = comp_aff / np.maximum(n_rows, 1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 sigma = np.where(mu > 0, np.clip(mu_aff / mu, 0.0, 1.0) ** 3, 0.0)
-            sm = np.maximum(sigma * mu, 0.1 * MU_TOL)[:, None]
+            sm = np.maximum(sigma * mu, CENTERING_FLOOR * MU_TOL)[:, None]
             d = direction(
                 fin_hi * (sm - st.s_hi * st.z_hi - ds_hi * dz_hi),
                 fin_lo * (sm - st.s_lo * st.z_lo - ds_lo * dz_lo),
@@ -494,7 +495,7 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.linalg.solve(M, v)
     except np.linalg.LinAlgError:
         scale = np.maximum(np.abs(np.einsum("...ii->...", M)) / M.shape[-1], 1e-300)
-        return np.linalg.solve(M + (1e-13 * scale)[..., None, None] * np.eye(M.shape[-1]), v)
+        return np.linalg.solve(M + (SHIFT * scale)[..., None, None] * np.eye(M.shape[-1]), v)
 
 
 def scale_of(*arrays: np.ndarray) -> float:
@@ -538,7 +539,7 @@ def build_batch(problems, scales: np.ndarray, splits=None) -> MaxdetBatch:
     return MaxdetBatch(shape, L, w, Gr, Fr, lo, hi, Ag, bg)
 
 
-def strictly_inside(batch: MaxdetBatch, x: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+def strictly_inside(batch: MaxdetBatch, x: np.ndarray, rtol: float = INSIDE_RTOL) -> np.ndarray:
     """Per problem: is ``x`` (B, n) strictly inside every cone (margin above ``rtol |x|``)?"""
     y = _pieces(batch, x)
     s = y[..., 0]

@@ -1,50 +1,25 @@
-"""The ``cvxpy`` backend: the reference solver, on Clarabel by default (SCS, MOSEK if installed).
-
-Two equivalent formulations of the friction cones (docs/concepts.md, "Contact models and their cones"):
-
-- ``form="lmi"``, the paper's form: one PSD constraint per contact block
-  ``P_i(x) = sum_j x_ij S_ij`` (``handgrasp.core.cones.cone_basis_matrices``) and ``cp.log_det``
-  of each block for the MAXDET barrier;
-- ``form="soc"``: every arrow block ``[[s I, u], [u^T, s]]`` of ``handgrasp.core.cones.arrow_pieces``
-  as ``cp.SOC(s, u)``, and its log determinant in closed form,
-  ``ln det = (q - 1) ln s + ln(s - |u|^2 / s)`` (``ln s`` for a 1 x 1 piece), written in DCP.
-
-A margin ``P(x) >= t I`` is written blockwise in the LMI form and as ``s_j - t >= |u_j|`` in the
-SOC form: the smallest eigenvalue of an arrow block is ``s - |u|`` (or ``s`` when ``q = 1``).
-
-Users can add constraints of their own: ``CvxpySolver(constraints=lambda x: [x[2] <= 5])``
-appends them (on the stacked contact wrench ``x``, a ``cp.Variable(m)``) to every problem.
-"""
+"""``CvxpySolver``: the grasp problems as cvxpy conic programs (see the package docstring)."""
 
 from __future__ import annotations
 
 import time
-import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import cvxpy as cp
-import cvxpy.settings as cps
 import numpy as np
 
-from ..core.cones import arrow_pieces, cone_basis_matrices, log_det_block
-from ..core.exceptions import InvalidInputError, SolverNotAvailableError
-from ..core.grasp import Grasp
-from ..core.problems import (
-    Bounds,
+from ...core.exceptions import InvalidInputError
+from ...core.problems import (
     CapacityProblem,
     ExistenceProblem,
     ForceClosureProblem,
     OptimizationProblem,
 )
-from ..core.results import (
-    INACCURATE,
+from ...core.results import (
     INFEASIBLE,
-    MAX_ITERATIONS,
     NO_INTERIOR,
-    OPTIMAL,
     SOLVER_ERROR,
     UNBOUNDED,
     CapacityResult,
@@ -53,183 +28,29 @@ from ..core.results import (
     ForceClosureResult,
     OptimizationResult,
 )
-
-__all__ = [
-    "PIP_NAMES",
-    "CvxpyModel",
-    "CvxpySolver",
-    "ParametrizedMaxdet",
-    "certificate_problem",
-    "check_solver_installed",
-    "cone_constraints",
-    "dual_cone_constraints",
-    "log_det_expression",
-    "log_det_value",
-]
-
-FORMS = ("lmi", "soc")
-
-#: cvxpy solver name -> the pip package that provides it.
-PIP_NAMES: dict[str, str] = {
-    "CLARABEL": "clarabel",
-    "SCS": "scs",
-    "MOSEK": "mosek",
-    "ECOS": "ecos",
-    "ECOS_BB": "ecos",
-    "CVXOPT": "cvxopt",
-    "SDPA": "sdpa-python",
-    "COPT": "coptpy",
-    "GUROBI": "gurobipy",
-    "XPRESS": "xpress",
-    "CPLEX": "cplex",
-    "SCIP": "pyscipopt",
-    "PIQP": "piqp",
-    "QOCO": "qoco",
-    "CUCLARABEL": "cuclarabel",
-}
-
-#: cvxpy status -> handgrasp status word (``results.py``).
-_STATUS: dict[str, str] = {
-    cp.OPTIMAL: OPTIMAL,
-    cp.OPTIMAL_INACCURATE: INACCURATE,
-    cp.INFEASIBLE: INFEASIBLE,
-    cp.INFEASIBLE_INACCURATE: INACCURATE,
-    cp.UNBOUNDED: UNBOUNDED,
-    cp.UNBOUNDED_INACCURATE: INACCURATE,
-    cps.INFEASIBLE_OR_UNBOUNDED: SOLVER_ERROR,
-    cp.USER_LIMIT: MAX_ITERATIONS,
-    cp.SOLVER_ERROR: SOLVER_ERROR,
-}
-
-#: Tolerances for the last try at a certificate that verifies.
-TIGHT_TOL: dict[str, float] = {"CLARABEL": 1e-11, "SCS": 1e-10, "ECOS": 1e-10, "MOSEK": 1e-11}
-
-#: Relative size of ``F``'s component outside range(G) above which ``F`` is unreachable.
-RANGE_RTOL = 1e-9
-
-Constraints = Callable[[cp.Variable], Sequence[cp.Constraint]]
-
-
-def _tolerance_options(solver: str, tol: float | None) -> dict[str, Any]:
-    if tol is None:
-        return {}
-    tol = float(tol)
-    if not np.isfinite(tol) or tol <= 0.0:
-        raise InvalidInputError("tol", tol, "must be a finite number > 0")
-    if solver in ("CLARABEL", "CUCLARABEL"):
-        return {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol}
-    if solver == "SCS":
-        return {"eps_abs": tol, "eps_rel": tol}
-    if solver in ("ECOS", "ECOS_BB"):
-        return {"abstol": tol, "reltol": tol, "feastol": tol}
-    if solver == "MOSEK":
-        return {
-            "mosek_params": {
-                "MSK_DPAR_INTPNT_CO_TOL_PFEAS": tol,
-                "MSK_DPAR_INTPNT_CO_TOL_DFEAS": tol,
-                "MSK_DPAR_INTPNT_CO_TOL_REL_GAP": tol,
-            }
-        }
-    raise InvalidInputError("tol", tol, f"no tolerance mapping for solver {solver}; pass solver_options instead")
-
-
-def check_solver_installed(solver: str) -> str:
-    """The upper-case cvxpy name of ``solver``; raise if cvxpy cannot find it."""
-    if not isinstance(solver, str):
-        raise InvalidInputError("solver", solver, "must be a cvxpy solver name, e.g. 'CLARABEL'")
-    name = solver.upper()
-    installed = cp.installed_solvers()
-    if name not in installed:
-        package = PIP_NAMES.get(name, name.lower())
-        raise SolverNotAvailableError(
-            f"cvxpy solver {name!r} is not installed: pip install {package} (installed: {', '.join(installed)})"
-        )
-    return name
-
-
-# ---------------------------------------------------------------------------------------------
-# Building blocks: cones, margins and barriers on the stacked contact wrench x.
-
-
-def cone_constraints(
-    grasp: Grasp, x: cp.Expression, form: str = "lmi", t: cp.Expression | None = None
-) -> list[cp.Constraint]:
-    """``P(x) >= t I`` (``P(x) >= 0`` when ``t`` is None), blockwise, in the chosen form."""
-    out: list[cp.Constraint] = []
-    for contact, start in zip(grasp.contacts, grasp.offsets[:-1], strict=True):
-        xi = x[int(start) : int(start) + contact.dim]
-        if form == "lmi":
-            S = cone_basis_matrices(contact)
-            q = S.shape[1]
-            block = _lmi_expression(S, xi)
-            out.append(block >> (0 if t is None else t * np.eye(q)))
-            continue
-        for piece in arrow_pieces(contact):
-            s = piece.c @ xi
-            if t is not None:
-                s = s - t
-            if piece.q == 1:
-                out.append(s >= 0)
-            else:
-                out.append(cp.SOC(s, piece.D @ xi))
-    return out
-
-
-def _lmi_expression(S: np.ndarray, xi: cp.Expression) -> cp.Expression:
-    """``sum_j xi_j S_j`` as one affine expression (one matrix product, not a sum of terms)."""
-    m_i, q, _ = S.shape
-    flat = S.reshape(m_i, q * q).T  # (q*q, m_i); S_j symmetric, so the order is immaterial
-    return cp.reshape(flat @ xi, (q, q), order="C")
-
-
-def log_det_expression(grasp: Grasp, x: cp.Expression, form: str = "lmi") -> cp.Expression:
-    """``ln det P(x)`` as a concave cvxpy expression (``cp.log_det`` or the closed forms)."""
-    terms: list[cp.Expression] = []
-    for contact, start in zip(grasp.contacts, grasp.offsets[:-1], strict=True):
-        xi = x[int(start) : int(start) + contact.dim]
-        if form == "lmi":
-            terms.append(cp.log_det(_lmi_expression(cone_basis_matrices(contact), xi)))
-            continue
-        for piece in arrow_pieces(contact):
-            s = piece.c @ xi
-            if piece.q == 1:
-                terms.append(cp.log(s))
-                continue
-            # ln det = (q - 1) ln s + ln(s - |u|^2/s); the reshape works around cvxpy 1.9.3
-            # failing to canonicalize log(s - quad_over_lin(u, s)) (docs/solvers.md).
-            inner = s - cp.quad_over_lin(piece.D @ xi, s)
-            terms.append((piece.q - 1) * cp.log(s) + cp.log(cp.reshape(inner, (), order="F")))
-    return cp.sum(cp.hstack(terms))
-
-
-def log_det_value(grasp: Grasp, x: np.ndarray) -> float:
-    """``ln det P(x)`` from the closed forms (``-inf`` outside the open cones)."""
-    pairs = zip(grasp.contacts, grasp.split(x), strict=True)
-    return float(sum(log_det_block(c, xi) for c, xi in pairs))
-
-
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass
-class CvxpyModel:
-    """A built cvxpy problem and the handles the backend reads back.
-
-    problem: the ``cp.Problem``; x: the stacked contact wrench ``cp.Variable(m)``;
-    scalar: the margin ``t`` or capacity ``s`` variable (None for optimization);
-    equilibrium: the constraint ``G x == F``; bounds: the constraint on ``A x <= b`` (or None);
-    extra: the user constraints that were appended.
-    """
-
-    problem: cp.Problem
-    x: cp.Variable
-    scalar: cp.Variable | None = None
-    equilibrium: cp.Constraint | None = None
-    bounds: cp.Constraint | None = None
-    extra: list[cp.Constraint] = field(default_factory=list)
-
+from .formulation import (
+    FORMS,
+    RANGE_RTOL,
+    STATUS,
+    TIGHT_TOL,
+    Constraints,
+    CvxpyModel,
+    certificate_problem,
+    check_solver_installed,
+    cone_constraints,
+    expression_value,
+    join_messages,
+    log_det_expression,
+    log_det_value,
+    normalized_certificate,
+    quiet,
+    tolerance_options,
+)
 
 _EMPTY = CvxpyModel(cp.Problem(cp.Minimize(0)), cp.Variable(1))  # stands in for a failed build
+
+if TYPE_CHECKING:
+    from .parametrized import ParametrizedMaxdet
 
 
 @dataclass
@@ -285,7 +106,7 @@ class CvxpySolver:
             raise InvalidInputError("constraints", constraints, "must be a callable f(x) -> list")
         self.constraints = constraints
         self.solver_options = dict(solver_options or {})
-        self._options = {**_tolerance_options(self.solver, tol), **self.solver_options}
+        self._options = {**tolerance_options(self.solver, tol), **self.solver_options}
 
     def __repr__(self) -> str:
         return f"CvxpySolver(solver={self.solver!r}, form={self.form!r}, tol={self.tol!r})"
@@ -364,7 +185,7 @@ class CvxpySolver:
         try:
             if callable(model):
                 model = model()
-            with _quiet():
+            with quiet():
                 model.problem.solve(solver=self.solver, verbose=self.verbose, **self._options)
         except Exception as err:  # cvxpy.error.SolverError, DCPError, a failed factorization...
             failed = _Outcome(
@@ -376,7 +197,7 @@ class CvxpySolver:
             )
             return (model if isinstance(model, CvxpyModel) else _EMPTY), failed
         cvx_status = model.problem.status or cp.SOLVER_ERROR
-        status = _STATUS.get(cvx_status, SOLVER_ERROR)
+        status = STATUS.get(cvx_status, SOLVER_ERROR)
         stats = model.problem.solver_stats
         iterations = int(stats.num_iters) if stats is not None and stats.num_iters is not None else 0
         message = "" if cvx_status == cp.OPTIMAL else f"cvxpy/{self.solver} status {cvx_status!r}"
@@ -390,13 +211,13 @@ class CvxpySolver:
         margin, force, closure = -np.inf, None, False
         message = out.message
         if out.has_solution and model.x.value is not None:
-            margin = _value(model.scalar)
+            margin = expression_value(model.scalar)
             force = np.array(model.x.value, dtype=float)
             closure = rank == 6 and margin > self.margin_tol
             if rank < 6:
-                message = _join(message, f"rank(G) = {rank} < 6: no force closure whatever the margin")
+                message = join_messages(message, f"rank(G) = {rank} < 6: no force closure whatever the margin")
         elif out.status == INFEASIBLE:
-            message = _join(message, "no x with G x = 0 and a positive sum of normal components")
+            message = join_messages(message, "no x with G x = 0 and a positive sum of normal components")
         return ForceClosureResult(
             out.status,
             self.name,
@@ -421,7 +242,7 @@ class CvxpySolver:
             cert: Certificate | None = Certificate(grasp.separating_wrench(F), np.zeros(A.shape[0]))
             message = f"the wrench is not in range(G) (rank {grasp.rank}); residual {norm_r:.3g}"
             if not cert.verify(grasp, F, problem.bounds):
-                message = _join(message, "the range certificate did not verify")
+                message = join_messages(message, "the range certificate did not verify")
                 cert = None
             return ExistenceResult(
                 INFEASIBLE,
@@ -447,9 +268,9 @@ class CvxpySolver:
                 np.nan,
                 None,
                 None,
-                _join(out.message, "the margin problem was not solved"),
+                join_messages(out.message, "the margin problem was not solved"),
             )
-        margin = _value(model.scalar)
+        margin = expression_value(model.scalar)
         if margin >= -self._feasibility_tol(F):
             return ExistenceResult(
                 out.status,
@@ -464,7 +285,7 @@ class CvxpySolver:
                 out.message,
             )
         cert, why = self._certificate(model, problem)
-        message = _join(out.message, why)
+        message = join_messages(out.message, why)
         return ExistenceResult(
             INFEASIBLE,
             self.name,
@@ -512,7 +333,7 @@ class CvxpySolver:
                 lambda: self._interior_certificate(problem, tight=True),
             ),
         ):
-            cert = _normalized(*candidate())
+            cert = normalized_certificate(*candidate())
             if cert is None:
                 tried.append(f"{source}: not found")
                 continue
@@ -530,11 +351,11 @@ class CvxpySolver:
         options = dict(self._options)
         if tight:
             try:
-                options.update(_tolerance_options(self.solver, TIGHT_TOL.get(self.solver, 1e-10)))
+                options.update(tolerance_options(self.solver, TIGHT_TOL.get(self.solver, 1e-10)))
             except InvalidInputError:  # no tolerance mapping for this solver
                 return None, None
         try:
-            with _quiet():
+            with quiet():
                 cert_problem.solve(solver=self.solver, verbose=self.verbose, **options)
         except Exception:
             return None, None
@@ -586,7 +407,7 @@ class CvxpySolver:
                 -np.inf,
                 None,
                 None,
-                _join(out.message, "the objective is unbounded below"),
+                join_messages(out.message, "the objective is unbounded below"),
             )
         if out.has_solution and model.x.value is not None:
             x = np.array(model.x.value, dtype=float)
@@ -606,15 +427,15 @@ class CvxpySolver:
                     None,
                     out.message,
                 )
-            out.message = _join(out.message, "the returned force is on the boundary of the cones")
+            out.message = join_messages(out.message, "the returned force is on the boundary of the cones")
         status, message = out.status, out.message
         t_star, why = self._interior_margin(problem)
         if t_star < -self._feasibility_tol(problem.wrench):
             status = INFEASIBLE
-            message = _join(message, why or f"no feasible force (cone margin {t_star:.3g})")
+            message = join_messages(message, why or f"no feasible force (cone margin {t_star:.3g})")
         elif problem.objective == "maxdet" and t_star <= self._interior_tol(problem):
             status = NO_INTERIOR
-            message = _join(message, f"feasible, but no force strictly inside the cones (margin {t_star:.3g})")
+            message = join_messages(message, f"feasible, but no force strictly inside the cones (margin {t_star:.3g})")
         return OptimizationResult(
             status,
             self.name,
@@ -657,7 +478,7 @@ class CvxpySolver:
             time.perf_counter(),
         )
         if out.has_solution:
-            return _value(t), ""
+            return expression_value(t), ""
         if out.status == INFEASIBLE:
             return -np.inf, "no force satisfies G x = F and the bounds"
         return np.nan, f"the cone margin was not found ({out.message})"
@@ -678,7 +499,7 @@ class CvxpySolver:
         if A.shape[0]:
             constraints.append(A @ dx <= 0)
         _, out = self._run(CvxpyModel(cp.Problem(cp.Maximize(normals), constraints), dx), time.perf_counter())
-        if out.has_solution and dx.value is not None and _value(normals) > 0.5:
+        if out.has_solution and dx.value is not None and expression_value(normals) > 0.5:
             return np.array(dx.value, dtype=float)
         return None
 
@@ -693,7 +514,7 @@ class CvxpySolver:
                 out.iterations,
                 out.seconds,
                 problem,
-                _value(model.scalar),
+                expression_value(model.scalar),
                 np.array(model.x.value, dtype=float),
                 out.message,
             )
@@ -706,16 +527,18 @@ class CvxpySolver:
                 problem,
                 np.inf,
                 None,
-                _join(out.message, "every multiple of the direction is feasible"),
+                join_messages(out.message, "every multiple of the direction is feasible"),
             )
         capacity = -np.inf if out.status == INFEASIBLE else np.nan
         message = out.message
         if out.status == INFEASIBLE:
-            message = _join(message, "no multiple of the direction added to the base wrench is feasible")
+            message = join_messages(message, "no multiple of the direction added to the base wrench is feasible")
         return CapacityResult(out.status, self.name, out.iterations, out.seconds, problem, capacity, None, message)
 
     def parametrized_maxdet(self, problem: OptimizationProblem) -> ParametrizedMaxdet:
         """A reusable MAXDET problem with this backend's settings (see ``ParametrizedMaxdet``)."""
+        from .parametrized import ParametrizedMaxdet
+
         return ParametrizedMaxdet(
             problem,
             solver=self.solver,
@@ -724,193 +547,3 @@ class CvxpySolver:
             verbose=self.verbose,
             solver_options=self.solver_options,
         )
-
-
-class ParametrizedMaxdet:
-    """MAXDET built once with cvxpy Parameters for the wrench ``F`` and the bound vector ``b``.
-
-    ``min w^T x - ln det P(x)`` s.t. ``G x = F``, ``A x <= b``: the grasp, ``A`` (the bound rows of
-    ``template.bounds``) and the weights are fixed; ``solve`` changes ``F`` and ``b`` and solves
-    again without rebuilding (the problem is DPP: cvxpy canonicalizes it once).
-    ``form`` defaults to ``"soc"``, the faster closed-form barrier.
-    """
-
-    def __init__(
-        self,
-        template: OptimizationProblem,
-        solver: str = "CLARABEL",
-        form: str = "soc",
-        tol: float | None = None,
-        verbose: bool = False,
-        solver_options: Mapping[str, Any] | None = None,
-    ) -> None:
-        if template.objective != "maxdet":
-            raise InvalidInputError("objective", template.objective, "ParametrizedMaxdet needs 'maxdet'")
-        if form not in FORMS:
-            raise InvalidInputError("form", form, f"choose one of {', '.join(FORMS)}")
-        self.template = template
-        self.solver = check_solver_installed(solver)
-        self.form = form
-        self.verbose = bool(verbose)
-        self._options = {**_tolerance_options(self.solver, tol), **dict(solver_options or {})}
-        grasp = template.grasp
-        A, b, _ = template.inequalities
-        self.A = A
-        self.wrench = cp.Parameter(6, name="F", value=np.array(template.wrench, dtype=float))
-        self.x = cp.Variable(grasp.m, name="x")
-        constraints: list[cp.Constraint] = [grasp.G @ self.x == self.wrench]
-        self.b: cp.Parameter | None = None
-        if A.shape[0]:
-            self.b = cp.Parameter(A.shape[0], name="b", value=np.array(b, dtype=float))
-            constraints.append(A @ self.x <= self.b)
-        objective = template.weight_vector @ self.x - log_det_expression(grasp, self.x, form)
-        self.problem = cp.Problem(cp.Minimize(objective), constraints)
-        self.message = ""  # what the last solve had to say
-        assert self.problem.is_dcp(dpp=True)  # type: ignore[call-arg], "the parametrized MAXDET must be DPP"
-
-    @property
-    def n_rows(self) -> int:
-        """Number of bound rows (the length of ``b``)."""
-        return int(self.A.shape[0])
-
-    def solve_arrays(
-        self, wrench: np.ndarray, b: np.ndarray | None = None
-    ) -> tuple[str, np.ndarray | None, float, int]:
-        """Solve for raw arrays: ``(status, x or None, objective, iterations)``."""
-        self.wrench.value = np.asarray(wrench, dtype=float).reshape(6)
-        if b is not None:
-            b = np.asarray(b, dtype=float)
-            if self.b is None and b.size:
-                raise InvalidInputError("b", b.shape, "this problem was built without bound rows")
-            if self.b is not None:
-                if b.shape != (self.n_rows,):
-                    raise InvalidInputError("b", b.shape, f"must have {self.n_rows} entries")
-                self.b.value = b
-        self.message = ""
-        try:
-            with _quiet():
-                self.problem.solve(solver=self.solver, verbose=self.verbose, **self._options)
-        except Exception as err:  # cvxpy.error.SolverError and the like
-            self.message = f"{self.solver} failed: {type(err).__name__}: {err}"
-            return SOLVER_ERROR, None, np.nan, 0
-        if self.problem.status != cp.OPTIMAL:
-            self.message = f"cvxpy/{self.solver} status {self.problem.status!r}"
-        status = _STATUS.get(self.problem.status or cp.SOLVER_ERROR, SOLVER_ERROR)
-        stats = self.problem.solver_stats
-        iterations = int(stats.num_iters) if stats is not None and stats.num_iters is not None else 0
-        if status in (OPTIMAL, INACCURATE) and self.x.value is not None:
-            x = np.array(self.x.value, dtype=float)
-            grasp = self.template.grasp
-            return (
-                status,
-                x,
-                float(self.template.weight_vector @ x) - log_det_value(grasp, x),
-                iterations,
-            )
-        return status, None, (-np.inf if status == UNBOUNDED else np.nan), iterations
-
-    def solve(self, wrench: np.ndarray, bounds: Bounds | None = None) -> OptimizationResult:
-        """Solve for ``wrench`` and, optionally, new ``bounds`` with the same rows ``A``."""
-        started = time.perf_counter()
-        t = self.template
-        problem = OptimizationProblem(
-            t.grasp,
-            t.bounds if bounds is None else bounds,
-            np.asarray(wrench, dtype=float),
-            t.weights,
-            "maxdet",
-        )
-        A, b, _ = problem.inequalities
-        if bounds is not None and (A.shape != self.A.shape or not np.array_equal(A, self.A)):
-            raise InvalidInputError(
-                "bounds",
-                "...",
-                "must have the same rows A x <= b as the template; build a new ParametrizedMaxdet",
-            )
-        status, x, objective, iterations = self.solve_arrays(problem.wrench, b)
-        return OptimizationResult(
-            status,
-            "cvxpy",
-            iterations,
-            time.perf_counter() - started,
-            problem,
-            objective,
-            x,
-            None,
-            self.message,
-        )
-
-
-@contextmanager
-def _quiet() -> Iterator[None]:
-    """Silence the warnings cvxpy adds to a status handgrasp reports anyway."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
-        warnings.filterwarnings("ignore", message="(invalid value|divide by zero) encountered", category=RuntimeWarning)
-        yield
-
-
-def _value(expression: Any) -> float:
-    """The value of a scalar cvxpy expression after a solve."""
-    return float(np.asarray(expression.value, dtype=float))
-
-
-def _normalized(y: np.ndarray | None, nu: np.ndarray | None) -> Certificate | None:
-    if y is None or nu is None:
-        return None
-    norm = float(np.sqrt(y @ y + nu @ nu))
-    if not np.isfinite(norm) or norm == 0.0:
-        return None
-    return Certificate(y / norm + 0.0, nu / norm + 0.0)
-
-
-def dual_cone_constraints(grasp: Grasp, s: cp.Expression, sigma: cp.Expression | float = 0.0) -> list[cp.Constraint]:
-    """``s_i - sigma e3 in K_i*`` for every contact (dual-cone margin ``>= sigma``).
-
-    The dual cones in closed form (``handgrasp.core.cones.dual_cone_margin``): pcwf
-    ``mu |s_t| <= s3``; sfce ``|(mu s1, mu s2, mu_t s4)| <= s3``; sfcl ``mu |s_t| <= s3`` and
-    ``mu_t |s4| <= s3``.
-    """
-    out: list[cp.Constraint] = []
-    for c, start in zip(grasp.contacts, grasp.offsets[:-1], strict=True):
-        si = s[int(start) : int(start) + c.dim]
-        top = si[2] - sigma
-        if c.model == "pcwf":
-            out.append(cp.SOC(top, c.mu * si[:2]))
-        elif c.model == "sfce":
-            assert c.mu_t is not None
-            out.append(cp.SOC(top, cp.hstack([c.mu * si[0], c.mu * si[1], c.mu_t * si[3]])))
-        else:
-            assert c.mu_t is not None
-            out.append(cp.SOC(top, c.mu * si[:2]))
-            out.append(cp.abs(c.mu_t * si[3]) <= top)
-    return out
-
-
-def certificate_problem(
-    problem: ExistenceProblem,
-) -> tuple[cp.Problem, cp.Variable, cp.Variable | None]:
-    """The most interior infeasibility certificate:
-
-    ``max sigma`` s.t. ``s = A^T nu - G^T y``, ``s_i - sigma e3 in K_i*``, ``y.F - nu.b = 1``,
-    ``nu >= 0``, ``sigma <= 1``. Its optimum is ``> 0`` when some certificate has ``s`` strictly
-    inside ``K*`` (always so with a full force box). Returns the problem, ``y`` and ``nu``
-    (None without bound rows).
-    """
-    grasp = problem.grasp
-    A, b, _ = problem.inequalities
-    y, sigma = cp.Variable(6, name="y"), cp.Variable(name="sigma")
-    s = -(grasp.G.T @ y)
-    gap = y @ problem.wrench
-    constraints: list[cp.Constraint] = [sigma <= 1]
-    nu = None
-    if A.shape[0]:
-        nu = cp.Variable(A.shape[0], name="nu", nonneg=True)
-        s = s + A.T @ nu
-        gap = gap - nu @ b
-    constraints += [gap == 1, *dual_cone_constraints(grasp, s, sigma)]
-    return cp.Problem(cp.Maximize(sigma), constraints), y, nu
-
-
-def _join(*parts: str) -> str:
-    return "; ".join(p for p in parts if p)

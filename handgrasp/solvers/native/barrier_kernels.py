@@ -1,0 +1,248 @@
+"""Compiled kernels (numba) of the barrier centering (``barrier.newton_center``), one problem
+per loop iteration, problems in parallel; the same iteration as the NumPy code, with the
+constants of ``constants.py``. Importing needs numba; ``AVAILABLE`` says whether it loaded.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .constants import (
+    ARMIJO,
+    ARMIJO_SLACK,
+    BARRIER_STEP_FRACTION,
+    DAMPING_THRESHOLD,
+    HESSIAN_REGULARIZATION,
+    LINE_SEARCH_STEPS,
+    STALL_DECREMENT,
+    VALUE_PRECISION,
+)
+from .linalg_kernels import cho_solve, cone_alpha, factor
+
+try:
+    from numba import njit, prange
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - the NumPy path is used instead
+    AVAILABLE = False
+
+
+if AVAILABLE:
+
+    @njit(cache=True, error_model="numpy")
+    def _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone):
+        """``native._Barrier.value`` for one problem."""
+        npc = s0.shape[0]
+        p = v.shape[0]
+        value = 0.0
+        for i in range(p):
+            value += (tau * c[i] + c0[i]) * v[i]
+        cone = 0.0
+        for j in range(npc):
+            s = s0[j]
+            for i in range(p):
+                s += Sv[j, i] * v[i]
+            uu = 0.0
+            for a in range(3):
+                u = u0[j, a]
+                for i in range(p):
+                    u += Uv[j, a, i] * v[i]
+                uu += u * u
+            delta = s * s - uu
+            if not (s > 0.0 and delta > 0.0):
+                return np.inf
+            cone -= (q[j] - 2.0) * math.log(s) + math.log(delta)
+        lin = 0.0
+        for e in range(r0.shape[0]):
+            r = r0[e]
+            for i in range(p):
+                r -= Rv[e, i] * v[i]
+            if not r > 0.0:
+                return np.inf
+            lin -= math.log(r)
+        return value + a_cone * cone + lin
+
+    @njit(cache=True, error_model="numpy")
+    def _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv):
+        """``native._Barrier.max_step`` for one problem."""
+        npc = s0.shape[0]
+        p = v.shape[0]
+        y = np.empty((npc, 4))
+        dy = np.empty((npc, 4))
+        for j in range(npc):
+            s = s0[j]
+            ds = 0.0
+            for i in range(p):
+                s += Sv[j, i] * v[i]
+                ds += Sv[j, i] * dv[i]
+            y[j, 0] = s
+            dy[j, 0] = ds
+            for a in range(3):
+                u = u0[j, a]
+                du = 0.0
+                for i in range(p):
+                    u += Uv[j, a, i] * v[i]
+                    du += Uv[j, a, i] * dv[i]
+                y[j, a + 1] = u
+                dy[j, a + 1] = du
+        best = cone_alpha(y, dy, q, npc)
+        for e in range(r0.shape[0]):
+            r = r0[e]
+            dr = 0.0
+            for i in range(p):
+                r -= Rv[e, i] * v[i]
+                dr -= Rv[e, i] * dv[i]
+            if dr < 0.0:
+                best = min(best, -r / dr)
+        return best
+
+    @njit(cache=True, error_model="numpy")
+    def newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full):
+        """``native._newton_center`` for one problem: damped Newton on
+        ``tau c.v + c0.v + a_cone B_cone + B_lin`` from strictly feasible ``v`` (updated in place).
+        Returns (steps, converged)."""
+        npc = s0.shape[0]
+        p = v.shape[0]
+        nl = r0.shape[0]
+        grad = np.empty(p)
+        hess = np.empty((p, p))
+        Lc = np.empty((p, p))
+        dv = np.empty(p)
+        trial = np.empty(p)
+        Lj = np.empty((4, p))
+        HL = np.empty((4, p))
+        H = np.empty((4, 4))
+        g4 = np.empty(4)
+        steps = 0
+        converged = False
+        for _ in range(max_iter):
+            # derivatives
+            for i in range(p):
+                grad[i] = tau * c[i] + c0[i]
+                for k2 in range(p):
+                    hess[i, k2] = 0.0
+            for j in range(npc):
+                s = s0[j]
+                for i in range(p):
+                    s += Sv[j, i] * v[i]
+                    Lj[0, i] = Sv[j, i]
+                uu = 0.0
+                u = np.empty(3)
+                for a in range(3):
+                    t = u0[j, a]
+                    for i in range(p):
+                        t += Uv[j, a, i] * v[i]
+                        Lj[a + 1, i] = Uv[j, a, i]
+                    u[a] = t
+                    uu += t * t
+                inv_d = 1.0 / (s * s - uu)
+                qq = q[j]
+                g4[0] = -((qq - 2.0) / s + 2.0 * s * inv_d)
+                H[0, 0] = (qq - 2.0) / (s * s) - 2.0 * inv_d + 4.0 * s * s * inv_d * inv_d
+                for a in range(3):
+                    g4[a + 1] = 2.0 * u[a] * inv_d
+                    h = -4.0 * s * u[a] * inv_d * inv_d
+                    H[0, a + 1] = h
+                    H[a + 1, 0] = h
+                    for b in range(3):
+                        H[a + 1, b + 1] = 4.0 * inv_d * inv_d * u[a] * u[b]
+                    H[a + 1, a + 1] += 2.0 * inv_d
+                for i in range(p):
+                    t = 0.0
+                    for a in range(4):
+                        t += Lj[a, i] * g4[a]
+                    grad[i] += a_cone * t
+                for a in range(4):
+                    for i in range(p):
+                        t = 0.0
+                        for b in range(4):
+                            t += H[a, b] * Lj[b, i]
+                        HL[a, i] = t
+                for i in range(p):
+                    for k2 in range(i + 1):
+                        t = 0.0
+                        for a in range(4):
+                            t += Lj[a, i] * HL[a, k2]
+                        hess[i, k2] += a_cone * t
+            for e in range(nl):
+                r = r0[e]
+                for i in range(p):
+                    r -= Rv[e, i] * v[i]
+                inv_r = 1.0 / r
+                for i in range(p):
+                    wi = Rv[e, i] * inv_r
+                    grad[i] += wi
+                    if wi != 0.0:
+                        for k2 in range(i + 1):
+                            hess[i, k2] += wi * Rv[e, k2] * inv_r
+            trace = 0.0
+            for i in range(p):
+                for k2 in range(i):
+                    hess[k2, i] = hess[i, k2]
+                trace += hess[i, i]
+            reg = HESSIAN_REGULARIZATION * max(trace / p, 1e-300)
+            for i in range(p):
+                hess[i, i] += reg
+            ok = factor(hess, p, Lc)
+            for i in range(p):
+                dv[i] = -grad[i]
+            if ok:
+                cho_solve(Lc, p, dv)
+            lam2 = 0.0
+            for i in range(p):
+                lam2 -= grad[i] * dv[i]
+            f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
+            if not ok or not np.isfinite(lam2) or lam2 / 2.0 <= max(tol, VALUE_PRECISION * abs(f0)):
+                converged = ok and np.isfinite(lam2)
+                if converged and _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv) > 1.0:
+                    for i in range(p):
+                        v[i] += dv[i]
+                break
+            # full: a Newton step backtracked (Armijo); else the damped step 1 / (1 + lambda)
+            lam = math.sqrt(max(lam2, 0.0))
+            alpha = 1.0 if (full or lam <= DAMPING_THRESHOLD) else 1.0 / (1.0 + lam)
+            alpha = min(alpha, BARRIER_STEP_FRACTION * _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv))
+            accepted = False
+            for _ls in range(LINE_SEARCH_STEPS):
+                for i in range(p):
+                    trial[i] = v[i] + alpha * dv[i]
+                f1 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, trial, c, tau, a_cone)
+                if f1 <= f0 - ARMIJO * alpha * lam2 + ARMIJO_SLACK * abs(f0):
+                    accepted = True
+                    break
+                alpha *= 0.5
+            steps += 1
+            if not accepted:
+                converged = lam2 / 2.0 < STALL_DECREMENT
+                break
+            for i in range(p):
+                v[i] = trial[i]
+        return steps, converged
+
+    @njit(cache=True, error_model="numpy")
+    def newton_center_serial(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
+    ):
+        """``newton_center_one`` on the active problems of a batch, one after the other."""
+        for b in range(v.shape[0]):
+            if active[b]:
+                st, ok = newton_center_one(
+                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
+                )
+                steps[b] = st
+                converged[b] = ok
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def newton_center_batch(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
+    ):
+        """``newton_center_one`` on the active problems of a batch, in parallel."""
+        for b in prange(v.shape[0]):
+            if active[b]:
+                st, ok = newton_center_one(
+                    s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], c[b], tau, a_cone, tol, max_iter, full
+                )
+                steps[b] = st
+                converged[b] = ok

@@ -1,0 +1,147 @@
+"""Farkas certificates of a native "no": no contact force exists (docs/concepts.md).
+
+A certificate ``(y, nu)`` proves infeasibility when ``A^T nu - G^T y`` is in the dual cone and
+``y.F - nu.b > 0`` (``core.results.Certificate.verify``). Two routes: the barrier gradients on
+phase I's central path (cheap, accurate away from the boundary of feasibility), and a point
+strictly inside the dual cones found by solving the bounded dual problem (near the boundary).
+The native backend reports ``infeasible`` only with a certificate that verifies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...core.cones import stack_cone_pieces
+from ...core.problems import ExistenceProblem
+from ...core.results import Certificate
+from .barrier import Barrier, newton_center, take
+from .constants import CERTIFICATE_TOL
+from .margins import MarginRun, maximize_margin
+from .maxdet import scale_of
+
+
+def central_path_duals(
+    bar: Barrier, v: np.ndarray, tau: np.ndarray, C: np.ndarray, D: np.ndarray, A: np.ndarray, nl: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Dual estimates on the central path: cone duals mapped to x-space and bound duals.
+
+    sigma_j = grad f_j / tau (in each second-order cone), nu_k = 1 / (tau r_k).
+    Returns ``s_x = sum_j (c_j sigma_js + D_j^T sigma_ju)`` (B, m) and ``nu`` (B, nl).
+    """
+    s, u, r = bar.pieces(v)
+    q = bar.q
+    delta = s * s - np.sum(u * u, axis=-1)
+    sig_s = ((q - 2) / s + 2.0 * s / delta - bar.pull) / tau[:, None]
+    sig_u = (-2.0 * u / delta[..., None]) / tau[:, None, None]
+    # the pull shifts the estimate by pull / tau; project back into each (self-dual) cone
+    sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))
+    s_x = np.einsum("bjm,bj->bm", C, sig_s) + np.einsum("bjam,bja->bm", D, sig_u)
+    nu = 1.0 / (tau[:, None] * r[:, :nl])
+    return s_x, nu
+
+
+def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: int, X0, N, A, b) -> Certificate:
+    """A Farkas certificate from the central path of phase I.
+
+    On the central path at parameter ``tau`` the barrier gradients are dual feasible
+    (each in its self-dual cone) and ``y.F - nu.b = -t (1 - nu_cap) - nu_total / tau``, which
+    is positive once ``tau > nu_total / |t*|``. A moderate ``tau`` centers accurately, so the
+    certificate is taken there and checked; a larger ``tau`` is tried if it fails.
+    """
+    g = prob.grasp
+    bar = take(run.bar, np.array([j]))  # type: ignore[attr-defined]
+    nl = A.shape[1]
+    c = np.zeros((1, bar.Sv.shape[2]))
+    c[0, -1] = -1.0
+    t = abs(float(run.t[j])) or 1e-12
+    best = None
+    for factor in (1e2, 1e3, 1e4, 1e6):
+        tau = factor * bar.degree / t
+        v, _, _ = newton_center(
+            bar, run.v[j : j + 1].copy(), c, tau, 1.0, np.ones(1, bool), 1e-16, opts.max_iter, kernel=opts.kernel
+        )
+        s_x, nu = central_path_duals(bar, v, np.array([tau]), g.cones.C[None], g.cones.D[None], A[j : j + 1], nl)
+        rhs = A[j].T @ nu[0] - s_x[0]
+        y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
+        norm = np.linalg.norm(np.concatenate([y, nu[0]]))
+        best = Certificate(y / norm, nu[0] / norm)
+        if best.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
+            return best
+    assert best is not None
+    return interior_certificate(opts, prob, A[j], b[j]) or best
+
+def interior_certificate(opts, prob: ExistenceProblem, A: np.ndarray, b: np.ndarray) -> Certificate | None:
+    """A certificate strictly inside the dual cones, found as a point of the dual problem.
+
+    Near the boundary of feasibility the central-path estimates are not accurate enough;
+    then solve, over ``w = (y, nu)`` with ``y`` in range(G), the bounded dual problem
+    ``max y.F - nu.b`` s.t. ``A^T nu - G^T y`` in ``K*`` (its arrow pieces), ``nu >= 0`` and
+    ``sum_i s_i3 + sum nu = 1``, by a phase I (an interior point) and path following.
+    Every iterate is strictly dual feasible, so one with a positive gap is a valid
+    certificate by construction, not an estimate. A and b in scaled units.
+    """
+    g = prob.grasp
+    F = np.asarray(prob.wrench) / scale_of(g.particular_force(prob.wrench), prob.inequalities[1])
+    nl = A.shape[0]
+    Ur = g.range_basis
+    M = np.hstack([-g.G.T @ Ur, A.T])  # s = M w, w = (alpha, nu), y = Ur alpha
+    nw = M.shape[1]
+    norm_row = M[g.normal_index].sum(axis=0)
+    norm_row[Ur.shape[1] :] += 1.0
+    w0 = norm_row / (norm_row @ norm_row)
+    _, _, Vt = np.linalg.svd(norm_row[None, :])
+    Nw = Vt[1:].T
+    dual = stack_cone_pieces(g.contacts, dual=True)
+    CM, DM = dual.C @ M, np.einsum("jam,mw->jaw", dual.D, M)
+    # nu >= 0 as rows r = nu_k = r0 - Rv v
+    sel = np.zeros((nl, nw))
+    sel[np.arange(nl), Ur.shape[1] + np.arange(nl)] = 1.0
+    q = dual.q.astype(float)
+
+    def barrier(margin: bool) -> Barrier:
+        Sv, Uv, Rv = CM @ Nw, np.einsum("jaw,wp->jap", DM, Nw), -(sel @ Nw)
+        if margin:
+            Sv = np.concatenate([Sv, -np.ones((Sv.shape[0], 1))], axis=1)
+            Uv = np.concatenate([Uv, np.zeros(Uv.shape[:2] + (1,))], axis=2)
+            Rv = np.concatenate([Rv, np.ones((nl, 1))], axis=1)
+        return Barrier(
+            (CM @ w0)[None],
+            Sv[None],
+            (DM @ w0)[None],
+            Uv[None],
+            q,
+            (sel @ w0)[None],
+            Rv[None],
+            np.zeros((1, Sv.shape[1])),
+            0.0,
+        )
+
+    p = Nw.shape[1]
+    run = maximize_margin(
+        barrier(True), p, stop_when_positive=True, gap_tol=opts.gap_tol, kernel=opts.kernel, max_iter=opts.max_iter
+    )
+    if not run.t[0] > 0:
+        return None
+    bar = barrier(False)
+    v = run.v[:, :p].copy()
+    gap_w = np.concatenate([Ur.T @ F, -b])
+    c = -(Nw.T @ gap_w)[None]  # minimize -gap
+    tau, best = 1.0, None
+    for _ in range(40):
+        v, _, _ = newton_center(
+            bar, v, c, tau, 1.0, np.ones(1, bool), opts.newton_tol, opts.max_iter, kernel=opts.kernel
+        )
+        w = w0 + Nw @ v[0]
+        y, nu = Ur @ w[: Ur.shape[1]], w[Ur.shape[1] :]
+        scale = float(np.linalg.norm(np.concatenate([y, nu])))
+        certificate = Certificate(y / scale, np.maximum(nu, 0.0) / scale)
+        if gap_w @ w > 0 and certificate.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
+            best = certificate
+            if bar.degree / tau < 1e-3 * (gap_w @ w):  # well inside: stop
+                break
+        if bar.degree / tau <= opts.gap_tol:
+            break
+        tau *= 10.0
+    return best
+
+# ---------------------------------------------------------------- optimization

@@ -1,0 +1,161 @@
+"""Phase I of the native solver: the margins ``t*`` of force closure, existence and capacity.
+
+``max t`` s.t. ``P(x) >= t I`` (and the bound slacks ``>= t``) by path following on ``tau``
+(``min -tau t + B(v)``), from a strictly feasible start one unit below every slack. Its
+central path also yields the dual certificate of a "no" (``certificates.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...core.grasp import Grasp
+from ...core.problems import ExistenceProblem
+from .barrier import Barrier, build_barrier, newton_center
+from .constants import CENTERING_SLACK, GAP_FALLBACK, GAP_TOL, LOOSE_NEWTON_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
+from .maxdet import scale_of
+
+
+def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
+    """``v = (0, t0)`` with ``t0`` one unit below every slack: strictly feasible."""
+    B = bar.s0.shape[0]
+    v = np.zeros((B, p + 1))
+    zero = np.zeros_like(v)
+    s, u, r = bar.pieces(zero)
+    slack = np.min(s - np.linalg.norm(u, axis=-1), axis=1)
+    if r.shape[1]:
+        slack = np.minimum(slack, np.min(r, axis=1))
+    v[:, -1] = slack - 1.0
+    return v
+
+
+@dataclass
+class MarginRun:
+    v: np.ndarray
+    t: np.ndarray
+    tau: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    unbounded: np.ndarray
+
+
+def maximize_margin(
+    bar: Barrier,
+    p: int,
+    stop_when_positive: bool = False,
+    gap_tol: float = GAP_TOL,
+    mu: float = 10.0,
+    max_outer: int = 60,
+    kernel: str = "numpy",
+    max_iter: int = 100,
+) -> MarginRun:
+    """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem."""
+    v = initial_margin_point(bar, p)
+    B = v.shape[0]
+    c = np.zeros_like(v)
+    c[:, -1] = -1.0
+    nu = bar.degree
+    tau = 1.0
+    iterations = np.zeros(B, dtype=int)
+    active = np.ones(B, dtype=bool)
+    converged = np.zeros(B, dtype=bool)
+    unbounded = np.zeros(B, dtype=bool)
+    taus = np.zeros(B)
+    v_prev = None
+    v_good = v.copy()  # the last well-centered point and its tau
+    tau_good = np.zeros(B)
+    for _ in range(max_outer):
+        # centering between tau steps need not be tight (the path is only followed); the
+        # centering that ends the run is (NEWTON_TOL)
+        last = nu / tau <= gap_tol * CENTERING_SLACK
+        tol = NEWTON_TOL if last else LOOSE_NEWTON_TOL
+        v, steps, ok = newton_center(
+            bar, v, c, tau, 1.0, active, tol=tol, max_iter=max_iter, kernel=kernel, full_steps=True
+        )
+        iterations += steps
+        taus[active] = tau
+        good = active & ok
+        v_good[good] = v[good]
+        tau_good[good] = tau
+        # centering can fail at the largest tau (the precision of f); a point centered at a
+        # gap below GAP_FALLBACK is then the answer
+        stalled = active & ~ok & (tau_good > 0) & (nu / np.maximum(tau_good, 1e-300) <= GAP_FALLBACK)
+        v[stalled] = v_good[stalled]
+        taus[stalled] = tau_good[stalled]
+        ok = ok | stalled
+        t = v[:, -1]
+        big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
+        unbounded |= active & big
+        finished = active & ((nu / tau <= gap_tol) | big | stalled)
+        if stop_when_positive:
+            finished |= active & (t > 0)
+        converged[finished] = ok[finished]
+        active &= ~finished
+        if not np.any(active):
+            break
+        if v_prev is not None:
+            # predictor: on the central path x(tau) ~ x* + d / tau, so x(mu tau) ~ x + (x - x_prev) / mu
+            step = (v - v_prev) / mu
+            alpha = np.minimum(1.0, 0.9 * bar.max_step(v, step))
+            alpha = np.where(active & np.isfinite(alpha), alpha, 0.0)
+            v_prev = v.copy()
+            v = v + alpha[:, None] * step
+        else:
+            v_prev = v.copy()
+        tau *= mu
+    return MarginRun(v, v[:, -1].copy(), taus, iterations, converged, unbounded)
+
+
+def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``x = x0 + N z`` spanning ``{G x = 0, sum of normal components = 1}`` (cached on the grasp).
+
+    Returns x0, N and whether the normalization can be met at all.
+    """
+    cached = grasp.__dict__.get("_closure_basis")
+    if cached is not None:
+        return cached
+    m = grasp.m
+    E = np.zeros(m)
+    E[grasp.normal_index] = 1.0
+    M = np.vstack([grasp.row_weights[:, None] * grasp.G, E])
+    U, sv, Vt = np.linalg.svd(M)
+    r = int(np.sum(sv > grasp.rank_rtol * sv[0]))
+    rhs = np.zeros(7)
+    rhs[-1] = 1.0
+    x0 = Vt[:r].T @ ((U[:, :r].T @ rhs) / sv[:r])
+    basis = (x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8))
+    grasp.__dict__["_closure_basis"] = basis  # a Grasp is immutable: safe to memoize
+    return basis
+
+
+def closure_dim(grasp: Grasp) -> int:
+    return closure_basis(grasp)[1].shape[1]
+
+
+def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_positive: bool = False):
+    """Phase I of existence problems of one shape, in scaled units: ``(run, scales, X0, N, A, b)``.
+
+    opts: the solver options (``gap_tol``, ``kernel``, ``max_iter``).
+    """
+    grasps = [p.grasp for p in problems]
+    ineq = [p.inequalities for p in problems]
+    X0 = np.array([g.particular_force(p.wrench) for g, p in zip(grasps, problems)])
+    scales = np.array([scale_of(X0[i], ineq[i][1]) for i in range(len(problems))])
+    X0 = X0 / scales[:, None]
+    N = np.array([g.null_space for g in grasps])
+    A = np.array([q[0] for q in ineq]).reshape(len(problems), -1, grasps[0].m)
+    b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
+    bar = build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=PULL)
+    run = maximize_margin(
+        bar,
+        N.shape[2],
+        stop_when_positive=stop_when_positive,
+        gap_tol=opts.gap_tol,
+        kernel=opts.kernel,
+        max_iter=opts.max_iter,
+    )
+    run.bar = bar  # type: ignore[attr-defined]
+    return run, scales, X0, N, A, b
