@@ -165,7 +165,7 @@ class _Equalities:
     def range_certificate(self, n_bounds: int) -> Certificate:
         """``y = D r / |D r|``: ``G^T y = 0`` and ``y.F = |r|^2 / |D r| > 0``."""
         y = self.D * self.residual
-        return Certificate(y / np.linalg.norm(y), np.zeros(n_bounds))
+        return Certificate(y=y / np.linalg.norm(y), nu=np.zeros(n_bounds))
 
 
 def _equalities(M: np.ndarray, rhs: np.ndarray, D: np.ndarray) -> _Equalities:
@@ -202,21 +202,13 @@ class LinearizedSolver:
 
     name = "linearized"
 
-    def __init__(
-        self, k: int = 8, eps_abs: float = 1e-9, max_iter: int = 10000, margin_tol: float = 1e-7
-    ) -> None:
+    def __init__(self, k: int = 8, eps_abs: float = 1e-9, max_iter: int = 10000, margin_tol: float = 1e-7) -> None:
         self.k = _check_facets(k)
         if not (isinstance(eps_abs, (int, float)) and math.isfinite(eps_abs) and eps_abs > 0):
             raise InvalidInputError("eps_abs", eps_abs, "must be a finite number > 0")
-        if (
-            isinstance(max_iter, bool)
-            or not isinstance(max_iter, (int, np.integer))
-            or max_iter < 1
-        ):
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
             raise InvalidInputError("max_iter", max_iter, "must be an integer >= 1")
-        if not (
-            isinstance(margin_tol, (int, float)) and math.isfinite(margin_tol) and margin_tol >= 0
-        ):
+        if not (isinstance(margin_tol, (int, float)) and math.isfinite(margin_tol) and margin_tol >= 0):
             raise InvalidInputError("margin_tol", margin_tol, "must be a finite number >= 0")
         self.eps_abs = float(eps_abs)
         self.max_iter = int(max_iter)
@@ -279,9 +271,7 @@ class LinearizedSolver:
 
     # -- the margin LP shared by existence, optimization (phase I) and capacity (phase I) ------
 
-    def _margin_lp(
-        self, M: np.ndarray, rhs: np.ndarray, W: np.ndarray, A: np.ndarray, b: np.ndarray
-    ) -> _QPOutput:
+    def _margin_lp(self, M: np.ndarray, rhs: np.ndarray, W: np.ndarray, A: np.ndarray, b: np.ndarray) -> _QPOutput:
         """``max t`` s.t. ``M v = rhs``, ``W x >= t``, ``A x + t <= b``, ``t <= 1`` (v = x, ..).
 
         ``M`` has rows in full rank (``_equalities``); ``x`` is the first ``m`` entries of ``v``.
@@ -334,32 +324,32 @@ class LinearizedSolver:
         rank = grasp.rank
         if out.status != OPTIMAL:
             return ForceClosureResult(
-                out.status,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                False,
-                rank,
-                np.nan,
-                None,
-                f"linearized: the margin LP ended with status {out.status}",
+                status=out.status,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                has_force_closure=False,
+                rank=rank,
+                margin=np.nan,
+                internal_force=None,
+                message=f"linearized: the margin LP ended with status {out.status}",
             )
         x = out.x[:m]
         margin = float(np.min(W @ x))
         closure = rank == 6 and margin > self.margin_tol
         message = "" if rank == 6 else f"rank G = {rank} < 6: no force closure whatever the margin"
         return ForceClosureResult(
-            OPTIMAL,
-            self.name,
-            out.iterations,
-            out.seconds,
-            problem,
-            closure,
-            rank,
-            margin,
-            x,
-            message,
+            status=OPTIMAL,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=out.seconds,
+            problem=problem,
+            has_force_closure=closure,
+            rank=rank,
+            margin=margin,
+            internal_force=x,
+            message=message,
         )
 
     def existence(self, problem: ExistenceProblem) -> ExistenceResult:
@@ -378,37 +368,36 @@ class LinearizedSolver:
         if eq.outside(F):
             cert: Certificate | None = eq.range_certificate(A.shape[0])
             message = (
-                f"the wrench is not in range(G) (rank {grasp.rank}); "
-                f"residual {float(np.linalg.norm(eq.residual)):.3g}"
+                f"the wrench is not in range(G) (rank {grasp.rank}); residual {float(np.linalg.norm(eq.residual)):.3g}"
             )
             if not cert.verify(grasp, F, problem.bounds):  # type: ignore[union-attr]
                 cert, message = None, message + "; the range certificate did not verify"
             return ExistenceResult(
-                INFEASIBLE,
-                self.name,
-                0,
-                time.perf_counter() - started,
-                problem,
-                False,
-                -np.inf,
-                None,
-                cert,
-                message,
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=0,
+                solve_time=time.perf_counter() - started,
+                problem=problem,
+                feasible=False,
+                margin=-np.inf,
+                force=None,
+                certificate=cert,
+                message=message,
             )
         W, _ = stack_pyramid_facets(grasp, self.k)
         out = self._margin_lp(eq.Q, eq.q, W, A, b)
         if out.status != OPTIMAL:
             return ExistenceResult(
-                out.status,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                False,
-                np.nan,
-                None,
-                None,
-                f"linearized: the margin LP ended with status {out.status}",
+                status=out.status,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                feasible=False,
+                margin=np.nan,
+                force=None,
+                certificate=None,
+                message=f"linearized: the margin LP ended with status {out.status}",
             )
         m = grasp.m
         x = out.x[:m]
@@ -416,20 +405,27 @@ class LinearizedSolver:
         scale = max(1.0, float(np.max(np.abs(F))))
         if margin >= -self.margin_tol * scale:
             return ExistenceResult(
-                OPTIMAL, self.name, out.iterations, out.seconds, problem, True, margin, x
+                status=OPTIMAL,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                feasible=True,
+                margin=margin,
+                force=x,
             )
         cert, why = self._certificate(out, problem, eq, W.shape[0])
         return ExistenceResult(
-            INFEASIBLE,
-            self.name,
-            out.iterations,
-            out.seconds,
-            problem,
-            False,
-            margin,
-            None,
-            cert,
-            why,
+            status=INFEASIBLE,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=out.seconds,
+            problem=problem,
+            feasible=False,
+            margin=margin,
+            force=None,
+            certificate=cert,
+            message=why,
         )
 
     def _certificate(
@@ -453,7 +449,7 @@ class LinearizedSolver:
                 None,
                 "linearized: the pyramids reject the wrench; the LP duals are zero or not finite",
             )
-        cert = Certificate(y / norm, nu / norm)
+        cert = Certificate(y=y / norm, nu=nu / norm)
         if cert.verify(grasp, F, problem.bounds):
             return cert, ""
         e = cert.evidence(grasp, F, problem.bounds)
@@ -481,15 +477,15 @@ class LinearizedSolver:
         eq = _equalities(grasp.G, F, grasp.row_weights)
         if eq.outside(F):
             return OptimizationResult(
-                INFEASIBLE,
-                self.name,
-                0,
-                0.0,
-                problem,
-                np.inf,
-                None,
-                None,
-                f"{LINEAR_OBJECTIVE_MESSAGE}; the wrench is not in range(G) "
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=0,
+                solve_time=0.0,
+                problem=problem,
+                objective=np.inf,
+                force=None,
+                history=None,
+                message=f"{LINEAR_OBJECTIVE_MESSAGE}; the wrench is not in range(G) "
                 f"(residual {float(np.linalg.norm(eq.residual)):.3g})",
             )
         W, _ = stack_pyramid_facets(grasp, self.k)
@@ -499,29 +495,29 @@ class LinearizedSolver:
         iterations, seconds = phase1.iterations, phase1.seconds
         if phase1.status != OPTIMAL:
             return OptimizationResult(
-                phase1.status,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.nan,
-                None,
-                None,
-                f"{LINEAR_OBJECTIVE_MESSAGE}; phase I ended with status {phase1.status}",
+                status=phase1.status,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                objective=np.nan,
+                force=None,
+                history=None,
+                message=f"{LINEAR_OBJECTIVE_MESSAGE}; phase I ended with status {phase1.status}",
             )
         t1 = self._realized_margin(phase1.x[:m], W, A, b)
         scale = max(1.0, float(np.max(np.abs(F))))
         if t1 < -self.margin_tol * scale:
             return OptimizationResult(
-                INFEASIBLE,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.inf,
-                None,
-                None,
-                f"{LINEAR_OBJECTIVE_MESSAGE}; the pyramids reject the wrench (margin {t1:.3g})",
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                objective=np.inf,
+                force=None,
+                history=None,
+                message=f"{LINEAR_OBJECTIVE_MESSAGE}; the pyramids reject the wrench (margin {t1:.3g})",
             )
         relax = max(0.0, -t1)
         bound_scale = float(np.max(np.abs(b))) if b.size else 0.0
@@ -533,27 +529,27 @@ class LinearizedSolver:
         seconds += out.seconds
         if out.status != OPTIMAL:
             return OptimizationResult(
-                out.status,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.nan,
-                None,
-                None,
-                f"{LINEAR_OBJECTIVE_MESSAGE}; the QP ended with status {out.status}",
+                status=out.status,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                objective=np.nan,
+                force=None,
+                history=None,
+                message=f"{LINEAR_OBJECTIVE_MESSAGE}; the QP ended with status {out.status}",
             )
         x = out.x
         return OptimizationResult(
-            OPTIMAL,
-            self.name,
-            iterations,
-            seconds,
-            problem,
-            float(w @ x),
-            x,
-            None,
-            LINEAR_OBJECTIVE_MESSAGE,
+            status=OPTIMAL,
+            solver=self.name,
+            iterations=iterations,
+            solve_time=seconds,
+            problem=problem,
+            objective=float(w @ x),
+            force=x,
+            history=None,
+            message=LINEAR_OBJECTIVE_MESSAGE,
         )
 
     def capacity(self, problem: CapacityProblem) -> CapacityResult:
@@ -572,15 +568,14 @@ class LinearizedSolver:
         eq = _equalities(M, F0, grasp.row_weights)
         if eq.outside(F0):
             return CapacityResult(
-                INFEASIBLE,
-                self.name,
-                0,
-                0.0,
-                problem,
-                -np.inf,
-                None,
-                "no s puts F0 + s d in range(G) "
-                f"(residual {float(np.linalg.norm(eq.residual)):.3g})",
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=0,
+                solve_time=0.0,
+                problem=problem,
+                capacity=-np.inf,
+                force=None,
+                message=f"no s puts F0 + s d in range(G) (residual {float(np.linalg.norm(eq.residual)):.3g})",
             )
         Mr, F0r = eq.Q, eq.q
         W, _ = stack_pyramid_facets(grasp, self.k)
@@ -589,27 +584,27 @@ class LinearizedSolver:
         iterations, seconds = phase1.iterations, phase1.seconds
         if phase1.status != OPTIMAL:
             return CapacityResult(
-                phase1.status,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.nan,
-                None,
-                f"linearized: phase I ended with status {phase1.status}",
+                status=phase1.status,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                capacity=np.nan,
+                force=None,
+                message=f"linearized: phase I ended with status {phase1.status}",
             )
         t1 = self._realized_margin(phase1.x[:m], W, A, b)
         scale = max(1.0, float(np.max(np.abs(F0))))
         if t1 < -self.margin_tol * scale:
             return CapacityResult(
-                INFEASIBLE,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                -np.inf,
-                None,
-                f"linearized: no s is feasible for the pyramids (phase I margin {t1:.3g})",
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                capacity=-np.inf,
+                force=None,
+                message=f"linearized: no s is feasible for the pyramids (phase I margin {t1:.3g})",
             )
         # Inequality rows on v = (x, s): -W x <= ., A x <= ., and (recession only) s <= 1.
         C = np.zeros((n_w + n_b + 1, m + 1))
@@ -619,32 +614,30 @@ class LinearizedSolver:
         C[-1, -1] = 1.0
         g = np.zeros(m + 1)
         g[-1] = -1.0
-        recession = self._solve(
-            g, Mr, np.zeros(Mr.shape[0]), C, np.concatenate([np.zeros(n_w + n_b), [1.0]])
-        )
+        recession = self._solve(g, Mr, np.zeros(Mr.shape[0]), C, np.concatenate([np.zeros(n_w + n_b), [1.0]]))
         iterations += recession.iterations
         seconds += recession.seconds
         if recession.status != OPTIMAL:
             return CapacityResult(
-                recession.status,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.nan,
-                None,
-                f"linearized: the recession test ended with status {recession.status}",
+                status=recession.status,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                capacity=np.nan,
+                force=None,
+                message=f"linearized: the recession test ended with status {recession.status}",
             )
         if recession.x[-1] > 0.5:
             return CapacityResult(
-                UNBOUNDED,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.inf,
-                None,
-                "linearized: the pyramids admit F0 + s d for every s >= the feasible ones",
+                status=UNBOUNDED,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                capacity=np.inf,
+                force=None,
+                message="linearized: the pyramids admit F0 + s d for every s >= the feasible ones",
             )
         relax = max(0.0, -t1)
         u = np.concatenate([np.full(n_w, relax), b + relax])
@@ -653,15 +646,21 @@ class LinearizedSolver:
         seconds += out.seconds
         if out.status != OPTIMAL:
             return CapacityResult(
-                out.status,
-                self.name,
-                iterations,
-                seconds,
-                problem,
-                np.nan,
-                None,
-                f"linearized: phase II ended with status {out.status}",
+                status=out.status,
+                solver=self.name,
+                iterations=iterations,
+                solve_time=seconds,
+                problem=problem,
+                capacity=np.nan,
+                force=None,
+                message=f"linearized: phase II ended with status {out.status}",
             )
         return CapacityResult(
-            OPTIMAL, self.name, iterations, seconds, problem, float(out.x[-1]), out.x[:m]
+            status=OPTIMAL,
+            solver=self.name,
+            iterations=iterations,
+            solve_time=seconds,
+            problem=problem,
+            capacity=float(out.x[-1]),
+            force=out.x[:m],
         )

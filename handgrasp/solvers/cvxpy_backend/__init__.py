@@ -16,7 +16,6 @@ Users can add constraints of their own: ``CvxpySolver(constraints=lambda x: [x[2
 appends them (on the stacked contact wrench ``x``, a ``cp.Variable(m)``) to every problem.
 """
 
-
 from .formulation import (
     PIP_NAMES,
     CvxpyModel,
@@ -42,4 +41,3 @@ __all__ = [
     "log_det_expression",
     "log_det_value",
 ]
-

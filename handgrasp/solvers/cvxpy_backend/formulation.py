@@ -170,8 +170,6 @@ def log_det_value(grasp: Grasp, x: np.ndarray) -> float:
     return float(sum(log_det_block(c, xi) for c, xi in pairs))
 
 
-
-
 @dataclass
 class CvxpyModel:
     """A built cvxpy problem and the handles the backend reads back.
@@ -188,7 +186,6 @@ class CvxpyModel:
     equilibrium: cp.Constraint | None = None
     bounds: cp.Constraint | None = None
     extra: list[cp.Constraint] = field(default_factory=list)
-
 
 
 @contextmanager
@@ -211,7 +208,7 @@ def normalized_certificate(y: np.ndarray | None, nu: np.ndarray | None) -> Certi
     norm = float(np.sqrt(y @ y + nu @ nu))
     if not np.isfinite(norm) or norm == 0.0:
         return None
-    return Certificate(y / norm + 0.0, nu / norm + 0.0)
+    return Certificate(y=y / norm + 0.0, nu=nu / norm + 0.0)
 
 
 def dual_cone_constraints(grasp: Grasp, s: cp.Expression, sigma: cp.Expression | float = 0.0) -> list[cp.Constraint]:
@@ -264,4 +261,3 @@ def certificate_problem(
 
 def join_messages(*parts: str) -> str:
     return "; ".join(p for p in parts if p)
-

@@ -135,13 +135,13 @@ class ParametrizedMaxdet:
             )
         status, x, objective, iterations = self.solve_arrays(problem.wrench, b)
         return OptimizationResult(
-            status,
-            "cvxpy",
-            iterations,
-            time.perf_counter() - started,
-            problem,
-            objective,
-            x,
-            None,
-            self.message,
+            status=status,
+            solver="cvxpy",
+            iterations=iterations,
+            solve_time=time.perf_counter() - started,
+            problem=problem,
+            objective=objective,
+            force=x,
+            history=None,
+            message=self.message,
         )

@@ -219,16 +219,16 @@ class CvxpySolver:
         elif out.status == INFEASIBLE:
             message = join_messages(message, "no x with G x = 0 and a positive sum of normal components")
         return ForceClosureResult(
-            out.status,
-            self.name,
-            out.iterations,
-            out.seconds,
-            problem,
-            closure,
-            rank,
-            margin,
-            force,
-            message,
+            status=out.status,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=out.seconds,
+            problem=problem,
+            has_force_closure=closure,
+            rank=rank,
+            margin=margin,
+            internal_force=force,
+            message=message,
         )
 
     def existence(self, problem: ExistenceProblem) -> ExistenceResult:
@@ -239,64 +239,64 @@ class CvxpySolver:
         residual = grasp.wrench_residual(F)
         norm_r = float(np.linalg.norm(residual))
         if norm_r > RANGE_RTOL * max(float(np.linalg.norm(F)), 1e-300):
-            cert: Certificate | None = Certificate(grasp.separating_wrench(F), np.zeros(A.shape[0]))
+            cert: Certificate | None = Certificate(y=grasp.separating_wrench(F), nu=np.zeros(A.shape[0]))
             message = f"the wrench is not in range(G) (rank {grasp.rank}); residual {norm_r:.3g}"
             if not cert.verify(grasp, F, problem.bounds):
                 message = join_messages(message, "the range certificate did not verify")
                 cert = None
             return ExistenceResult(
-                INFEASIBLE,
-                self.name,
-                0,
-                time.perf_counter() - started,
-                problem,
-                False,
-                -np.inf,
-                None,
-                cert,
-                message,
+                status=INFEASIBLE,
+                solver=self.name,
+                iterations=0,
+                solve_time=time.perf_counter() - started,
+                problem=problem,
+                feasible=False,
+                margin=-np.inf,
+                force=None,
+                certificate=cert,
+                message=message,
             )
         model, out = self._run(lambda: self.build_existence(problem), started)
         if not out.has_solution or model.x.value is None:
             return ExistenceResult(
-                out.status,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                False,
-                np.nan,
-                None,
-                None,
-                join_messages(out.message, "the margin problem was not solved"),
+                status=out.status,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                feasible=False,
+                margin=np.nan,
+                force=None,
+                certificate=None,
+                message=join_messages(out.message, "the margin problem was not solved"),
             )
         margin = expression_value(model.scalar)
         if margin >= -self._feasibility_tol(F):
             return ExistenceResult(
-                out.status,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                True,
-                margin,
-                np.array(model.x.value, dtype=float),
-                None,
-                out.message,
+                status=out.status,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                feasible=True,
+                margin=margin,
+                force=np.array(model.x.value, dtype=float),
+                certificate=None,
+                message=out.message,
             )
         cert, why = self._certificate(model, problem)
         message = join_messages(out.message, why)
         return ExistenceResult(
-            INFEASIBLE,
-            self.name,
-            out.iterations,
-            time.perf_counter() - started,
-            problem,
-            False,
-            margin,
-            None,
-            cert,
-            message,
+            status=INFEASIBLE,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=time.perf_counter() - started,
+            problem=problem,
+            feasible=False,
+            margin=margin,
+            force=None,
+            certificate=cert,
+            message=message,
         )
 
     def _certificate(self, model: CvxpyModel, problem: ExistenceProblem) -> tuple[Certificate | None, str]:
@@ -385,29 +385,29 @@ class CvxpySolver:
                 t_star, _ = self._interior_margin(problem)
                 if np.isfinite(t_star) and t_star >= -self._feasibility_tol(problem.wrench):
                     return OptimizationResult(
-                        UNBOUNDED,
-                        self.name,
-                        0,
-                        time.perf_counter() - started,
-                        problem,
-                        -np.inf,
-                        None,
-                        None,
-                        "unbounded below: an internal force with zero weight can grow without "
+                        status=UNBOUNDED,
+                        solver=self.name,
+                        iterations=0,
+                        solve_time=time.perf_counter() - started,
+                        problem=problem,
+                        objective=-np.inf,
+                        force=None,
+                        history=None,
+                        message="unbounded below: an internal force with zero weight can grow without "
                         f"limit (normal components {np.round(dx[grasp.normal_index], 6).tolist()})",
                     )
         model, out = self._run(lambda: self.build_optimization(problem), started)
         if out.status == UNBOUNDED:
             return OptimizationResult(
-                UNBOUNDED,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                -np.inf,
-                None,
-                None,
-                join_messages(out.message, "the objective is unbounded below"),
+                status=UNBOUNDED,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                objective=-np.inf,
+                force=None,
+                history=None,
+                message=join_messages(out.message, "the objective is unbounded below"),
             )
         if out.has_solution and model.x.value is not None:
             x = np.array(model.x.value, dtype=float)
@@ -417,15 +417,15 @@ class CvxpySolver:
                 objective = float(w @ x)
             if np.isfinite(objective):
                 return OptimizationResult(
-                    out.status,
-                    self.name,
-                    out.iterations,
-                    out.seconds,
-                    problem,
-                    objective,
-                    x,
-                    None,
-                    out.message,
+                    status=out.status,
+                    solver=self.name,
+                    iterations=out.iterations,
+                    solve_time=out.seconds,
+                    problem=problem,
+                    objective=objective,
+                    force=x,
+                    history=None,
+                    message=out.message,
                 )
             out.message = join_messages(out.message, "the returned force is on the boundary of the cones")
         status, message = out.status, out.message
@@ -437,15 +437,15 @@ class CvxpySolver:
             status = NO_INTERIOR
             message = join_messages(message, f"feasible, but no force strictly inside the cones (margin {t_star:.3g})")
         return OptimizationResult(
-            status,
-            self.name,
-            out.iterations,
-            time.perf_counter() - started,
-            problem,
-            np.inf if status == INFEASIBLE else np.nan,
-            None,
-            None,
-            message,
+            status=status,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=time.perf_counter() - started,
+            problem=problem,
+            objective=np.inf if status == INFEASIBLE else np.nan,
+            force=None,
+            history=None,
+            message=message,
         )
 
     def _feasibility_tol(self, wrench: np.ndarray) -> float:
@@ -509,31 +509,40 @@ class CvxpySolver:
         model, out = self._run(lambda: self.build_capacity(problem), started)
         if out.has_solution and model.x.value is not None:
             return CapacityResult(
-                out.status,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                expression_value(model.scalar),
-                np.array(model.x.value, dtype=float),
-                out.message,
+                status=out.status,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                capacity=expression_value(model.scalar),
+                force=np.array(model.x.value, dtype=float),
+                message=out.message,
             )
         if out.status == UNBOUNDED:
             return CapacityResult(
-                UNBOUNDED,
-                self.name,
-                out.iterations,
-                out.seconds,
-                problem,
-                np.inf,
-                None,
-                join_messages(out.message, "every multiple of the direction is feasible"),
+                status=UNBOUNDED,
+                solver=self.name,
+                iterations=out.iterations,
+                solve_time=out.seconds,
+                problem=problem,
+                capacity=np.inf,
+                force=None,
+                message=join_messages(out.message, "every multiple of the direction is feasible"),
             )
         capacity = -np.inf if out.status == INFEASIBLE else np.nan
         message = out.message
         if out.status == INFEASIBLE:
             message = join_messages(message, "no multiple of the direction added to the base wrench is feasible")
-        return CapacityResult(out.status, self.name, out.iterations, out.seconds, problem, capacity, None, message)
+        return CapacityResult(
+            status=out.status,
+            solver=self.name,
+            iterations=out.iterations,
+            solve_time=out.seconds,
+            problem=problem,
+            capacity=capacity,
+            force=None,
+            message=message,
+        )
 
     def parametrized_maxdet(self, problem: OptimizationProblem) -> ParametrizedMaxdet:
         """A reusable MAXDET problem with this backend's settings (see ``ParametrizedMaxdet``)."""

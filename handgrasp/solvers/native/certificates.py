@@ -15,7 +15,7 @@ from ...core.cones import stack_cone_pieces
 from ...core.problems import ExistenceProblem
 from ...core.results import Certificate
 from .barrier import Barrier, newton_center, take
-from .constants import CERTIFICATE_TOL
+from .constants import CERTIFICATE_ACCEPT_TOL, CERTIFICATE_TOL
 from .margins import MarginRun, maximize_margin
 from .maxdet import scale_of
 
@@ -64,11 +64,12 @@ def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: in
         rhs = A[j].T @ nu[0] - s_x[0]
         y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
         norm = np.linalg.norm(np.concatenate([y, nu[0]]))
-        best = Certificate(y / norm, nu[0] / norm)
+        best = Certificate(y=y / norm, nu=nu[0] / norm)
         if best.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
             return best
     assert best is not None
     return interior_certificate(opts, prob, A[j], b[j]) or best
+
 
 def interior_certificate(opts, prob: ExistenceProblem, A: np.ndarray, b: np.ndarray) -> Certificate | None:
     """A certificate strictly inside the dual cones, found as a point of the dual problem.
@@ -134,7 +135,7 @@ def interior_certificate(opts, prob: ExistenceProblem, A: np.ndarray, b: np.ndar
         w = w0 + Nw @ v[0]
         y, nu = Ur @ w[: Ur.shape[1]], w[Ur.shape[1] :]
         scale = float(np.linalg.norm(np.concatenate([y, nu])))
-        certificate = Certificate(y / scale, np.maximum(nu, 0.0) / scale)
+        certificate = Certificate(y=y / scale, nu=np.maximum(nu, 0.0) / scale)
         if gap_w @ w > 0 and certificate.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
             best = certificate
             if bar.degree / tau < 1e-3 * (gap_w @ w):  # well inside: stop
@@ -144,4 +145,29 @@ def interior_certificate(opts, prob: ExistenceProblem, A: np.ndarray, b: np.ndar
         tau *= 10.0
     return best
 
+
 # ---------------------------------------------------------------- optimization
+
+
+def capacity_certificate(prob, bar: Barrier, run: MarginRun, j: int, A: np.ndarray) -> Certificate | None:
+    """A Farkas certificate that no ``s`` makes ``F0 + s d`` feasible, from the end of the
+    capacity's phase I (``s`` is a free variable of it): the central-path duals give ``(y, nu)``;
+    ``y`` is projected onto ``y.d = 0`` so that ``y.(F0 + s d) = y.F0`` for every ``s``, and the
+    certificate is kept only if it verifies for ``F0`` (then it holds on the whole line).
+    """
+    g = prob.grasp
+    nl = A.shape[1]
+    sub = take(bar, np.array([j]))
+    s_x, nu = central_path_duals(
+        sub, run.v[j : j + 1], run.tau[j : j + 1], g.cones.C[None], g.cones.D[None], A[j : j + 1], nl
+    )
+    y = np.linalg.lstsq(g.G.T, A[j].T @ nu[0] - s_x[0], rcond=None)[0]
+    d = np.asarray(prob.direction, dtype=float)
+    y = y - (y @ d) / (d @ d) * d
+    norm = float(np.linalg.norm(np.concatenate([y, nu[0]])))
+    if not np.isfinite(norm) or norm == 0.0:
+        return None
+    certificate = Certificate(y=y / norm, nu=nu[0] / norm)
+    if certificate.verify(g, prob.base_wrench, prob.bounds, tol=CERTIFICATE_ACCEPT_TOL):
+        return certificate
+    return None

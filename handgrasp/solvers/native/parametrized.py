@@ -157,15 +157,15 @@ class MaxdetSolver:
             )
         status, x, objective, iterations = self.solve_arrays(problem.wrench, b)
         return OptimizationResult(
-            status,
-            self.solver.name,
-            iterations,
-            time.perf_counter() - started,
-            problem,
-            objective,
-            x,
-            None,
-            self.message,
+            status=status,
+            solver=self.solver.name,
+            iterations=iterations,
+            solve_time=time.perf_counter() - started,
+            problem=problem,
+            objective=objective,
+            force=x,
+            history=None,
+            message=self.message,
         )
 
 
@@ -294,6 +294,7 @@ def maxdet_key(p: OptimizationProblem) -> tuple:
     box = (A != 0).sum(axis=1) == 1
     box &= np.abs(A).max(axis=1, initial=0.0) == 1.0
     return (p.grasp.models, p.grasp.rank, A.shape[0], int((~box).sum()))
+
 
 def strictly_inside(C: np.ndarray, D: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Per problem: is every arrow piece ``s > |u|`` at ``X`` (B, m)? C (B, np, m), D (B, np, 3, m)."""

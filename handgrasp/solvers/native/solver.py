@@ -44,6 +44,7 @@ from ...core.results import (
     NUMERICAL_ERROR,
     OPTIMAL,
     UNBOUNDED,
+    UNVERIFIED,
     CapacityResult,
     Certificate,
     ExistenceResult,
@@ -53,7 +54,7 @@ from ...core.results import (
 from . import certificates
 from . import maxdet as _maxdet
 from .barrier import build_barrier, newton_center
-from .constants import GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
+from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import closure_basis, closure_dim, existence_phase1, maximize_margin
 from .maxdet import scale_of
 
@@ -148,9 +149,7 @@ class NativeSolver:
         )
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
-        return grouped(
-            problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]))
-        )
+        return grouped(problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1])))
 
     # ---------------------------------------------------------------- force closure
     def _force_closure_group(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
@@ -175,16 +174,16 @@ class NativeSolver:
             if not feasible_norm[i]:
                 out.append(
                     ForceClosureResult(
-                        INFEASIBLE,
-                        self.name,
-                        int(run.iterations[i]),
-                        elapsed,
-                        prob,
-                        False,
-                        g.rank,
-                        -np.inf,
-                        None,
-                        "no internal force has a positive sum of normal components",
+                        status=INFEASIBLE,
+                        solver=self.name,
+                        iterations=int(run.iterations[i]),
+                        solve_time=elapsed,
+                        problem=prob,
+                        has_force_closure=False,
+                        rank=g.rank,
+                        margin=-np.inf,
+                        internal_force=None,
+                        message="no internal force has a positive sum of normal components",
                     )
                 )
                 continue
@@ -193,7 +192,16 @@ class NativeSolver:
             message = "" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted"
             out.append(
                 ForceClosureResult(
-                    status, self.name, int(run.iterations[i]), elapsed, prob, closure, g.rank, margin, x, message
+                    status=status,
+                    solver=self.name,
+                    iterations=int(run.iterations[i]),
+                    solve_time=elapsed,
+                    problem=prob,
+                    has_force_closure=closure,
+                    rank=g.rank,
+                    margin=margin,
+                    internal_force=x,
+                    message=message,
                 )
             )
         return out
@@ -209,16 +217,16 @@ class NativeSolver:
                 y = prob.grasp.separating_wrench(prob.wrench)
                 nl = len(prob.inequalities[1])
                 results[i] = ExistenceResult(
-                    INFEASIBLE,
-                    self.name,
-                    0,
-                    0.0,
-                    prob,
-                    False,
-                    -np.inf,
-                    None,
-                    Certificate(y, np.zeros(nl)),
-                    "the wrench is not in the range of G",
+                    status=INFEASIBLE,
+                    solver=self.name,
+                    iterations=0,
+                    solve_time=0.0,
+                    problem=prob,
+                    feasible=False,
+                    margin=-np.inf,
+                    force=None,
+                    certificate=Certificate(y=y, nu=np.zeros(nl)),
+                    message="the wrench is not in the range of G",
                 )
             else:
                 solvable.append(i)
@@ -237,20 +245,23 @@ class NativeSolver:
                 status = OPTIMAL if run.converged[j] else MAX_ITERATIONS
                 if not feasible:
                     certificate = certificates.central_path_certificate(self, prob, run, j, X0, N, A, b)
-                    status = INFEASIBLE
-                    if not certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=1e-7):
-                        message = "the dual certificate did not verify"
+                    # a "no" only with a proof: a certificate that verifies
+                    if certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=CERTIFICATE_ACCEPT_TOL):
+                        status = INFEASIBLE
+                    else:
+                        status = UNVERIFIED
+                        message = "no force found, but the dual certificate did not verify"
                 results[i] = ExistenceResult(
-                    status,
-                    self.name,
-                    int(run.iterations[j]),
-                    elapsed,
-                    prob,
-                    feasible,
-                    min(t, 1.0),
-                    x if feasible else None,
-                    certificate,
-                    message,
+                    status=status,
+                    solver=self.name,
+                    iterations=int(run.iterations[j]),
+                    solve_time=elapsed,
+                    problem=prob,
+                    feasible=feasible,
+                    margin=min(t, 1.0),
+                    force=x if feasible else None,
+                    certificate=certificate,
+                    message=message,
                 )
         return [r for r in results if r is not None]
 
@@ -281,7 +292,16 @@ class NativeSolver:
                 if not acceptable_maxdet(prob, x, value):  # never report a point we cannot vouch for
                     rest.append(i)
                     continue
-                results[i] = OptimizationResult(OPTIMAL, self.name, iterations, elapsed, prob, value, x, history)
+                results[i] = OptimizationResult(
+                    status=OPTIMAL,
+                    solver=self.name,
+                    iterations=iterations,
+                    solve_time=elapsed,
+                    problem=prob,
+                    objective=value,
+                    force=x,
+                    history=history,
+                )
         if rest:
             rest.sort()
             for i, r in zip(rest, self._optimization_barrier([problems[i] for i in rest], record_history)):
@@ -300,7 +320,15 @@ class NativeSolver:
         for i, prob in enumerate(problems):
             if not prob.grasp.in_range(prob.wrench):
                 results[i] = OptimizationResult(
-                    INFEASIBLE, self.name, 0, 0.0, prob, np.nan, None, None, "the wrench is not in the range of G"
+                    status=INFEASIBLE,
+                    solver=self.name,
+                    iterations=0,
+                    solve_time=0.0,
+                    problem=prob,
+                    objective=np.nan,
+                    force=None,
+                    history=None,
+                    message="the wrench is not in the range of G",
                 )
             else:
                 solvable.append(i)
@@ -361,7 +389,15 @@ class NativeSolver:
                     else ("the feasible set has no strictly feasible force: ln det P is undefined")
                 )
                 results[i] = OptimizationResult(
-                    status, self.name, int(iterations[j]), elapsed, prob, np.nan, None, None, msg
+                    status=status,
+                    solver=self.name,
+                    iterations=int(iterations[j]),
+                    solve_time=elapsed,
+                    problem=prob,
+                    objective=np.nan,
+                    force=None,
+                    history=None,
+                    message=msg,
                 )
                 continue
             x = scales[j] * (X0[j] + N[j] @ v[j])
@@ -375,7 +411,14 @@ class NativeSolver:
             if history:
                 hist = np.array([scales[j] * (X0[j] + N[j] @ h[j]) for h in history])[:, prob.grasp.normal_index]
             results[i] = OptimizationResult(
-                status, self.name, int(iterations[j]), elapsed, prob, objective_value(prob, x), x, hist
+                status=status,
+                solver=self.name,
+                iterations=int(iterations[j]),
+                solve_time=elapsed,
+                problem=prob,
+                objective=objective_value(prob, x),
+                force=x,
+                history=hist,
             )
         return [r for r in results if r is not None]
 
@@ -437,35 +480,53 @@ class NativeSolver:
                 prob = sub[j]
                 if not interior[j]:
                     if run.t[j] < -self.gap_tol * 10:
+                        proof = certificates.capacity_certificate(prob, bar1, run, j, A)
                         results[i] = CapacityResult(
-                            INFEASIBLE,
-                            self.name,
-                            int(iterations[j]),
-                            elapsed,
-                            prob,
-                            -np.inf,
-                            None,
-                            "no force satisfies the cones and bounds for any s",
+                            status=INFEASIBLE if proof is not None else UNVERIFIED,
+                            solver=self.name,
+                            iterations=int(iterations[j]),
+                            solve_time=elapsed,
+                            problem=prob,
+                            capacity=-np.inf,
+                            force=None,
+                            message="no force satisfies the cones and bounds for any s"
+                            + ("" if proof is not None else " (found, but the dual certificate did not verify)"),
                         )
                     else:  # a barrier method cannot walk on a set without interior: say so
                         results[i] = CapacityResult(
-                            NO_INTERIOR,
-                            self.name,
-                            int(iterations[j]),
-                            elapsed,
-                            prob,
-                            np.nan,
-                            None,
-                            "the feasible set has no interior: the barrier method cannot answer",
+                            status=NO_INTERIOR,
+                            solver=self.name,
+                            iterations=int(iterations[j]),
+                            solve_time=elapsed,
+                            problem=prob,
+                            capacity=np.nan,
+                            force=None,
+                            message="the feasible set has no interior: the barrier method cannot answer",
                         )
                     continue
                 if unbounded[j]:
-                    results[i] = CapacityResult(UNBOUNDED, self.name, int(iterations[j]), elapsed, prob, np.inf, None)
+                    results[i] = CapacityResult(
+                        status=UNBOUNDED,
+                        solver=self.name,
+                        iterations=int(iterations[j]),
+                        solve_time=elapsed,
+                        problem=prob,
+                        capacity=np.inf,
+                        force=None,
+                    )
                     continue
                 s_value = float(v[j, -1])
                 x = scales[j] * (Xb[j] + N[j] @ v[j])
                 status = OPTIMAL if converged[j] else MAX_ITERATIONS
-                results[i] = CapacityResult(status, self.name, int(iterations[j]), elapsed, prob, s_value, x)
+                results[i] = CapacityResult(
+                    status=status,
+                    solver=self.name,
+                    iterations=int(iterations[j]),
+                    solve_time=elapsed,
+                    problem=prob,
+                    capacity=s_value,
+                    force=x,
+                )
         del inside, out
         return [results[i] for i in range(B)]
 
@@ -479,16 +540,25 @@ class NativeSolver:
         ex = self.existence(ExistenceProblem(g, prob.bounds, wrench))
         if ex.feasible:
             return CapacityResult(
-                OPTIMAL,
-                self.name,
-                ex.iterations,
-                ex.solve_time,
-                prob,
-                s0,
-                ex.force,
-                "the direction is not in the range of G: only one s is possible",
+                status=OPTIMAL,
+                solver=self.name,
+                iterations=ex.iterations,
+                solve_time=ex.solve_time,
+                problem=prob,
+                capacity=s0,
+                force=ex.force,
+                message="the direction is not in the range of G: only one s is possible",
             )
-        return CapacityResult(INFEASIBLE, self.name, ex.iterations, ex.solve_time, prob, -np.inf, None, ex.message)
+        return CapacityResult(
+            status=INFEASIBLE,
+            solver=self.name,
+            iterations=ex.iterations,
+            solve_time=ex.solve_time,
+            problem=prob,
+            capacity=-np.inf,
+            force=None,
+            message=ex.message,
+        )
 
 
 def acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float) -> bool:
@@ -520,6 +590,7 @@ def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
             return np.inf
         value -= float(np.sum((cones.q - 2) * np.log(s) + np.log(delta)))
     return value
+
 
 def grouped(problems, solve_group, key):
     """Solve problems in groups of identical shape, returning results in input order."""
