@@ -10,17 +10,14 @@ import numpy as np
 from ..solvers import Solver, get_solver
 from .problems import ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from .results import (
-    INFEASIBLE,
-    OPTIMAL,
-    UNBOUNDED,
+    ANSWERED,
     ExistenceResult,
     ForceClosureResult,
     OptimizationResult,
 )
 from .spec import GraspSpec
 
-#: Statuses that answer the question asked (anything else exits non-zero in the CLI).
-ANSWERED = {OPTIMAL, INFEASIBLE, UNBOUNDED}
+# ANSWERED (results.py): statuses that answer the question asked (anything else exits 3 in the CLI).
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,7 +63,7 @@ def _matrices(spec: GraspSpec) -> dict[str, Any]:
     return m
 
 
-def analyze(spec: GraspSpec, solver: str | Solver = "native", **options: Any) -> Analysis:
+def analyze(spec: GraspSpec, solver: str | Solver = "auto", **options: Any) -> Analysis:
     """Answer the three questions for ``spec`` with one backend."""
     backend = get_solver(solver, **options)
     closure = backend.force_closure(ForceClosureProblem(spec.grasp))

@@ -21,7 +21,7 @@ from .problems import (
 from .results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
 
 
-def check_force_closure(grasp: Grasp, solver: str | Solver = "native", **options: Any) -> ForceClosureResult:
+def check_force_closure(grasp: Grasp, solver: str | Solver = "auto", **options: Any) -> ForceClosureResult:
     """Does the grasp resist every object wrench? Margin ``t*`` and the internal force."""
     return get_solver(solver, **options).force_closure(ForceClosureProblem(grasp))
 
@@ -30,7 +30,7 @@ def check_existence(
     grasp: Grasp,
     wrench: Sequence[float] | np.ndarray,
     bounds: Bounds | None = None,
-    solver: str | Solver = "native",
+    solver: str | Solver = "auto",
     **options: Any,
 ) -> ExistenceResult:
     """Can the contacts apply ``wrench`` [N, N m] within the cones and bounds?"""
@@ -44,7 +44,7 @@ def optimize_forces(
     bounds: Bounds | None = None,
     weights: Sequence[float] | np.ndarray | None = None,
     objective: Objective = "maxdet",
-    solver: str | Solver = "native",
+    solver: str | Solver = "auto",
     **options: Any,
 ) -> OptimizationResult:
     """The optimal contact wrench: ``min w^T x - ln det P(x)`` s.t. ``G x = F`` and the bounds."""
@@ -57,7 +57,7 @@ def wrench_capacity(
     direction: Sequence[float] | np.ndarray,
     bounds: Bounds | None = None,
     base_wrench: Sequence[float] | np.ndarray | None = None,
-    solver: str | Solver = "native",
+    solver: str | Solver = "auto",
     **options: Any,
 ) -> CapacityResult:
     """The largest ``s`` such that ``base_wrench + s * direction`` is feasible."""

@@ -2,7 +2,9 @@
 
 A backend is a class with ``force_closure``, ``existence``, ``optimization`` and
 ``capacity`` methods (one problem in, one result out). Backends are imported only when
-asked for, so ``import handgrasp`` never imports cvxpy or ProxSuite.
+asked for, so ``import handgrasp`` never imports cvxpy or ProxSuite. ``auto`` (the default of
+the one-call functions, ``analyze`` and the CLI) is native with the fallback to cvxpy of
+``fallback.py``: the one place where one backend hands a problem to another.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from ..core.results import CapacityResult, ExistenceResult, ForceClosureResult, 
 
 #: name -> (module, class, pip requirement that provides it)
 BACKENDS: dict[str, tuple[str, str, str]] = {
+    "auto": ("handgrasp.solvers.fallback", "FallbackSolver", "numpy"),
     "native": ("handgrasp.solvers.native", "NativeSolver", "numpy"),
     "cvxpy": ("handgrasp.solvers.cvxpy_backend", "CvxpySolver", "cvxpy clarabel"),
     "linearized": ("handgrasp.solvers.linearized", "LinearizedSolver", "proxsuite"),
@@ -34,8 +37,8 @@ class Solver(Protocol):
     def capacity(self, problem: CapacityProblem) -> CapacityResult: ...
 
 
-def get_solver(name: str = "native", **options: Any) -> Solver:
-    """The backend called ``name`` (``native``, ``cvxpy``, ``linearized``), built with ``options``."""
+def get_solver(name: str = "auto", **options: Any) -> Solver:
+    """The backend called ``name`` (``auto``, ``native``, ``cvxpy``, ``linearized``), built with ``options``."""
     if isinstance(name, str) is False:  # an already built backend
         return name  # type: ignore[return-value]
     try:

@@ -118,7 +118,7 @@ def load_spec_hand(spec: SweepSpec) -> Any:
 
 
 def make_context(spec: SweepSpec, hand: Any = None) -> Context:
-    from ..solvers.native.solver import NativeSolver
+    from ..solvers.fallback import FallbackSolver
 
     hand = hand if hand is not None else load_spec_hand(spec)
     ws = HandWorkspace(hand)
@@ -135,7 +135,7 @@ def make_context(spec: SweepSpec, hand: Any = None) -> Context:
         ik_tips,
         where,
         table_columns(spec, hand),
-        NativeSolver(),
+        FallbackSolver(),  # native, and cvxpy where native cannot decide (solvers/fallback.py)
         fingers,
     )
 
