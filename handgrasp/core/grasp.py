@@ -14,6 +14,10 @@ from .exceptions import InvalidInputError
 
 #: Relative tolerance on singular values for the rank of ``G``.
 RANK_RTOL = 1e-9
+#: The one tolerance of the "wrench outside range(G)" verdict of every backend: ``F`` is
+#: outside when its row-balanced residual ``|W (F - G G^+ F)|`` exceeds this times ``|W F|``
+#: (``Grasp.in_range``, ``wrenches_in_range``).
+RANGE_RTOL = 1e-9
 
 
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
@@ -144,8 +148,15 @@ class Grasp:
         y = self.row_weights**2 * self.wrench_residual(wrench)
         return y / np.linalg.norm(y)
 
-    def in_range(self, wrench: np.ndarray, rtol: float = 1e-9) -> bool:
-        """Is ``F`` in range(G), up to ``rtol`` relative to ``|F|`` (row-balanced)?"""
+    def range_residual(self, wrench: np.ndarray) -> float:
+        """The relative row-balanced part of ``F`` outside range(G): ``|W r| / |W F|`` (0 for ``F = 0``)."""
+        F = np.asarray(wrench, dtype=float)
+        W = self.row_weights
+        size = float(np.linalg.norm(W * F))
+        return float(np.linalg.norm(W * self.wrench_residual(F))) / max(size, 1e-300)
+
+    def in_range(self, wrench: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
+        """Is ``F`` in range(G)? The verdict of every backend: ``range_residual(F) <= rtol``."""
         F = np.asarray(wrench, dtype=float)
         W = self.row_weights
         size = float(np.linalg.norm(W * F))
@@ -165,3 +176,13 @@ class Grasp:
             Contact(R @ c.position, R @ c.normal, c.model, c.mu, c.mu_t, R @ c.tangent1) for c in self.contacts
         )
         return Grasp(contacts, self.rank_rtol)
+
+
+def wrenches_in_range(
+    G: np.ndarray, pseudo_inverse: np.ndarray, row_weights: np.ndarray, F: np.ndarray, rtol: float = RANGE_RTOL
+) -> np.ndarray:
+    """``Grasp.in_range`` for a batch of grasps at once: G (B, 6, m), pseudo_inverse (B, m, 6),
+    row_weights (B, 6), F (B, 6); the same test and tolerance."""
+    residual = row_weights * (F - np.einsum("bkm,bm->bk", G, np.einsum("bmk,bk->bm", pseudo_inverse, F)))
+    size = np.linalg.norm(row_weights * F, axis=1)
+    return np.linalg.norm(residual, axis=1) <= rtol * np.maximum(size, 1e-300)

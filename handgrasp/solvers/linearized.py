@@ -44,6 +44,7 @@ from proxsuite import proxqp
 
 from ..core.contacts import Contact
 from ..core.exceptions import InvalidInputError, SolverError
+from ..core.grasp import RANGE_RTOL as GRASP_RANGE_RTOL
 from ..core.grasp import RANK_RTOL, Grasp
 from ..core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ..core.results import (
@@ -65,8 +66,8 @@ from ..core.results import (
 #: objective ``w^T x`` moves by about ``REGULARIZATION * |x|^2 / scale`` (~1e-9 relative).
 REGULARIZATION = 1e-9
 
-#: Relative tolerance for "the wrench is outside range(G)" (as ``G``'s rank tolerance).
-RANGE_RTOL = 1e-9
+#: The verdict "F outside range" (of ``[G, -d]`` for a capacity): the grasp's one tolerance.
+RANGE_RTOL = GRASP_RANGE_RTOL
 
 #: ProxSuite's lower bound for one-sided rows.
 _NO_LOWER = -1e20
@@ -365,7 +366,7 @@ class LinearizedSolver:
         grasp, F = problem.grasp, problem.wrench
         A, b, _ = problem.inequalities
         eq = _equalities(grasp.G, F, grasp.row_weights)
-        if eq.outside(F):
+        if not grasp.in_range(F):  # the one verdict of every backend (Grasp.in_range)
             cert: Certificate | None = eq.range_certificate(A.shape[0])
             message = (
                 f"the wrench is not in range(G) (rank {grasp.rank}); residual {float(np.linalg.norm(eq.residual)):.3g}"
@@ -475,7 +476,7 @@ class LinearizedSolver:
         A, b, _ = problem.inequalities
         w = problem.weight_vector
         eq = _equalities(grasp.G, F, grasp.row_weights)
-        if eq.outside(F):
+        if not grasp.in_range(F):  # the one verdict of every backend (Grasp.in_range)
             return OptimizationResult(
                 status=INFEASIBLE,
                 solver=self.name,
@@ -534,7 +535,7 @@ class LinearizedSolver:
                 iterations=iterations,
                 solve_time=seconds,
                 problem=problem,
-                objective=np.nan,
+                objective=np.inf if out.status == INFEASIBLE else np.nan,
                 force=None,
                 history=None,
                 message=f"{LINEAR_OBJECTIVE_MESSAGE}; the QP ended with status {out.status}",

@@ -66,8 +66,6 @@ STATUS: dict[str, str] = {
 #: Tolerances for the last try at a certificate that verifies.
 TIGHT_TOL: dict[str, float] = {"CLARABEL": 1e-11, "SCS": 1e-10, "ECOS": 1e-10, "MOSEK": 1e-11}
 
-#: Relative size of ``F``'s component outside range(G) above which ``F`` is unreachable.
-RANGE_RTOL = 1e-9
 
 Constraints = Callable[[cp.Variable], Sequence[cp.Constraint]]
 

@@ -16,6 +16,7 @@ from ...core.problems import (
 )
 from ...core.results import (
     INACCURATE,
+    INFEASIBLE,
     OPTIMAL,
     SOLVER_ERROR,
     UNBOUNDED,
@@ -113,7 +114,12 @@ class ParametrizedMaxdet:
                 float(self.template.weight_vector @ x) - log_det_value(grasp, x),
                 iterations,
             )
-        return status, None, (-np.inf if status == UNBOUNDED else np.nan), iterations
+        return (
+            status,
+            None,
+            (-np.inf if status == UNBOUNDED else (np.inf if status == INFEASIBLE else np.nan)),
+            iterations,
+        )
 
     def solve(self, wrench: np.ndarray, bounds: Bounds | None = None) -> OptimizationResult:
         """Solve for ``wrench`` and, optionally, new ``bounds`` with the same rows ``A``."""

@@ -30,7 +30,6 @@ from ...core.results import (
 )
 from .formulation import (
     FORMS,
-    RANGE_RTOL,
     STATUS,
     TIGHT_TOL,
     Constraints,
@@ -238,7 +237,7 @@ class CvxpySolver:
         A, b, _ = problem.inequalities
         residual = grasp.wrench_residual(F)
         norm_r = float(np.linalg.norm(residual))
-        if norm_r > RANGE_RTOL * max(float(np.linalg.norm(F)), 1e-300):
+        if not grasp.in_range(F):
             cert: Certificate | None = Certificate(y=grasp.separating_wrench(F), nu=np.zeros(A.shape[0]))
             message = f"the wrench is not in range(G) (rank {grasp.rank}); residual {norm_r:.3g}"
             if not cert.verify(grasp, F, problem.bounds):
@@ -460,9 +459,7 @@ class CvxpySolver:
         ``-inf`` when even that is infeasible (F outside range(G), or the bounds cannot be met).
         """
         grasp = problem.grasp
-        if np.linalg.norm(grasp.wrench_residual(problem.wrench)) > RANGE_RTOL * max(
-            float(np.linalg.norm(problem.wrench)), 1e-300
-        ):
+        if not grasp.in_range(problem.wrench):
             return -np.inf, "the wrench is not in range(G)"
         A, b, _ = problem.inequalities
         x, t = cp.Variable(grasp.m), cp.Variable()

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...core.exceptions import InvalidInputError
+from ...core.grasp import wrenches_in_range
 from ...core.problems import Bounds, OptimizationProblem
 from ...core.results import INFEASIBLE, OPTIMAL, OptimizationResult
 from . import maxdet as _maxdet
@@ -96,7 +97,7 @@ class MaxdetSolver:
         self.message = ""
         if not g.in_range(F):
             self.message = "the wrench is not in the range of G"
-            return INFEASIBLE, None, np.nan, 0
+            return INFEASIBLE, None, np.inf, 0
         x0 = self._pinv @ F
         scale = max(float(np.abs(x0).max()), self._bmax) or 1.0
         batch = self._batch
@@ -245,8 +246,7 @@ class MaxdetBatchSolver:
             finite = np.where(np.isfinite(self._b), np.abs(self._b), 0.0)
             self._bmax = finite.max(axis=1, initial=0.0)
         X0 = np.einsum("bmk,bk->bm", self._pinv, F)
-        residual = self._rw * (F - np.einsum("bkm,bm->bk", self._G, X0))
-        in_range = np.linalg.norm(residual, axis=1) <= 1e-9 * np.maximum(np.linalg.norm(self._rw * F, axis=1), 1e-300)
+        in_range = wrenches_in_range(self._G, self._pinv, self._rw, F)
         scale = np.maximum(np.abs(X0).max(axis=1), self._bmax)
         scale = np.where(scale > 0, scale, 1.0)
         batch.w[:] = self._w * scale[:, None]
