@@ -21,6 +21,10 @@ MODEL_NAMES: dict[str, str] = {
 }
 
 
+#: Largest magnitude of a contact position or normal component (beyond it ``|v|^2`` overflows).
+MAX_MAGNITUDE = 1e150
+
+
 def _vector3(name: str, value: object) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=float)
@@ -30,6 +34,8 @@ def _vector3(name: str, value: object) -> np.ndarray:
         raise InvalidInputError(name, value, f"must be 3 numbers, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise InvalidInputError(name, value, "must be finite")
+    if np.any(np.abs(array) > MAX_MAGNITUDE):  # its square would overflow in norms and cross products
+        raise InvalidInputError(name, value, f"must be at most {MAX_MAGNITUDE:g} in magnitude")
     return array
 
 

@@ -333,153 +333,158 @@ def solve_numpy(
     code = np.full(B, MAX_ITER)
     active = np.ones(B, dtype=bool)
     GrT = np.swapaxes(batch.Gr, 1, 2)
-    for it in range(max_iter + 1):
-        x = st.x
-        y = _pieces(batch, x)
-        s_, u_ = y[..., 0], y[..., 1:]
-        delta = s_ * s_ - np.sum(u_ * u_, axis=-1)
-        inv_d = 1.0 / delta
-        gs = -((q - 2) / s_ + 2.0 * s_ * inv_d)
-        gu = 2.0 * u_ * inv_d[..., None]
-        gy = np.concatenate([gs[..., None], gu], axis=-1)  # (B, np, 4)
-        Hy = np.empty(s_.shape + (4, 4))
-        Hy[..., 0, 0] = (q - 2) / (s_ * s_) - 2.0 * inv_d + 4.0 * s_ * s_ * inv_d**2
-        hsu = -4.0 * s_[..., None] * u_ * (inv_d**2)[..., None]
-        Hy[..., 0, 1:] = hsu
-        Hy[..., 1:, 0] = hsu
-        Hy[..., 1:, 1:] = 2.0 * inv_d[..., None, None] * np.eye(3) + 4.0 * (inv_d**2)[..., None, None] * (
-            u_[..., :, None] * u_[..., None, :]
-        )
-        gx_p = np.einsum("Bjac,Bja->Bjc", batch.L, gy)  # (B, np, 4)
-        Hx_p = np.einsum("Bjac,Bjad,Bjde->Bjce", batch.L, Hy, batch.L, optimize=True)
-        grad = np.einsum("cj,Bja->Bca", P, gx_p).reshape(B, n) * (1.0 - pad)
-        Hc = np.einsum("cj,Bjad->Bcad", P, Hx_p)  # (B, k, 4, 4)
-        # residuals
-        r_d = batch.w * (1.0 - pad) + grad + np.einsum("brn,br->bn", batch.Gr, st.nu) + st.z_hi - st.z_lo
-        if ng:
-            r_d = r_d + np.einsum("bgn,bg->bn", batch.Ag, st.z_g)
-        r_e = np.einsum("brn,bn->br", batch.Gr, x) - batch.Fr
-        r_hi = fin_hi * (x + st.s_hi - hi)
-        r_lo = fin_lo * (-x + st.s_lo + lo)
-        r_g = np.einsum("bgn,bn->bg", batch.Ag, x) + st.s_g - batch.bg if ng else np.zeros((B, 0))
-        comp = np.sum(fin_hi * st.s_hi * st.z_hi + fin_lo * st.s_lo * st.z_lo, axis=1) + np.sum(st.s_g * st.z_g, axis=1)
-        mu = np.where(n_rows > 0, comp / np.maximum(n_rows, 1), 0.0)
-        res_p = np.abs(r_e).max(axis=1, initial=0.0) / scale_p
-        res_b = np.maximum(
-            np.maximum(np.abs(r_hi).max(axis=1, initial=0.0), np.abs(r_lo).max(axis=1, initial=0.0)),
-            np.abs(r_g).max(axis=1, initial=0.0),
-        ) / scale_b
-        scale_d = 1.0 + np.maximum(w_max, np.abs(grad).max(axis=1))
-        res_d = np.abs(r_d).max(axis=1) / scale_d
-        done = (res_p <= RESIDUAL_TOL) & (res_b <= RESIDUAL_TOL) & (res_d <= RESIDUAL_TOL) & (mu <= MU_TOL)
-        bad = ~np.all(np.isfinite(x), axis=1) | ~np.isfinite(res_d)
-        big = np.abs(x).max(axis=1) > DIVERGENCE
-        newly = active & done
-        code[newly] = CONVERGED
-        code[active & ~done & bad] = NUMERICAL
-        code[active & ~done & ~bad & big] = DIVERGED
-        active &= ~done & ~bad & ~big
-        if not np.any(active) or it == max_iter:
-            break
-        # Newton matrix
-        d_hi = fin_hi * st.z_hi / st.s_hi
-        d_lo = fin_lo * st.z_lo / st.s_lo
-        dbox = (d_hi + d_lo + pad).reshape(B, k, 4)
-        Kb = Hc + dbox[..., None] * eye4
-        dense = ng > 0
-        if dense:
-            d_g = st.z_g / st.s_g
-            K = np.zeros((B, n, n))
-            for c in range(k):
-                K[:, 4 * c : 4 * c + 4, 4 * c : 4 * c + 4] = Kb[:, c]
-            K += np.einsum("bgn,bg,bgm->bnm", batch.Ag, d_g, batch.Ag)
-            Kf = _guard(K, active)
-        else:
-            d_g = np.zeros((B, 0))
-            Kf = _guard(Kb, active)
-
-        def kinv(v: np.ndarray) -> np.ndarray:
-            """K^-1 v for v (B, n, c)."""
-            if dense:
-                return _solve(Kf, v)
-            vb = v.reshape(B, k, 4, -1)
-            return _solve(Kf, vb).reshape(B, n, -1)
-
-        KiG = kinv(GrT)  # (B, n, r)
-        S = _guard(np.einsum("brn,bns->brs", batch.Gr, KiG), active) if r else None
-
-        def direction(rc_hi, rc_lo, rc_g):
-            g = -r_d.copy()
-            with np.errstate(invalid="ignore", divide="ignore"):
-                g -= fin_hi * (rc_hi / st.s_hi + d_hi * r_hi)
-                g += fin_lo * (rc_lo / st.s_lo + d_lo * r_lo)
-                if ng:
-                    g -= np.einsum("bgn,bg->bn", batch.Ag, rc_g / st.s_g + d_g * r_g)
-            g *= 1.0 - pad
-            Kig = kinv(g[..., None])[..., 0]
-            if r:
-                rhs = np.einsum("brn,bn->br", batch.Gr, Kig) + r_e
-                dnu = _solve(S, rhs[..., None])[..., 0]
-                dx = Kig - np.einsum("bnr,br->bn", KiG, dnu)
-            else:
-                dnu = np.zeros((B, 0))
-                dx = Kig
-            ds_hi = fin_hi * (-r_hi - dx)
-            ds_lo = fin_lo * (-r_lo + dx)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                dz_hi = fin_hi * (rc_hi - st.z_hi * ds_hi) / st.s_hi
-                dz_lo = fin_lo * (rc_lo - st.z_lo * ds_lo) / st.s_lo
-                if ng:
-                    ds_g = -r_g - np.einsum("bgn,bn->bg", batch.Ag, dx)
-                    dz_g = (rc_g - st.z_g * ds_g) / st.s_g
-                else:
-                    ds_g = dz_g = np.zeros((B, 0))
-            return dx, dnu, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g
-
-        def step_length(d):
-            dx, _, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g = d
-            dy = _pieces(batch, dx)
-            a = _cone_step(y, dy, q)
-            a = np.minimum(a, _ratio(st.s_hi, ds_hi, fin_hi > 0))
-            a = np.minimum(a, _ratio(st.s_lo, ds_lo, fin_lo > 0))
-            a = np.minimum(a, _ratio(st.z_hi, dz_hi, fin_hi > 0))
-            a = np.minimum(a, _ratio(st.z_lo, dz_lo, fin_lo > 0))
-            if ng:
-                a = np.minimum(a, _ratio(st.s_g, ds_g))
-                a = np.minimum(a, _ratio(st.z_g, dz_g))
-            return a
-
-        has_rows = n_rows > 0
-        if np.any(has_rows):
-            aff = direction(-fin_hi * st.s_hi * st.z_hi, -fin_lo * st.s_lo * st.z_lo, -st.s_g * st.z_g)
-            a_aff = np.minimum(1.0, step_length(aff))
-            _, _, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g = aff
-            comp_aff = np.sum(
-                fin_hi * (st.s_hi + a_aff[:, None] * ds_hi) * (st.z_hi + a_aff[:, None] * dz_hi)
-                + fin_lo * (st.s_lo + a_aff[:, None] * ds_lo) * (st.z_lo + a_aff[:, None] * dz_lo),
-                axis=1,
-            ) + np.sum((st.s_g + a_aff[:, None] * ds_g) * (st.z_g + a_aff[:, None] * dz_g), axis=1)
-            mu_aff = comp_aff / np.maximum(n_rows, 1)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sigma = np.where(mu > 0, np.clip(mu_aff / mu, 0.0, 1.0) ** 3, 0.0)
-            sm = np.maximum(sigma * mu, CENTERING_FLOOR * MU_TOL)[:, None]
-            d = direction(
-                fin_hi * (sm - st.s_hi * st.z_hi - ds_hi * dz_hi),
-                fin_lo * (sm - st.s_lo * st.z_lo - ds_lo * dz_lo),
-                sm - st.s_g * st.z_g - ds_g * dz_g,
+    # a diverging or failed problem meets 1/0 and inf - inf on its way out: an expected outcome,
+    # handled below (``bad``: non-finite iterates or residuals end that problem as NUMERICAL, and
+    # its step is zeroed); the other problems of the batch are not affected
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for it in range(max_iter + 1):
+            x = st.x
+            y = _pieces(batch, x)
+            s_, u_ = y[..., 0], y[..., 1:]
+            delta = s_ * s_ - np.sum(u_ * u_, axis=-1)
+            inv_d = 1.0 / delta
+            gs = -((q - 2) / s_ + 2.0 * s_ * inv_d)
+            gu = 2.0 * u_ * inv_d[..., None]
+            gy = np.concatenate([gs[..., None], gu], axis=-1)  # (B, np, 4)
+            Hy = np.empty(s_.shape + (4, 4))
+            Hy[..., 0, 0] = (q - 2) / (s_ * s_) - 2.0 * inv_d + 4.0 * s_ * s_ * inv_d**2
+            hsu = -4.0 * s_[..., None] * u_ * (inv_d**2)[..., None]
+            Hy[..., 0, 1:] = hsu
+            Hy[..., 1:, 0] = hsu
+            Hy[..., 1:, 1:] = 2.0 * inv_d[..., None, None] * np.eye(3) + 4.0 * (inv_d**2)[..., None, None] * (
+                u_[..., :, None] * u_[..., None, :]
             )
-        else:
-            d = direction(np.zeros((B, n)), np.zeros((B, n)), np.zeros((B, 0)))
-        alpha = np.minimum(1.0, STEP_FRACTION * step_length(d))
-        alpha = np.where(active & np.isfinite(alpha), alpha, 0.0)
-        arrays = st.arrays()
-        new = []
-        for a_, d_ in zip(arrays, d):
-            new.append(a_ + (alpha.reshape((B,) + (1,) * (a_.ndim - 1))) * np.nan_to_num(d_) if a_.size else a_)
-        st = MaxdetState(*new)
-        iterations += active
-        if history is not None:
-            history.append(st.x.copy())
+            gx_p = np.einsum("Bjac,Bja->Bjc", batch.L, gy)  # (B, np, 4)
+            Hx_p = np.einsum("Bjac,Bjad,Bjde->Bjce", batch.L, Hy, batch.L, optimize=True)
+            grad = np.einsum("cj,Bja->Bca", P, gx_p).reshape(B, n) * (1.0 - pad)
+            Hc = np.einsum("cj,Bjad->Bcad", P, Hx_p)  # (B, k, 4, 4)
+            # residuals
+            r_d = batch.w * (1.0 - pad) + grad + np.einsum("brn,br->bn", batch.Gr, st.nu) + st.z_hi - st.z_lo
+            if ng:
+                r_d = r_d + np.einsum("bgn,bg->bn", batch.Ag, st.z_g)
+            r_e = np.einsum("brn,bn->br", batch.Gr, x) - batch.Fr
+            r_hi = fin_hi * (x + st.s_hi - hi)
+            r_lo = fin_lo * (-x + st.s_lo + lo)
+            r_g = np.einsum("bgn,bn->bg", batch.Ag, x) + st.s_g - batch.bg if ng else np.zeros((B, 0))
+            comp = np.sum(fin_hi * st.s_hi * st.z_hi + fin_lo * st.s_lo * st.z_lo, axis=1)
+            comp = comp + np.sum(st.s_g * st.z_g, axis=1)
+            mu = np.where(n_rows > 0, comp / np.maximum(n_rows, 1), 0.0)
+            res_p = np.abs(r_e).max(axis=1, initial=0.0) / scale_p
+            res_b = np.maximum(
+                np.maximum(np.abs(r_hi).max(axis=1, initial=0.0), np.abs(r_lo).max(axis=1, initial=0.0)),
+                np.abs(r_g).max(axis=1, initial=0.0),
+            ) / scale_b
+            scale_d = 1.0 + np.maximum(w_max, np.abs(grad).max(axis=1))
+            res_d = np.abs(r_d).max(axis=1) / scale_d
+            done = (res_p <= RESIDUAL_TOL) & (res_b <= RESIDUAL_TOL) & (res_d <= RESIDUAL_TOL) & (mu <= MU_TOL)
+            bad = ~np.all(np.isfinite(x), axis=1) | ~np.isfinite(res_d)
+            big = np.abs(x).max(axis=1) > DIVERGENCE
+            newly = active & done
+            code[newly] = CONVERGED
+            code[active & ~done & bad] = NUMERICAL
+            code[active & ~done & ~bad & big] = DIVERGED
+            active &= ~done & ~bad & ~big
+            if not np.any(active) or it == max_iter:
+                break
+            # Newton matrix
+            d_hi = fin_hi * st.z_hi / st.s_hi
+            d_lo = fin_lo * st.z_lo / st.s_lo
+            dbox = (d_hi + d_lo + pad).reshape(B, k, 4)
+            Kb = Hc + dbox[..., None] * eye4
+            dense = ng > 0
+            if dense:
+                d_g = st.z_g / st.s_g
+                K = np.zeros((B, n, n))
+                for c in range(k):
+                    K[:, 4 * c : 4 * c + 4, 4 * c : 4 * c + 4] = Kb[:, c]
+                K += np.einsum("bgn,bg,bgm->bnm", batch.Ag, d_g, batch.Ag)
+                Kf = _guard(K, active)
+            else:
+                d_g = np.zeros((B, 0))
+                Kf = _guard(Kb, active)
+
+            def kinv(v: np.ndarray) -> np.ndarray:
+                """K^-1 v for v (B, n, c)."""
+                if dense:
+                    return _solve(Kf, v)
+                vb = v.reshape(B, k, 4, -1)
+                return _solve(Kf, vb).reshape(B, n, -1)
+
+            KiG = kinv(GrT)  # (B, n, r)
+            S = _guard(np.einsum("brn,bns->brs", batch.Gr, KiG), active) if r else None
+
+            def direction(rc_hi, rc_lo, rc_g):
+                g = -r_d.copy()
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    g -= fin_hi * (rc_hi / st.s_hi + d_hi * r_hi)
+                    g += fin_lo * (rc_lo / st.s_lo + d_lo * r_lo)
+                    if ng:
+                        g -= np.einsum("bgn,bg->bn", batch.Ag, rc_g / st.s_g + d_g * r_g)
+                g *= 1.0 - pad
+                Kig = kinv(g[..., None])[..., 0]
+                if r:
+                    rhs = np.einsum("brn,bn->br", batch.Gr, Kig) + r_e
+                    dnu = _solve(S, rhs[..., None])[..., 0]
+                    dx = Kig - np.einsum("bnr,br->bn", KiG, dnu)
+                else:
+                    dnu = np.zeros((B, 0))
+                    dx = Kig
+                ds_hi = fin_hi * (-r_hi - dx)
+                ds_lo = fin_lo * (-r_lo + dx)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    dz_hi = fin_hi * (rc_hi - st.z_hi * ds_hi) / st.s_hi
+                    dz_lo = fin_lo * (rc_lo - st.z_lo * ds_lo) / st.s_lo
+                    if ng:
+                        ds_g = -r_g - np.einsum("bgn,bn->bg", batch.Ag, dx)
+                        dz_g = (rc_g - st.z_g * ds_g) / st.s_g
+                    else:
+                        ds_g = dz_g = np.zeros((B, 0))
+                return dx, dnu, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g
+
+            def step_length(d):
+                dx, _, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g = d
+                dy = _pieces(batch, dx)
+                a = _cone_step(y, dy, q)
+                a = np.minimum(a, _ratio(st.s_hi, ds_hi, fin_hi > 0))
+                a = np.minimum(a, _ratio(st.s_lo, ds_lo, fin_lo > 0))
+                a = np.minimum(a, _ratio(st.z_hi, dz_hi, fin_hi > 0))
+                a = np.minimum(a, _ratio(st.z_lo, dz_lo, fin_lo > 0))
+                if ng:
+                    a = np.minimum(a, _ratio(st.s_g, ds_g))
+                    a = np.minimum(a, _ratio(st.z_g, dz_g))
+                return a
+
+            has_rows = n_rows > 0
+            if np.any(has_rows):
+                aff = direction(-fin_hi * st.s_hi * st.z_hi, -fin_lo * st.s_lo * st.z_lo, -st.s_g * st.z_g)
+                a_aff = np.minimum(1.0, step_length(aff))
+                _, _, ds_hi, dz_hi, ds_lo, dz_lo, ds_g, dz_g = aff
+                comp_aff = np.sum(
+                    fin_hi * (st.s_hi + a_aff[:, None] * ds_hi) * (st.z_hi + a_aff[:, None] * dz_hi)
+                    + fin_lo * (st.s_lo + a_aff[:, None] * ds_lo) * (st.z_lo + a_aff[:, None] * dz_lo),
+                    axis=1,
+                ) + np.sum((st.s_g + a_aff[:, None] * ds_g) * (st.z_g + a_aff[:, None] * dz_g), axis=1)
+                mu_aff = comp_aff / np.maximum(n_rows, 1)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    sigma = np.where(mu > 0, np.clip(mu_aff / mu, 0.0, 1.0) ** 3, 0.0)
+                sm = np.maximum(sigma * mu, CENTERING_FLOOR * MU_TOL)[:, None]
+                d = direction(
+                    fin_hi * (sm - st.s_hi * st.z_hi - ds_hi * dz_hi),
+                    fin_lo * (sm - st.s_lo * st.z_lo - ds_lo * dz_lo),
+                    sm - st.s_g * st.z_g - ds_g * dz_g,
+                )
+            else:
+                d = direction(np.zeros((B, n)), np.zeros((B, n)), np.zeros((B, 0)))
+            alpha = np.minimum(1.0, STEP_FRACTION * step_length(d))
+            alpha = np.where(active & np.isfinite(alpha), alpha, 0.0)
+            arrays = st.arrays()
+            new = []
+            for a_, d_ in zip(arrays, d):
+                new.append(a_ + (alpha.reshape((B,) + (1,) * (a_.ndim - 1))) * np.nan_to_num(d_) if a_.size else a_)
+            st = MaxdetState(*new)
+            iterations += active
+            if history is not None:
+                history.append(st.x.copy())
     return st, iterations, code
 
 
