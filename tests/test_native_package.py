@@ -1,0 +1,152 @@
+"""The native package's structure and the policies around it: the fallback of ``auto``, a "no" only
+with a verified certificate, one objective convention, one range verdict, keyword-only results."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from handgrasp import check_existence, optimize_forces, wrench_capacity
+from handgrasp.cli import main
+from handgrasp.core.cones import cone_margin
+from handgrasp.core.results import Certificate, ExistenceResult
+from handgrasp.solvers import BACKENDS, get_solver
+from handgrasp.solvers.native import certificates
+from tests.problems import single_finger
+
+PACKAGE = Path(__file__).resolve().parent.parent / "handgrasp" / "solvers"
+PULL = [0, 0, -1, 0, 0, 0]  # pulling on a single finger: infeasible
+
+
+def _has(module: str) -> bool:
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
+
+
+needs_cvxpy = pytest.mark.skipif(not _has("cvxpy"), reason="needs cvxpy")
+
+
+def test_no_solver_module_is_over_800_lines():
+    for path in PACKAGE.rglob("*.py"):
+        assert len(path.read_text().splitlines()) <= 800, path
+
+
+def test_the_native_backend_never_imports_another_backend():
+    for path in (PACKAGE / "native").glob("*.py"):
+        for line in path.read_text().splitlines():
+            assert not ("import" in line and ("cvxpy" in line or "linearized" in line)), (path, line)
+
+
+def test_native_capacity_without_interior_says_so_and_auto_asks_cvxpy():
+    g = single_finger("pcwf", mu=0.5)
+    d = g.G @ np.array([0.5, 0, 1.0])  # every s d is on the cone's boundary: no interior
+    native = wrench_capacity(g, d, solver="native")
+    assert native.status == "no_interior" and native.solver == "native" and np.isnan(native.capacity)
+    if _has("cvxpy"):
+        auto = wrench_capacity(g, d, solver="auto")
+        assert auto.solver == "cvxpy" and auto.status == "unbounded" and "answered by cvxpy" in auto.message
+        assert auto.to_json()["solver"] == "cvxpy"
+
+
+def test_auto_is_registered_and_the_default():
+    assert "auto" in BACKENDS
+    assert get_solver().name == "auto"
+    r = check_existence(single_finger("pcwf"), [0, 0, 1, 0, 0, 0])
+    assert r.feasible and r.solver == "native" and r.to_json()["solver"] == "native"
+
+
+def _bogus_certificate(opts, prob, run, j, X0, N, A, b):
+    return Certificate(y=np.array([0, 0, 1.0, 0, 0, 0]), nu=np.zeros(A.shape[1]))  # y.F < 0: not a proof
+
+
+def test_an_unverified_no_is_not_infeasible(monkeypatch):
+    """Before: native said infeasible (with a message) when its certificate did not verify."""
+    monkeypatch.setattr(certificates, "central_path_certificate", _bogus_certificate)
+    r = check_existence(single_finger("pcwf"), PULL, solver="native")
+    assert not r.feasible
+    assert r.status == "unverified" and not r.answered
+    assert not r.verify_certificate(1e-7)
+
+
+@needs_cvxpy
+def test_auto_asks_cvxpy_for_an_unverified_no(monkeypatch):
+    monkeypatch.setattr(certificates, "central_path_certificate", _bogus_certificate)
+    r = check_existence(single_finger("pcwf"), PULL, solver="auto")
+    assert r.status == "infeasible" and r.solver == "cvxpy" and r.verify_certificate()
+
+
+def test_cli_exits_3_for_an_unverified_no(monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(certificates, "central_path_certificate", _bogus_certificate)
+    doc = {"contacts": [{"position": [0, 0, -1], "normal": [0, 0, 1]}], "wrench": PULL}
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(doc))
+    code = main(["analyze", str(path), "--json", "--solver", "native"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["existence"]["status"] == "unverified" and out["existence"]["solver"] == "native"
+    assert code == 3
+
+
+def test_a_verified_no_stays_infeasible():
+    r = check_existence(single_finger("pcwf"), PULL, solver="native")
+    assert r.status == "infeasible" and r.verify_certificate(1e-7)
+
+
+def test_native_capacity_infeasible_for_every_s_is_certified():
+    from handgrasp.core.problems import Bounds
+
+    g = single_finger("pcwf")
+    # F0 pulls; d is tangential: no s makes F0 + s d pushable
+    r = wrench_capacity(g, [1.0, 0, 0, 0, 0, 0], bounds=Bounds(-1, 1), base_wrench=PULL, solver="native")
+    assert r.status in ("infeasible", "unverified") and r.capacity == -np.inf
+
+
+BACKEND_NAMES = ["native"] + [b for b, m in (("cvxpy", "cvxpy"), ("linearized", "proxsuite")) if _has(m)]
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+def test_an_infeasible_optimization_has_objective_inf_in_every_backend(backend):
+    g = single_finger("pcwf")
+    r = optimize_forces(g, PULL, objective="linear", solver=backend)
+    assert r.status == "infeasible" and r.objective == np.inf and r.force is None
+    assert r.to_json()["objective"] == "inf" and r.to_json()["solver"] == backend
+    outside = optimize_forces(g, [0, 0, 1, 1, 0, 0], objective="linear", solver=backend)  # moment at the origin
+    assert outside.status == "infeasible" and outside.objective == np.inf
+
+
+@pytest.mark.parametrize("backend", BACKEND_NAMES)
+def test_every_backend_uses_the_grasps_range_verdict(backend):
+    g = single_finger("pcwf")
+    tiny = [0, 0, 1, 0, 0, 0.5e-9 * 0.99]  # within RANGE_RTOL of range(G)
+    off = [0, 0, 1, 0, 0, 2e-9]
+    assert g.in_range(tiny) and not g.in_range(off)
+    assert check_existence(g, off, solver=backend).status == "infeasible"
+    assert g.range_residual(off) > 1e-9 >= g.range_residual(tiny)
+
+
+def test_results_are_keyword_only():
+    with pytest.raises(TypeError):
+        Certificate(np.zeros(6), np.zeros(0))  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        ExistenceResult("optimal", "native", 0, 0.0, None, True, 1.0, None)  # type: ignore[misc]
+
+
+def test_kernel_constants_come_from_one_place():
+    from handgrasp.solvers.native import constants, maxdet
+
+    for name in ("RESIDUAL_TOL", "MU_TOL", "MAX_ITERATIONS", "STEP_FRACTION", "DIVERGENCE", "WARM_FLOOR"):
+        assert getattr(maxdet, name) is getattr(constants, name)
+    for path in (PACKAGE / "native").glob("*kernels.py"):
+        text = path.read_text()
+        for literal in ("1e-14 *", "0.99 *", "1e-13 *", "floor = 1e-2", "0.01 * alpha"):
+            assert literal not in text, (path, literal)
+
+
+def test_cone_margin_is_the_closed_form():
+    g = single_finger("pcwf", mu=0.5)
+    assert cone_margin(g.contacts[0], np.array([0.3, 0.4, 2.0])) == pytest.approx(0.5 * 2.0 - 0.5)
