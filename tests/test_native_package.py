@@ -150,3 +150,21 @@ def test_kernel_constants_come_from_one_place():
 def test_cone_margin_is_the_closed_form():
     g = single_finger("pcwf", mu=0.5)
     assert cone_margin(g.contacts[0], np.array([0.3, 0.4, 2.0])) == pytest.approx(0.5 * 2.0 - 0.5)
+
+
+def test_the_kernels_inlined_cone_margin_agrees_with_the_home():
+    from handgrasp.core.cones import arrow_margin
+    from handgrasp.solvers.native import maxdet
+
+    rng = np.random.default_rng(3)
+    g = single_finger("sfcl", mu=0.5)
+    from handgrasp.core.problems import NO_BOUNDS, OptimizationProblem
+
+    batch = maxdet.build_batch([OptimizationProblem(g, NO_BOUNDS, np.array([0, 0, 1.0, 0, 0, 0]))], np.ones(1))
+    for _ in range(20):
+        x = rng.normal(size=(1, 4))
+        y = maxdet._pieces(batch, x)
+        home = arrow_margin(y[..., 0], y[..., 1:], batch.shape.q).min()
+        closed = cone_margin(g.contacts[0], x[0])
+        assert home == pytest.approx(closed, abs=1e-12)
+        assert bool(maxdet.strictly_inside(batch, x, rtol=0.0)[0]) == (closed > 0)

@@ -131,10 +131,26 @@ def arrow_step(s: np.ndarray, u: np.ndarray, ds: np.ndarray, du: np.ndarray, q: 
         return np.where(q == 1, positive, np.minimum(np.minimum(r1, r2), positive))
 
 
+def arrow_margin(s: np.ndarray, u: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
+    """Smallest eigenvalue of each arrow piece, elementwise: ``s - |u|`` (``s`` for a 1 x 1 piece).
+
+    The one home of the cone's smallest eigenvalue: ``s`` (..., np), ``u`` (..., np, 3) zero-padded,
+    ``q`` (np,) block sizes (a 1 x 1 piece has ``u = 0``, so ``q`` may be left out). The numba
+    kernels inline the same formula (``kernels.start_one``), checked against this by a test.
+    """
+    norm = np.linalg.norm(u, axis=-1)
+    return s - norm if q is None else np.where(q == 1, s, s - norm)
+
+
 def cone_margin(contact: Contact, x_i: np.ndarray) -> float:
     """Smallest eigenvalue of ``P_i(x_i)`` in closed form: ``>= 0`` iff ``x_i`` is in the cone."""
     x_i = np.asarray(x_i, dtype=float)
-    return min(float(p.c @ x_i - (np.linalg.norm(p.D @ x_i) if p.q > 1 else 0.0)) for p in arrow_pieces(contact))
+    pieces = arrow_pieces(contact)
+    s = np.array([float(p.c @ x_i) for p in pieces])
+    u = np.zeros((len(pieces), 3))
+    for j, p in enumerate(pieces):
+        u[j, : p.D.shape[0]] = p.D @ x_i
+    return float(arrow_margin(s, u, np.array([p.q for p in pieces])).min())
 
 
 def cone_inequality(contact: Contact, x_i: np.ndarray) -> float:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...core.cones import arrow_margin
 from ...core.grasp import Grasp
 from ...core.problems import ExistenceProblem
 from .barrier import Barrier, build_barrier, newton_center
@@ -25,7 +26,7 @@ def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
     v = np.zeros((B, p + 1))
     zero = np.zeros_like(v)
     s, u, r = bar.pieces(zero)
-    slack = np.min(s - np.linalg.norm(u, axis=-1), axis=1)
+    slack = np.min(arrow_margin(s, u), axis=1)
     if r.shape[1]:
         slack = np.minimum(slack, np.min(r, axis=1))
     v[:, -1] = slack - 1.0

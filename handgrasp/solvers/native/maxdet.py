@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.cones import arrow_pieces, arrow_step
+from ...core.cones import arrow_margin, arrow_pieces, arrow_step
 from ...core.grasp import Grasp
 from .constants import (
     CENTERING_FLOOR,
@@ -548,7 +548,7 @@ def strictly_inside(batch: MaxdetBatch, x: np.ndarray, rtol: float = INSIDE_RTOL
     """Per problem: is ``x`` (B, n) strictly inside every cone (margin above ``rtol |x|``)?"""
     y = _pieces(batch, x)
     s = y[..., 0]
-    margin = np.where(batch.shape.q == 1, s, s - np.linalg.norm(y[..., 1:], axis=-1))
+    margin = arrow_margin(s, y[..., 1:], batch.shape.q)
     size = np.abs(x).max(axis=1, initial=0.0)
     return np.all(np.isfinite(x), axis=1) & (margin.min(axis=1) > rtol * np.maximum(size, 1e-300))
 

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...core.cones import arrow_margin
 from ...core.exceptions import InvalidInputError
 from ...core.grasp import wrenches_in_range
 from ...core.problems import Bounds, OptimizationProblem
@@ -301,7 +302,7 @@ def strictly_inside(C: np.ndarray, D: np.ndarray, X: np.ndarray) -> np.ndarray:
     s = np.einsum("bjm,bm->bj", C, X)
     u = np.einsum("bjam,bm->bja", D, X)
     with np.errstate(invalid="ignore"):
-        return np.all(s - np.linalg.norm(u, axis=2) > 0, axis=1) & np.all(np.isfinite(X), axis=1)
+        return np.all(arrow_margin(s, u) > 0, axis=1) & np.all(np.isfinite(X), axis=1)
 
 
 def _native(kernel: str) -> NativeSolver:

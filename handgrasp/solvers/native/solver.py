@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...core.cones import arrow_margin
 from ...core.exceptions import InvalidInputError
 from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ...core.results import (
@@ -569,7 +570,7 @@ def acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float)
     g = problem.grasp
     scale = max(float(np.abs(x).max()), float(np.abs(problem.wrench).max()), 1e-300)
     cones = g.cones
-    inside = cones.C @ x - np.linalg.norm(np.einsum("jam,m->ja", cones.D, x), axis=1)
+    inside = arrow_margin(cones.C @ x, np.einsum("jam,m->ja", cones.D, x))
     if np.any(inside <= 0):
         return False
     if np.linalg.norm(g.G @ x - problem.wrench) > 1e-8 * scale * max(1.0, g.length_scale):
