@@ -90,7 +90,8 @@ class Certificate:
 
     y: multipliers of the rows of ``G x = F`` [per unit of each row: 1/N, 1/(N m)]; nu:
     multipliers of the bound rows ``A x <= b`` (one per row, ``>= 0``, per unit of the row); a
-    backend returns them normalized, ``|(y, nu)| = 1``. Valid when ``s = A^T nu - G^T y`` lies in the dual cone ``K*`` and ``y.F - nu.b > 0``:
+    backend returns them normalized, ``|(y, nu)| = 1``. Valid when ``s = A^T nu - G^T y`` lies in
+    the dual cone ``K*`` and ``y.F - nu.b > 0``:
     then every ``x`` in the cones with ``A x <= b`` has ``0 <= s.x <= nu.b - y.F < 0``.
     """
 
