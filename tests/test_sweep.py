@@ -1,4 +1,4 @@
-"""Sweeps in one process: the lean kinematics against the reference route (contact IK, hand
+"""Sweeps in one process: the batched kinematics against the reference route (contact IK, hand
 grasp documents), the table's rows and columns, failed samples kept as rows, the analyses'
 answers against direct solver calls, the command line and its bad input, plots."""
 
@@ -24,24 +24,21 @@ from handgrasp import (
     OptimizationProblem,
 )
 from handgrasp.cli import main
+from handgrasp.core.contacts import ContactLayout, contact_frames
 from handgrasp.files.hand_document import spec_from_hand_document
-from handgrasp.hand.contact_ik import solve_contact_ik
-from handgrasp.hand.hand_grasp import FingerContact, grasp_at_posture
+from handgrasp.hand.contact_ik import contact_ik, solve_contact_ik
+from handgrasp.hand.hand_grasp import (
+    FingerContact,
+    GraspInputs,
+    contact_jacobians,
+    grasp_at_posture,
+    grasps_at_postures,
+)
+from handgrasp.hand.kinematics import FingerSet, HandKinematics
 from handgrasp.hand.model import load_hand
 from handgrasp.hand.objects import Box, Cylinder, Pose, Sphere
 from handgrasp.solvers.native.solver import NativeSolver
 from handgrasp.sweep.driver import prepare, run_sweep
-from handgrasp.sweep.kinematics import (
-    FingerSet,
-    HandWorkspace,
-    closest_surfaces,
-    contact_ik,
-    hand_jacobian,
-    make_bounds,
-    make_contacts,
-    make_grasp,
-    with_friction,
-)
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "examples" / "allegro_sphere.yaml"
@@ -87,7 +84,7 @@ def study(tmp_path_factory):
 
 
 # ---------------------------------------------------------------------------------------------
-# The lean kinematics against the reference route
+# The batched kinematics against the reference route
 
 
 @pytest.mark.parametrize(
@@ -102,7 +99,7 @@ def study(tmp_path_factory):
 def test_closest_surfaces_match_the_objects(obj):
     rng = np.random.default_rng(1)
     points = obj.pose.position + rng.normal(size=(300, 3)) * 0.04
-    d, q, n = closest_surfaces(obj, points)
+    d, q, n = obj.closest_surfaces(points)
     for i, p in enumerate(points):
         ref = obj.closest_surface(p)
         assert abs(ref.distance - d[i]) < 1e-15
@@ -111,7 +108,7 @@ def test_closest_surfaces_match_the_objects(obj):
 
 def test_contact_ik_and_grasp_match_the_reference(hand):
     sphere = Sphere(0.04, pose=Pose(np.array([0.08, 0.0, 0.06])), mass=0.1)
-    ws = HandWorkspace(hand)
+    ws = HandKinematics(hand)
     tips = FingerSet(hand, hand.fingers)
     ref = solve_contact_ik(hand, hand.at(ROUGH), sphere)
     out = contact_ik(ws, tips, hand.values(ROUGH), sphere)
@@ -125,16 +122,18 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
     ]
     hg = grasp_at_posture(hand.at(out.values), sphere, fingers)
     ws.update(out.values)
-    d, points, outward = closest_surfaces(sphere, ws.centers(tips))
-    contacts = make_contacts(
-        points - sphere.pose.position,
-        -outward,
-        [f.model for f in fingers],
-        [0.5] * 4,
-        [0.005] * 4,
-        [None if f.t1 is None else np.array(f.t1) for f in fingers],
-    )
-    grasp = make_grasp(contacts)
+    d, points, outward = sphere.closest_surfaces(ws.centers(tips))
+    layout = ContactLayout([f.model for f in fingers])
+    t1 = [None if f.t1 is None else np.array(f.t1) for f in fingers]
+    normals, frames = contact_frames(-outward, np.array([np.full(3, np.nan) if t is None else t for t in t1]))
+    contacts = layout.contacts(points - sphere.pose.position, normals, frames, [0.5] * 4, [0.005] * 4, t1)
+    grasp = Grasp.trusted(contacts)
+    from_arrays = Grasp.from_arrays(points - sphere.pose.position, -outward, layout.models, 0.5, 0.005, t1)
+    for c, r in zip(from_arrays.contacts, contacts):
+        for name in ("position", "normal", "frame"):
+            assert np.array_equal(getattr(c, name), getattr(r, name)) and not getattr(c, name).flags.writeable
+        assert (c.model, c.mu, c.mu_t, c.t1 is None) == (r.model, r.mu, r.mu_t, r.t1 is None)
+    assert np.array_equal(from_arrays.G, grasp.G)
     for c, r in zip(contacts, hg.grasp.contacts):
         fresh = Contact(c.position, c.normal, c.model, c.mu, c.mu_t, c.t1)  # the constructor on the same data
         for name in ("position", "normal", "frame"):
@@ -144,12 +143,12 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
         assert (c.t1 is None) == (r.t1 is None)
     assert np.abs(grasp.G - hg.grasp.G).max() < 1e-15
     assert np.abs(grasp.G - Grasp(grasp.contacts).G).max() < 1e-16
-    assert np.abs(hand_jacobian(ws, tips, points, contacts) - hg.jacobian).max() < 1e-15
+    J = contact_jacobians(ws.point_jacobians(tips, points), frames, layout)
+    assert np.abs(J - hg.jacobian).max() < 1e-15
     assert np.abs(ws.gravity_torques(out.values, np.array([0, 0, -9.81])) - hg.gravity_torques).max() < 1e-15
-    J = hand_jacobian(ws, tips, points, contacts)
     g = ws.gravity_torques(out.values, np.array([0, 0, -9.81]))
     for lo, hi in ((None, None), (np.array(-20.0), np.array(20.0)), (np.full(15, -3.0), np.full(15, 4.0))):
-        fast = make_bounds(lo, hi, J, g, hand.effort_limits)
+        fast = Bounds.from_hand(lo, hi, J, g, hand.effort_limits)
         ref = Bounds(lo, hi, J, g, -hand.effort_limits, hand.effort_limits)
         for name in ("force_lower", "force_upper", "jacobian", "gravity", "effort_lower", "effort_upper"):
             a, b = getattr(fast, name), getattr(ref, name)
@@ -157,7 +156,7 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
         A1, b1, l1 = fast.inequalities(15)
         A2, b2, l2 = ref.inequalities(15)
         assert np.array_equal(A1, A2) and np.array_equal(b1, b2) and l1 == l2
-    slippery = with_friction(grasp, 0.2)
+    slippery = grasp.with_friction(0.2)
     assert [c.mu for c in slippery.contacts] == [0.2] * 4 and slippery.G is grasp.G
     assert [c.mu for c in grasp.contacts] == [0.5] * 4
 
@@ -165,9 +164,7 @@ def test_contact_ik_and_grasp_match_the_reference(hand):
 def test_batch_assembly_matches_grasp_at_posture(hand):
     """Several samples at once (sphere, box, cylinder; mixed contact models; a given t1) give
     what ``grasp_at_posture`` gives for each."""
-    from handgrasp.sweep.kinematics import ContactLayout, GraspInputs, assemble_batch
-
-    ws = HandWorkspace(hand)
+    ws = HandKinematics(hand)
     tips = FingerSet(hand, hand.fingers)
     objects = [
         Sphere(0.04, pose=Pose(np.array([0.08, 0.0, 0.06])), mass=0.1),
@@ -199,7 +196,7 @@ def test_batch_assembly_matches_grasp_at_posture(hand):
             )
         )
     far = dataclasses.replace(inputs[0], object=Sphere(0.03, pose=Pose(np.array([0.2, 0.0, 0.0]))))
-    batch = assemble_batch(ws, tips, inputs + [far])
+    batch = grasps_at_postures(ws, tips, inputs + [far])
     assert batch[-1].grasp is None and batch[-1].gaps.min() > 0.01  # apart: no grasp, the gaps tell
     for got, ref in zip(batch, refs):
         assert np.abs(got.grasp.G - ref.grasp.G).max() < 1e-15
@@ -309,9 +306,9 @@ def test_answers_match_direct_solver_calls(study, hand):
         assert first and first in row["capacity.payload.limiting"]
         mu = row["min_friction.answer"]
         assert row["min_friction.status"] in ("optimal", "at_lower")
-        assert solver.force_closure(ForceClosureProblem(with_friction(g, mu))).has_force_closure
+        assert solver.force_closure(ForceClosureProblem(g.with_friction(mu))).has_force_closure
         if row["min_friction.status"] == "optimal":
-            below = with_friction(g, mu - 0.01)
+            below = g.with_friction(mu - 0.01)
             assert not solver.force_closure(ForceClosureProblem(below)).has_force_closure
 
 

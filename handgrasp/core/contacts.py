@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from .exceptions import InvalidInputError
+from .vectors import cross
 
 ContactModel = Literal["pcwf", "sfce", "sfcl"]
 
@@ -131,6 +133,14 @@ class Contact:
         """The same contact with another first tangent axis."""
         return Contact(self.position, self.normal, self.model, self.mu, self.mu_t, t1)
 
+    def with_friction(self, mu: float) -> Contact:
+        """The same contact with friction coefficient ``mu`` [-] (arrays shared, not re-checked)."""
+        mu = _positive("mu", mu)
+        other = object.__new__(Contact)
+        other.__dict__.update(self.__dict__)
+        other.__dict__["mu"] = mu
+        return other
+
     def to_dict(self) -> dict:
         out: dict = {
             "position": self.position.tolist(),
@@ -143,3 +153,102 @@ class Contact:
         if self.t1 is not None:
             out["t1"] = self.t1.tolist()
         return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Many contacts at once
+
+_EYE = np.eye(3)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    if not (isinstance(a, np.ndarray) and a.dtype == float and not a.flags.writeable):
+        a = np.array(a, dtype=float)
+        a.setflags(write=False)
+    return a
+
+
+def contact_frames(normals: np.ndarray, t1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals ``(..., k, 3)`` and frames ``[t1 t2 n]`` ``(..., k, 3, 3)`` (columns) of many
+    contacts, as :class:`Contact` builds them: the canonical first tangent
+    (:func:`canonical_tangent`) unless ``t1`` gives one, projected onto the tangent plane and
+    normalized. ``t1``: None, or an array shaped like ``normals`` whose rows of NaN mean "none
+    given". The normals must be finite and non-zero (not checked); a given ``t1`` along its
+    normal raises :class:`InvalidInputError` naming ``contacts[i].t1``."""
+    normals = np.asarray(normals, dtype=float)
+    n = normals / np.sqrt(np.einsum("...i,...i->...", normals, normals))[..., None]
+    e = _EYE[np.argmin(np.abs(n), axis=-1)]  # e_k, k = argmin |n_k| (the first on ties)
+    given = None
+    if t1 is not None:
+        t1 = np.asarray(t1, dtype=float)
+        mask = ~np.any(np.isnan(t1), axis=-1)
+        if np.any(mask):
+            given = np.argwhere(mask)
+            e[mask] = t1[mask]
+    t = e - np.einsum("...i,...i->...", e, n)[..., None] * n
+    length = np.sqrt(np.einsum("...i,...i->...", t, t))
+    if given is not None:
+        assert t1 is not None
+        for where in given:
+            w = tuple(where)
+            if length[w] < 1e-9 * max(1.0, float(np.linalg.norm(t1[w]))):
+                raise InvalidInputError(f"contacts[{w[-1]}].t1", t1[w].tolist(), "must not be parallel to the normal")
+    t = t / length[..., None]
+    return n, np.stack([t, cross(n, t), n], axis=-1)
+
+
+class ContactLayout:
+    """The contact models of a grasp, checked once, and where each contact's components sit in
+    ``x`` (the columns of ``G``, the rows of ``J``): ``trans (k, 3)`` the indices of the
+    t1, t2, n components, ``soft (k,)`` the contacts with a torsion component, ``torsion`` its
+    indices; ``m`` components in all, ``offsets`` as :attr:`Grasp.offsets`."""
+
+    def __init__(self, models: Sequence[str]) -> None:
+        for i, model in enumerate(models):
+            if model not in MODEL_DIMS:
+                raise InvalidInputError(
+                    f"contacts[{i}].model", model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}"
+                )
+        dims = [MODEL_DIMS[m] for m in models]
+        offsets = np.concatenate([[0], np.cumsum(dims)]).astype(int)
+        self.models = tuple(models)
+        self.k = len(self.models)
+        self.m = int(offsets[-1])
+        self.offsets = offsets
+        self.trans = offsets[:-1, None] + np.arange(3)[None, :]
+        self.soft = np.array([d == 4 for d in dims], dtype=bool)
+        self.torsion = offsets[:-1][self.soft] + 3
+
+    def contacts(
+        self,
+        positions: np.ndarray,
+        normals: np.ndarray,
+        frames: np.ndarray,
+        mu: Sequence[float],
+        mu_t: Sequence[float | None],
+        t1: Sequence[np.ndarray | None] | None = None,
+    ) -> tuple[Contact, ...]:
+        """The :class:`Contact` objects of checked inputs, built without checking them again:
+        positions ``(k, 3)`` [m], unit normals and frames from :func:`contact_frames`, ``mu > 0``,
+        ``mu_t > 0`` (required for soft fingers), ``t1`` the tangents given (None: none). The
+        contacts hold what their constructor would compute from the same data."""
+        P, N, F = _frozen(positions), _frozen(normals), _frozen(frames)
+        out = []
+        for i, model in enumerate(self.models):
+            given = None
+            if t1 is not None and t1[i] is not None:
+                given = np.array(t1[i], dtype=float)
+                given.setflags(write=False)
+            c = object.__new__(Contact)
+            # rows of read-only arrays are read-only views, as the constructor's own arrays
+            c.__dict__.update(
+                position=P[i],
+                normal=N[i],
+                model=model,
+                mu=float(mu[i]),
+                mu_t=None if mu_t[i] is None else float(mu_t[i]),  # type: ignore[arg-type]
+                t1=given,
+                frame=F[i],
+            )
+            out.append(c)
+        return tuple(out)

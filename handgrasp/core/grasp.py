@@ -9,25 +9,35 @@ from functools import cached_property
 import numpy as np
 
 from .cones import ConeStructure, stack_cone_pieces
-from .contacts import Contact
+from .contacts import Contact, ContactLayout, contact_frames
 from .exceptions import InvalidInputError
+from .vectors import cross
 
 #: Relative tolerance on singular values for the rank of ``G``.
 RANK_RTOL = 1e-9
 
 
+def grasp_maps(positions: np.ndarray, frames: np.ndarray, layout: ContactLayout) -> np.ndarray:
+    """``G (..., 6, m)`` of many grasps at once: contact positions ``(..., k, 3)`` [m] and frames
+    ``(..., k, 3, 3)`` (columns t1, t2, n), models in ``layout``. Per contact the columns
+    ``[d; p x d]`` for ``d`` = t1, t2, n, then ``[0; n]`` for a soft finger."""
+    P = np.asarray(positions, dtype=float)
+    F = np.asarray(frames, dtype=float)
+    lead = P.shape[:-2]
+    k = layout.k
+    D = np.swapaxes(F, -1, -2)  # (..., k, axis, xyz)
+    G = np.zeros(lead + (6, layout.m))
+    cols = layout.trans.reshape(-1)
+    G[..., :3, cols] = np.swapaxes(D.reshape(lead + (3 * k, 3)), -1, -2)
+    G[..., 3:, cols] = np.swapaxes(cross(P[..., :, None, :], D).reshape(lead + (3 * k, 3)), -1, -2)
+    G[..., 3:, layout.torsion] = np.swapaxes(F[..., 2][..., layout.soft, :], -1, -2)  # the soft normals
+    return G
+
+
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
     """``G (6 x m)``: per contact ``[t1; p x t1], [t2; p x t2], [n; p x n]`` (+ ``[0; n]``)."""
-    P = np.array([c.position for c in contacts])  # (k, 3)
-    R = np.array([c.frame for c in contacts])  # (k, 3, 3), columns t1, t2, n
-    moments = np.cross(P[:, :, None], R, axisa=1, axisb=1, axisc=1)  # p x each column
-    blocks = np.concatenate([R, moments], axis=1)  # (k, 6, 3)
-    columns = []
-    for c, block in zip(contacts, blocks):
-        columns.append(block)
-        if c.is_soft:
-            columns.append(np.concatenate([np.zeros(3), c.normal])[:, None])
-    return np.concatenate(columns, axis=1)
+    layout = ContactLayout([c.model for c in contacts])
+    return grasp_maps(np.array([c.position for c in contacts]), np.array([c.frame for c in contacts]), layout)
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +59,71 @@ class Grasp:
         G.setflags(write=False)
         object.__setattr__(self, "contacts", contacts)
         object.__setattr__(self, "G", G)
+
+    @classmethod
+    def trusted(cls, contacts: Sequence[Contact], G: np.ndarray | None = None, rank_rtol: float = RANK_RTOL) -> Grasp:
+        """The grasp of ``contacts`` (:class:`Contact` objects, at least one) without checking
+        them again; ``G``: their grasp map when already computed (:func:`grasp_maps`, shared:
+        made read-only here)."""
+        contacts = tuple(contacts)
+        if G is None:
+            G = compute_grasp_map(contacts)
+        if G.flags.writeable:
+            G.setflags(write=False)
+        grasp = object.__new__(cls)
+        grasp.__dict__.update(contacts=contacts, rank_rtol=rank_rtol, G=G)
+        return grasp
+
+    @classmethod
+    def from_arrays(
+        cls,
+        positions: np.ndarray,
+        normals: np.ndarray,
+        models: Sequence[str],
+        mu: Sequence[float] | float = 0.5,
+        mu_t: Sequence[float | None] | float | None = None,
+        t1: Sequence[Sequence[float] | None] | None = None,
+    ) -> Grasp:
+        """The grasp of ``k`` contacts given as arrays: positions ``(k, 3)`` [m] about the
+        reference point, inward normals ``(k, 3)``, a model per contact, ``mu`` and ``mu_t``
+        (one per contact or one for all), optional first tangents (None entries: canonical).
+        Checked as :class:`Contact` checks them, then built at once: the same contacts and ``G``."""
+        P = np.asarray(positions, dtype=float)
+        N = np.asarray(normals, dtype=float)
+        k = len(models)
+        if k == 0:
+            raise InvalidInputError("contacts", [], "a grasp needs at least one contact")
+        for name, a in (("position", P), ("normal", N)):
+            if a.shape != (k, 3) or not np.all(np.isfinite(a)):
+                raise InvalidInputError(f"contacts.{name}", a.tolist(), f"must be {k} rows of 3 finite numbers")
+        layout = ContactLayout(models)
+        mus = [mu] * k if np.ndim(mu) == 0 else list(mu)  # type: ignore[arg-type]
+        mu_ts = [mu_t] * k if mu_t is None or np.ndim(mu_t) == 0 else list(mu_t)  # type: ignore[arg-type]
+        tangents = [None] * k if t1 is None else list(t1)
+        if not len(mus) == len(mu_ts) == len(tangents) == k:
+            raise InvalidInputError("contacts", k, "mu, mu_t and t1 need one entry per contact")
+        lengths = np.sqrt(np.einsum("ki,ki->k", N, N))
+        T = np.full((k, 3), np.nan)
+        for i in range(k):  # the parameters, as the constructor checks them
+            if lengths[i] < 1e-12:
+                raise InvalidInputError(f"contacts[{i}].normal", N[i].tolist(), "must be non-zero")
+            probe = Contact(np.zeros(3), np.array([0.0, 0.0, 1.0]), models[i], mus[i], mu_ts[i])
+            mus[i], mu_ts[i] = probe.mu, probe.mu_t
+            if tangents[i] is not None:
+                T[i] = tangents[i]
+                if not np.all(np.isfinite(T[i])):
+                    raise InvalidInputError(f"contacts[{i}].t1", list(tangents[i]), "must be 3 finite numbers")
+        n, F = contact_frames(N, T)
+        given = [None if t is None else T[i].copy() for i, t in enumerate(tangents)]
+        contacts = layout.contacts(P, n, F, mus, mu_ts, given)
+        P_ = np.array([c.position for c in contacts])
+        return cls.trusted(contacts, grasp_maps(P_, F, layout))
+
+    def with_friction(self, mu: float) -> Grasp:
+        """The same grasp with friction coefficient ``mu`` at every contact (``G`` shared)."""
+        first = self.contacts[0].with_friction(mu)
+        contacts = (first,) + tuple(c.with_friction(first.mu) for c in self.contacts[1:])
+        return Grasp.trusted(contacts, self.G, self.rank_rtol)
 
     @property
     def m(self) -> int:

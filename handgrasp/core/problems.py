@@ -85,6 +85,41 @@ class Bounds:
         object.__setattr__(self, "effort_lower", lower)
         object.__setattr__(self, "effort_upper", upper)
 
+    @classmethod
+    def from_hand(
+        cls, force_lower: object, force_upper: object, jacobian: np.ndarray, gravity: np.ndarray, effort: np.ndarray
+    ) -> Bounds:
+        """``Bounds(force_lower, force_upper, jacobian, gravity, -effort, effort)``: a hand's
+        bounds with symmetric effort limits [N m]. Inputs that need no check (finite float
+        arrays of matching shapes, ``effort >= 0``, force bounds without NaN) are stored as
+        they are (read-only, shared when they already are), the others go through the
+        constructor: the same fields either way."""
+        J, g, effort = np.asarray(jacobian), np.asarray(gravity), np.asarray(effort)
+        if not (
+            J.ndim == 2
+            and g.shape == effort.shape == (J.shape[1],)
+            and np.all(np.isfinite(J))
+            and np.all(np.isfinite(g))
+            and np.all(effort >= 0)
+        ):
+            return cls(force_lower, force_upper, jacobian, gravity, -effort, effort)
+        fields: dict[str, object] = {}
+        for name, value in (("force_lower", force_lower), ("force_upper", force_upper)):
+            if value is not None:
+                value = _array(name, value)
+            fields[name] = value
+        arrays = []
+        for a in (J, g, -effort, effort):
+            if not (a.dtype == float and not a.flags.writeable):
+                a = np.array(a, dtype=float)
+                a.setflags(write=False)
+            arrays.append(a)
+        bounds = object.__new__(cls)
+        bounds.__dict__.update(
+            fields, jacobian=arrays[0], gravity=arrays[1], effort_lower=arrays[2], effort_upper=arrays[3]
+        )
+        return bounds
+
     @property
     def has_effort(self) -> bool:
         return self.jacobian is not None

@@ -26,13 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from ..core.contacts import MODEL_DIMS, Contact
+from ..core.contacts import MODEL_DIMS, Contact, ContactLayout, contact_frames
 from ..core.exceptions import InvalidInputError
-from ..core.grasp import Grasp
+from ..core.grasp import Grasp, grasp_maps
 from ..core.problems import Bounds
 from ..core.spec import GraspSpec
+from .kinematics import FingerSet, HandKinematics, shift_jacobians
 from .model import DEFAULT_GRAVITY, HandPosture
-from .objects import GraspObject, sphere_contact
+from .objects import GraspObject, Sphere, sphere_contact
 
 #: Largest ``|gap|`` between a fingertip and the object still taken as contact [m].
 DEFAULT_CONTACT_TOLERANCE = 1e-3
@@ -128,6 +129,23 @@ def hand_jacobian(posture: HandPosture, located: Sequence[FingertipContact], con
         if c.is_soft:
             rows.append((c.normal @ J6[3:])[None, :])
     return np.vstack(rows)
+
+
+def contact_jacobians(point_jacobians: np.ndarray, frames: np.ndarray, layout: ContactLayout) -> np.ndarray:
+    """``J (..., m, n)`` of many contacts at once: the rows of :func:`hand_jacobian` from the
+    contact points' Jacobians ``(..., k, 6, n)`` (:func:`~handgrasp.hand.kinematics.shift_jacobians`)
+    and the contact frames ``(..., k, 3, 3)``, models in ``layout``."""
+    J6 = np.asarray(point_jacobians, dtype=float)
+    lead, n = J6.shape[:-3], J6.shape[-1]
+    J = np.empty(lead + (layout.m, n))
+    J[..., layout.trans.reshape(-1), :] = np.einsum("...kba,...kbn->...kan", frames, J6[..., :3, :]).reshape(
+        lead + (3 * layout.k, n)
+    )
+    if layout.torsion.size:
+        J[..., layout.torsion, :] = np.einsum(
+            "...ka,...kan->...kn", frames[..., 2][..., layout.soft, :], J6[..., layout.soft, 3:, :]
+        )
+    return J
 
 
 # ---------------------------------------------------------------------------------------------
@@ -353,6 +371,127 @@ def grasp_at_posture(
         hi,
         w_arr,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# The grasps of many postures at once
+
+
+@dataclass(frozen=True, eq=False)
+class GraspInputs:
+    """What :func:`grasps_at_postures` needs of one posture, checked by the caller: the joint
+    values (model order), the object, the contact models (``layout``), ``mu``, ``mu_t`` and
+    ``t1`` per contact, gravity [m/s^2], the contact-force box (None: none), the effort limits
+    [N m] and the contact tolerance [m]."""
+
+    values: np.ndarray
+    object: GraspObject
+    layout: ContactLayout
+    mu: tuple[float, ...]
+    mu_t: tuple[float | None, ...]
+    t1: tuple[np.ndarray | None, ...]
+    gravity: np.ndarray
+    force_lower: Any
+    force_upper: Any
+    effort: np.ndarray
+    tolerance: float
+
+
+@dataclass(frozen=True, eq=False)
+class PostureGrasp:
+    """The grasp at one posture: the fingertips' gaps [m]; grasp and bounds (None when a
+    fingertip is farther from the object than the contact tolerance)."""
+
+    gaps: np.ndarray
+    grasp: Grasp | None
+    bounds: Bounds | None
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def grasps_at_postures(
+    kinematics: HandKinematics, tips: FingerSet, inputs: Sequence[GraspInputs]
+) -> list[PostureGrasp]:
+    """The grasps of many postures, what :func:`grasp_at_posture` builds for each (its task
+    wrench aside): contacts where the fingertip spheres of ``tips`` touch the object (positions
+    about its reference point, inward normals, frames), ``G``, ``J``, ``g(q)`` and the bounds.
+    Pinocchio runs once per posture; the geometry and the matrices are computed for all the
+    postures together. Inputs are not checked again (a bad ``t1`` still raises)."""
+    B, k = len(inputs), len(tips)
+    if B == 0:
+        return []
+    kin = kinematics
+    n = kin.hand.n
+    C = np.empty((B, k, 3))
+    Jf = np.empty((B, k, 6, n))
+    O = np.empty((B, k, 3))
+    g = np.empty((B, n))
+    for b, inp in enumerate(inputs):
+        kin.update(inp.values, jacobians=True)
+        O[b] = kin.origins(tips)
+        C[b] = O[b] if tips.at_origin else kin.centers(tips)
+        Jf[b] = kin.frame_jacobians(tips)
+        g[b] = kin.gravity_torques(inp.values, inp.gravity)
+    _readonly(g)
+    # the closest surface points: spheres together, other objects one by one
+    D = np.empty((B, k))
+    Q = np.empty((B, k, 3))
+    N_out = np.empty((B, k, 3))
+    spheres = [b for b, inp in enumerate(inputs) if type(inp.object) is Sphere]
+    if spheres:
+        centre = np.array([inputs[b].object.pose.position for b in spheres])
+        radius = np.array([inputs[b].object.radius for b in spheres])  # type: ignore[attr-defined]
+        diff = C[spheres] - centre[:, None, :]
+        r = np.sqrt(np.einsum("bki,bki->bk", diff, diff))
+        safe = r > 1e-15
+        nrm = diff / np.where(safe, r, 1.0)[..., None]
+        D[spheres] = r - radius[:, None]
+        N_out[spheres] = nrm
+        Q[spheres] = centre[:, None, :] + radius[:, None, None] * nrm
+        for j in np.flatnonzero(~np.all(safe, axis=1)):  # a centre on the sphere's centre: the object decides
+            b = spheres[j]
+            D[b], Q[b], N_out[b] = inputs[b].object.closest_surfaces(C[b])
+    for b, inp in enumerate(inputs):
+        if type(inp.object) is not Sphere:
+            D[b], Q[b], N_out[b] = inp.object.closest_surfaces(C[b])
+    gaps = D - tips.radii
+    tol = np.array([inp.tolerance for inp in inputs])
+    touching = np.all(np.abs(gaps) <= tol[:, None], axis=1)
+    out = [PostureGrasp(gaps[b].copy(), None, None) for b in range(B)]
+    S = np.flatnonzero(touching)
+    if not S.size:
+        return out
+    T1 = None
+    if any(t is not None for b in S for t in inputs[b].t1):
+        T1 = np.full((S.size, k, 3), np.nan)
+        for s, b in enumerate(S):
+            for i, t in enumerate(inputs[b].t1):
+                if t is not None:
+                    T1[s, i] = t
+    nn, F = contact_frames(-N_out[S], T1)
+    _readonly(nn)
+    _readonly(F)
+    centres = np.array([inputs[b].object.pose.position for b in S])
+    P = _readonly(Q[S] - centres[:, None, :])
+    J6 = shift_jacobians(Jf[S], Q[S], O[S])  # the Jacobians at the contact points
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for s, b in enumerate(S):
+        groups.setdefault(inputs[b].layout.models, []).append(s)
+    for members in groups.values():
+        layout = inputs[S[members[0]]].layout
+        idx = np.array(members)
+        G = _readonly(grasp_maps(P[idx], F[idx], layout))
+        J = _readonly(contact_jacobians(J6[idx], F[idx], layout))
+        for j, s in enumerate(members):
+            b = S[s]
+            inp = inputs[b]
+            contacts = layout.contacts(P[s], nn[s], F[s], inp.mu, inp.mu_t, inp.t1)
+            bounds = Bounds.from_hand(inp.force_lower, inp.force_upper, J[j], g[b], inp.effort)
+            out[b] = PostureGrasp(out[b].gaps, Grasp.trusted(contacts, G[j]), bounds)
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import InvalidInputError
+from ..core.vectors import cross
 
 
 def _vec(name: str, value: object, n: int = 3) -> np.ndarray:
@@ -177,6 +178,30 @@ class GraspObject:
     def signed_distance(self, point: Sequence[float] | np.ndarray) -> float:
         return self.closest_surface(point).distance
 
+    # -- many points at once ------------------------------------------------------------------
+    # shapes with an array form of the query (points (k, 3) in the object frame) provide it
+    _closest_local_many = None  # a class attribute, not a field
+
+    def closest_surfaces(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distances ``(k,)`` [m], closest surface points ``(k, 3)`` [m] and outward
+        normals ``(k, 3)`` of many points ``(k, 3)``, base frame: what :meth:`closest_surface`
+        gives for each, computed with array operations (point by point for meshes)."""
+        if self._closest_local_many is None:
+            out = [self.closest_surface(c) for c in np.asarray(points, dtype=float)]
+            return (
+                np.array([s.distance for s in out], dtype=float).reshape(len(out)),
+                np.array([s.point for s in out], dtype=float).reshape(len(out), 3),
+                np.array([s.normal for s in out], dtype=float).reshape(len(out), 3),
+            )
+        R = self.pose.rotation
+        p = (np.asarray(points, dtype=float) - self.pose.position) @ R  # R^T (p - o), row by row
+        d, q, n = self._closest_local_many(p)
+        return d, q @ R.T + self.pose.position, n @ R.T
+
+    def signed_distances(self, points: np.ndarray) -> np.ndarray:
+        """Signed distances ``(k,)`` [m] of many points ``(k, 3)`` (base frame)."""
+        return self.closest_surfaces(points)[0]
+
     @property
     def com_offset(self) -> np.ndarray:
         """Centre of mass relative to the reference point, base-frame axes [m]."""
@@ -191,7 +216,7 @@ class GraspObject:
         if not self.mass:
             return np.zeros(6)
         weight = self.mass * np.asarray(gravity, dtype=float).reshape(3)
-        return np.concatenate([-weight, -np.cross(self.com_offset, weight)])
+        return np.concatenate([-weight, -cross(self.com_offset, weight)])
 
     def to_trimesh(self) -> Any:
         """The object's surface as a ``trimesh.Trimesh`` in the base frame."""
@@ -223,6 +248,25 @@ class Sphere(GraspObject):
         r = float(np.linalg.norm(p))
         n = p / r if r > 1e-15 else np.array([0.0, 0.0, 1.0])
         return r - self.radius, self.radius * n, n
+
+    def _closest_local_many(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r = np.sqrt(np.einsum("ki,ki->k", p, p))
+        small = r <= 1e-15
+        n = np.where(small[:, None], np.array([0.0, 0.0, 1.0]), p / np.where(small, 1.0, r)[:, None])
+        return r - self.radius, self.radius * n, n
+
+    def closest_surfaces(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # about the centre, in the base frame: no rotation (but at the centre, the object frame's z)
+        diff = np.asarray(points, dtype=float) - self.pose.position
+        r = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        if np.any(r <= 1e-15):
+            return super().closest_surfaces(points)
+        n = diff / r[:, None]
+        return r - self.radius, self.pose.position + self.radius * n, n
+
+    def signed_distances(self, points: np.ndarray) -> np.ndarray:
+        diff = np.asarray(points, dtype=float) - self.pose.position
+        return np.sqrt(np.einsum("ki,ki->k", diff, diff)) - self.radius
 
     def _local_trimesh(self) -> Any:
         import trimesh
@@ -258,6 +302,24 @@ class Box(GraspObject):
         n[k] = sign
         return float(excess[k]), q, n
 
+    def _closest_local_many(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        h = self.size / 2
+        excess = np.abs(p) - h
+        outside = np.any(excess > 0, axis=1)
+        q_out = np.clip(p, -h, h)  # outside: the clipped point
+        diff = p - q_out
+        d_out = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        n_out = diff / np.where(outside, d_out, 1.0)[:, None]
+        k = np.argmax(excess, axis=1)  # inside: the nearest face
+        rows = np.arange(p.shape[0])
+        sign = np.where(p[rows, k] >= 0, 1.0, -1.0)
+        q_in = p.copy()
+        q_in[rows, k] = sign * h[k]
+        n_in = np.zeros_like(p)
+        n_in[rows, k] = sign
+        o = outside[:, None]
+        return np.where(outside, d_out, excess[rows, k]), np.where(o, q_out, q_in), np.where(o, n_out, n_in)
+
     def _local_trimesh(self) -> Any:
         import trimesh
 
@@ -292,6 +354,31 @@ class Cylinder(GraspObject):
         if d_side > d_cap:
             return d_side, R * u + np.array([0.0, 0.0, p[2]]), u
         return d_cap, np.array([p[0], p[1], sz * hz]), np.array([0.0, 0.0, sz])
+
+    def _closest_local_many(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        R, hz = self.radius, self.height / 2
+        rho = np.hypot(p[:, 0], p[:, 1])
+        zero = 0 * rho
+        axis = rho <= 1e-15
+        safe = np.where(axis, 1.0, rho)
+        u = np.where(axis[:, None], np.array([1.0, 0.0, 0.0]), np.stack([p[:, 0] / safe, p[:, 1] / safe, zero], 1))
+        d_side, d_cap = rho - R, np.abs(p[:, 2]) - hz
+        sz = np.where(p[:, 2] >= 0, 1.0, -1.0)
+        outside = (d_side > 0) | (d_cap > 0)
+        rho_c, z_c = np.minimum(rho, R), np.clip(p[:, 2], -hz, hz)
+        q_out = rho_c[:, None] * u + np.stack([zero, zero, z_c], 1)
+        diff = p - q_out
+        d_out = np.sqrt(np.einsum("ki,ki->k", diff, diff))
+        n_out = diff / np.where(outside, d_out, 1.0)[:, None]
+        side = d_side > d_cap
+        q_side = R * u + np.stack([zero, zero, p[:, 2]], 1)
+        q_cap = np.stack([p[:, 0], p[:, 1], sz * hz], 1)
+        n_cap = np.stack([zero, zero, sz], 1)
+        d_in = np.where(side, d_side, d_cap)
+        q_in = np.where(side[:, None], q_side, q_cap)
+        n_in = np.where(side[:, None], u, n_cap)
+        o = outside[:, None]
+        return np.where(outside, d_out, d_in), np.where(o, q_out, q_in), np.where(o, n_out, n_in)
 
     def _local_trimesh(self) -> Any:
         import trimesh

@@ -19,7 +19,6 @@ import numpy as np
 from ..core.grasp import Grasp
 from ..core.problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ..core.results import Certificate
-from .kinematics import with_friction
 from .spec import Analyses
 
 COMPONENTS = ("t1", "t2", "normal", "torsion")
@@ -354,7 +353,7 @@ def _min_friction(analyses: Analyses, rows: Rows, items: Sequence[Assembled], so
             rows,
             sub,
             "min_friction",
-            lambda it: ForceClosureProblem(with_friction(it.grasp, mus[it.row])),
+            lambda it: ForceClosureProblem(it.grasp.with_friction(mus[it.row])),
             solver.force_closure_batch,
         )
         ok = np.zeros(len(idx), dtype=bool)

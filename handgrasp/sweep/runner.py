@@ -3,7 +3,7 @@ in batches. A chunk's result depends only on the spec and the chunk: the same on
 
 For each sample, in order: its document is parsed (:mod:`.samples`); the contact IK starts
 from the posture of the nearest sample already in contact in this chunk (or the document's
-posture) and brings the fingertips onto the object (:mod:`.kinematics`); the grasp at the
+posture) and brings the fingertips onto the object (:func:`handgrasp.hand.contact_ik.contact_ik`); the grasp at the
 final posture is assembled (contacts, ``G``, ``J``, ``g(q)``, bounds, task wrench). Then every
 analysis runs once over all samples in contact (:mod:`.analyses`).
 
@@ -28,8 +28,10 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import InvalidInputError
+from ..hand.contact_ik import contact_ik
+from ..hand.hand_grasp import GraspInputs, grasps_at_postures
+from ..hand.kinematics import FingerSet, HandKinematics
 from .analyses import Assembled, Rows, analysis_columns, run_analyses
-from .kinematics import FingerSet, GraspInputs, HandWorkspace, assemble_batch, contact_ik
 from .samples import SampleBuilder, SampleSetup
 from .spec import SweepSpec
 
@@ -95,7 +97,7 @@ class Context:
 
     spec: SweepSpec
     hand: Any
-    workspace: HandWorkspace
+    kinematics: HandKinematics
     builder: SampleBuilder
     contact_tips: FingerSet
     ik_tips: FingerSet | None
@@ -121,7 +123,7 @@ def make_context(spec: SweepSpec, hand: Any = None) -> Context:
     from ..solvers.native.solver import NativeSolver
 
     hand = hand if hand is not None else load_spec_hand(spec)
-    ws = HandWorkspace(hand)
+    kin = HandKinematics(hand)
     fingers = tuple(hand.fingertip(f).finger for f in spec.contact_fingers)
     contact_tips = FingerSet(hand, fingers)
     ik_tips = None if spec.ik.fingers is None else FingerSet(hand, spec.ik.fingers)
@@ -129,7 +131,7 @@ def make_context(spec: SweepSpec, hand: Any = None) -> Context:
     return Context(
         spec,
         hand,
-        ws,
+        kin,
         SampleBuilder(spec, hand),
         contact_tips,
         ik_tips,
@@ -229,9 +231,9 @@ def grasp_inputs(setup: SampleSetup, values: np.ndarray) -> GraspInputs:
 
 
 def assemble(ctx: Context, setups: Sequence[SampleSetup], values: Sequence[np.ndarray]) -> list[Any]:
-    """The grasps of samples at their final postures (:func:`~.kinematics.assemble_batch`)."""
+    """The grasps of samples at their final postures (:func:`~handgrasp.hand.hand_grasp.grasps_at_postures`)."""
     inputs = [grasp_inputs(s, v) for s, v in zip(setups, values)]
-    return assemble_batch(ctx.workspace, ctx.contact_tips, inputs)
+    return grasps_at_postures(ctx.kinematics, ctx.contact_tips, inputs)
 
 
 def compute_chunk(task: ChunkTask) -> Any:
@@ -360,19 +362,14 @@ def _posture(
         return base, -1, True
     kw: dict[str, Any] = {"tolerance": spec.ik.tolerance, "max_iterations": spec.ik.max_iterations}
     start_row = -1
-    start = base
     if spec.ik.warm_start and done:
         start_row = _nearest_done(coords, done, r)
-        start = base.copy()
         keep = tips.movable & ~ctx.builder.swept_joints
-        start[keep] = finals[start_row][keep]
-    out = contact_ik(ctx.workspace, tips, start, setup.object, **kw)
+        kw.update(warm_start=finals[start_row], warm_joints=keep, retry=spec.ik.retry)
+    out = contact_ik(ctx.kinematics, tips, base, setup.object, **kw)
     iterations = out.iterations
-    if not out.success and start_row >= 0 and spec.ik.retry:
-        again = contact_ik(ctx.workspace, tips, base, setup.object, **kw)
-        iterations += again.iterations
-        if again.success or np.max(np.abs(again.gaps)) < np.max(np.abs(out.gaps)):
-            out, start_row = again, -1
+    if not out.warm:
+        start_row = -1
     rows.set(r, "ik.success", out.success)
     rows.set(r, "ik.iterations", iterations)
     rows.set(r, "ik.start", -1 if start_row < 0 else int(rows.get(start_row, "sample")))

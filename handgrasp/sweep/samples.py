@@ -20,12 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from ..core.contacts import MODEL_DIMS
+from ..core.contacts import MODEL_DIMS, ContactLayout
 from ..core.exceptions import InvalidInputError
 from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, as_finger_contact, parse_force_bounds
 from ..hand.model import DEFAULT_GRAVITY, Hand
 from ..hand.objects import GraspObject, Pose, object_from_dict
-from .kinematics import ContactLayout, _cross
 from .spec import SweepSpec, assign
 
 #: The parts of a hand grasp document, in the order they are parsed (later ones may use earlier ones).
@@ -148,11 +147,8 @@ class SampleBuilder:
             F = wrench.copy()
         if external is not None:
             F = (np.zeros(6) if F is None else F) - external
-        if obj.mass is not None:  # GraspObject.holding_wrench: (-m g, -c x m g)
-            weight = obj.mass * gravity
-            c = obj.pose.rotation @ obj.center_of_mass
-            holding = np.concatenate([-weight, -_cross(c, weight)])
-            F = (np.zeros(6) if F is None else F) + holding
+        if obj.mass is not None:
+            F = (np.zeros(6) if F is None else F) + obj.holding_wrench(gravity)
         return SampleSetup(obj, contacts, layout, posture, gravity, F, effort, lo, hi, weights, tolerance)
 
     def _object(self, values: Sequence[Any]) -> GraspObject:
