@@ -9,13 +9,8 @@ import numpy as np
 import pytest
 
 from handgrasp.files.grasp_file import read_document
-from handgrasp.sweep.spec import (
-    SweepSpecError,
-    assign,
-    load_sweep_spec,
-    parse_sweep_spec,
-    resolve_path,
-)
+from handgrasp.sweep.paths import SweepSpecError, assign, resolve_path
+from handgrasp.sweep.spec import load_sweep_spec, parse_sweep_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE_PATH = ROOT / "examples" / "allegro_sphere.yaml"
@@ -212,3 +207,19 @@ def test_example_specs_validate():
         assert prepared.spec.n_samples > 0 and len(prepared.spec_hash) == 64
     random = load_sweep_spec(ROOT / "examples" / "sweeps" / "allegro_friction_random.yaml")
     assert random.sampling.mode == "random" and len(random.samples) == 400
+
+
+@pytest.mark.parametrize(("name", "text"), [("empty.yaml", ""), ("braces.yaml", "{}"), ("list.json", "[]")])
+def test_an_empty_spec_says_what_a_sweep_spec_needs(tmp_path, capsys, name, text):
+    """Not the grasp file's message ("an object with 'contacts' or 'hand'"): the sweep spec's keys."""
+    from handgrasp.cli import main
+
+    path = tmp_path / name
+    path.write_text(text)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "'contacts' or 'hand'" not in err
+    assert "sweep spec" in err and "base" in err and "analyses" in err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(SweepSpecError, match="base.*analyses"):
+        load_sweep_spec(path)

@@ -13,7 +13,7 @@ from typing import Any
 
 _LAZY = {
     "SweepSpec": "handgrasp.sweep.spec",
-    "SweepSpecError": "handgrasp.sweep.spec",
+    "SweepSpecError": "handgrasp.sweep.paths",
     "load_sweep_spec": "handgrasp.sweep.spec",
     "parse_sweep_spec": "handgrasp.sweep.spec",
     "run_sweep": "handgrasp.sweep.driver",

@@ -25,7 +25,8 @@ from ..core.exceptions import InvalidInputError
 from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, FingerContact, as_finger_contact, parse_force_bounds
 from ..hand.model import DEFAULT_GRAVITY, Hand
 from ..hand.objects import GraspObject, Pose, object_from_dict
-from .spec import SweepSpec, assign
+from .paths import SweepSpecError, assign
+from .spec import SweepSpec
 
 #: The parts of a hand grasp document, in the order they are parsed (later ones may use earlier ones).
 _PARTS = (
@@ -241,10 +242,8 @@ def _key(value: Any) -> Any:
 def validate(spec: SweepSpec, hand: Hand) -> None:
     """Check the base document, then every parameter value (grid points and choices; both
     ends of a continuous range) by parsing the base with that value put in. Raises
-    :class:`~handgrasp.sweep.spec.SweepSpecError` naming the part at fault."""
+    :class:`~handgrasp.sweep.paths.SweepSpecError` naming the part at fault."""
     from dataclasses import replace
-
-    from .spec import SweepSpecError
 
     try:
         SampleBuilder(replace(spec, parameters=(), _samples=[]), hand).build(())

@@ -97,7 +97,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -106,15 +105,26 @@ from typing import Any
 
 import numpy as np
 
-from ..core.exceptions import GraspFileError, InvalidInputError
-from ..files.hand_document import HAND_DOCUMENT_KEYS
+from ..core.exceptions import GraspFileError
+from .parameters import (
+    Parameter,
+    Samples,
+    Sampling,
+    finite_number,
+    make_samples,
+    parse_parameter,
+    parse_sampling,
+)
+from .paths import DOCUMENT_KEYS, FIXED_KEYS, Step, SweepSpecError, assign, path_text, resolve_path
 
-#: Keys of a sweep spec.
+#: Keys of a sweep spec, and those it must have.
 SPEC_KEYS = ("name", "description", "base", "parameters", "sampling", "contact_ik", "analyses", "chunk_size")
-#: Keys of a hand grasp document.
-DOCUMENT_KEYS = HAND_DOCUMENT_KEYS
-#: Parts of the base document a sweep cannot vary.
-FIXED_KEYS = ("hand", "ik", "name", "description")
+REQUIRED_KEYS = ("base", "analyses")
+#: What a sweep spec needs, as the errors about a spec's top level say it.
+SPEC_NEEDS = (
+    "a sweep spec is a mapping with the keys base (a hand grasp document: a path or inline) and analyses "
+    f"(e.g. {{force_closure: true}}); optional: {', '.join(k for k in SPEC_KEYS if k not in REQUIRED_KEYS)}"
+)
 ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction")
 DEFAULT_CHUNK_SIZE = 64
 FORMAT_VERSION = 1
@@ -122,368 +132,37 @@ FORMAT_VERSION = 1
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
 
-class SweepSpecError(InvalidInputError):
-    """A sweep spec that cannot run; ``field`` names the part at fault."""
+#: Re-exported: the paths and parameters of a spec live in .paths and .parameters.
+__all__ = [
+    "ANALYSES",
+    "DOCUMENT_KEYS",
+    "FIXED_KEYS",
+    "REQUIRED_KEYS",
+    "SPEC_KEYS",
+    "SPEC_NEEDS",
+    "Analyses",
+    "CapacitySpec",
+    "IKSettings",
+    "Parameter",
+    "Samples",
+    "Sampling",
+    "Step",
+    "SweepSpec",
+    "SweepSpecError",
+    "assign",
+    "finite_number",
+    "load_sweep_spec",
+    "make_samples",
+    "parse_analyses",
+    "parse_ik",
+    "parse_parameter",
+    "parse_sampling",
+    "parse_sweep_spec",
+    "path_text",
+    "resolve_path",
+]
 
-
-def _fail(where: str, value: Any, reason: str) -> SweepSpecError:
-    return SweepSpecError(where, value, reason)
-
-
-# ---------------------------------------------------------------------------------------------
-# Paths
-
-
-@dataclass(frozen=True)
-class Step:
-    """One step of a resolved path: a mapping key, a list index, or every list item (``*``)."""
-
-    key: str | None = None
-    index: int | None = None
-    every: bool = False
-
-    def text(self) -> str:
-        if self.key is not None:
-            return self.key
-        return "[*]" if self.every else f"[{self.index}]"
-
-
-_TOKEN = re.compile(r"\[(\*|-?\d+)\]|([^.\[\]]+)|(\.)")
-
-
-@dataclass(frozen=True)
-class _Token:
-    name: str | None = None  # a key (or part of a dotted key)
-    index: int | None = None  # a list index
-    every: bool = False  # [*]
-
-
-def _tokens(path: str) -> list[_Token]:
-    """``'contacts[*].mu'`` -> name ``contacts``, every item, name ``mu``."""
-    where = f"parameters.{path}"
-    out: list[_Token] = []
-    pos = 0
-    after_dot = True  # a name must come next (at the start, or after a '.')
-    while pos < len(path):
-        m = _TOKEN.match(path, pos)
-        if m is None:
-            raise _fail(where, path, f"cannot read the path at character {pos + 1}")
-        index, name, _dot = m.groups()
-        if name is not None:
-            if not after_dot:
-                raise _fail(where, path, "put a '.' between a ']' and the next key")
-            out.append(_Token(name=name))
-            after_dot = False
-        elif index is not None:
-            if after_dot:
-                raise _fail(where, path, "an index [i] must follow a key")
-            out.append(_Token(every=True) if index == "*" else _Token(index=int(index)))
-        else:
-            if after_dot:
-                raise _fail(where, path, "empty key (two dots, or a leading dot)")
-            after_dot = True
-        pos = m.end()
-    if not out or after_dot:
-        raise _fail(where, path, "empty path or a trailing dot")
-    return out
-
-
-def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
-    """The steps of ``path`` in ``doc``. Keys may contain dots (joint names): at a mapping the
-    longest run of dotted names that is one of its keys is taken; a key not in the mapping
-    (one the sweep adds) takes every name up to the end and must be the last step."""
-    tokens = _tokens(path)
-    where = f"parameters.{path}"
-    steps: list[Step] = []
-    node: Any = doc
-    i = 0
-
-    def done(extra: Step | None = None) -> str:
-        return path_text(steps + ([extra] if extra else [])) or "the document"
-
-    while i < len(tokens):
-        tok = tokens[i]
-        if tok.name is not None:
-            if not isinstance(node, Mapping):
-                raise _fail(where, path, f"{done()} is not a mapping in the base document, it has no key {tok.name!r}")
-            j = i
-            while j < len(tokens) and tokens[j].name is not None:
-                j += 1
-            names = [str(t.name) for t in tokens[i:j]]
-            key, used = None, 0
-            for end in range(len(names), 0, -1):
-                candidate = ".".join(names[:end])
-                if candidate in node:
-                    key, used = candidate, end
-                    break
-            if key is None and not steps:  # the document's own keys have no dots
-                key, used = names[0], 1
-            elif key is None:
-                key, used = ".".join(names), len(names)
-            if not steps and key not in DOCUMENT_KEYS:
-                raise _fail(
-                    where,
-                    path,
-                    f"unknown key {key!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}",
-                )
-            if key not in node:
-                j = i + used
-                if j < len(tokens):
-                    raise _fail(
-                        where,
-                        path,
-                        f"{done(Step(key=key))} is not in the base document, so nothing inside it can be swept; "
-                        "sweep the whole value or add it to the base",
-                    )
-            steps.append(Step(key=key))
-            node = node.get(key)
-            i += used
-        else:
-            if not isinstance(node, list):
-                item = "[*]" if tok.every else f"[{tok.index}]"
-                raise _fail(where, path, f"{done()} is not a list in the base document, it has no item {item}")
-            if tok.every:
-                steps.append(Step(every=True))
-                node = node[0] if node else None
-            else:
-                n = len(node)
-                assert tok.index is not None
-                if not -n <= tok.index < n:
-                    raise _fail(where, path, f"index {tok.index} is out of range: {done()} has {n} items")
-                steps.append(Step(index=tok.index % n))
-                node = node[tok.index % n]
-            i += 1
-    top = steps[0].key
-    if top not in DOCUMENT_KEYS:
-        raise _fail(
-            where, path, f"unknown key {top!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}"
-        )
-    if top in FIXED_KEYS:
-        raise _fail(where, path, f"{top!r} is fixed for a sweep (the hand and the fingers in contact do not vary)")
-    if top in ("contacts", "fingers") and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == "finger")):
-        raise _fail(where, path, "the fingers in contact are fixed for a sweep; sweep their model, mu, mu_t or t1")
-    return tuple(steps)
-
-
-def assign(doc: Any, steps: Sequence[Step], value: Any) -> Any:
-    """A copy of ``doc`` with ``value`` at ``steps``; only the containers on the path are copied."""
-    if not steps:
-        return value
-    step, rest = steps[0], steps[1:]
-    if step.key is not None:
-        out = dict(doc)
-        out[step.key] = assign(doc.get(step.key), rest, value)
-        return out
-    items = list(doc)
-    if step.every:
-        return [assign(item, rest, value) for item in items]
-    items[step.index] = assign(items[step.index], rest, value)  # type: ignore[index]
-    return items
-
-
-def path_text(steps: Sequence[Step]) -> str:
-    out = ""
-    for s in steps:
-        if s.key is not None:
-            out += ("." if out else "") + s.key
-        else:
-            out += s.text()
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# Parameters and sampling
-
-
-@dataclass(frozen=True, eq=False)
-class Parameter:
-    """One swept parameter: its path, and either a finite list of values or a range.
-
-    values: the grid points / choices (None for a continuous range in random sampling);
-    low, high, log: the continuous range; kind: ``float``, ``int``, ``bool``, ``str`` or
-    ``json`` (other values: lists, mappings), which fixes the table column's type.
-    """
-
-    path: str
-    steps: tuple[Step, ...]
-    values: tuple[Any, ...] | None
-    low: float | None = None
-    high: float | None = None
-    log: bool = False
-    kind: str = "float"
-    source: Any = None
-
-    @property
-    def top(self) -> str:
-        assert self.steps[0].key is not None
-        return self.steps[0].key
-
-    @property
-    def joint(self) -> str | None:
-        """The joint name for ``posture.<joint>``, else None."""
-        if self.top == "posture" and len(self.steps) == 2 and self.steps[1].key is not None:
-            return self.steps[1].key
-        return None
-
-    def endpoints(self) -> list[Any]:
-        if self.values is not None:
-            return list(self.values)
-        return [self.low, self.high]
-
-
-def _number(where: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(where, value, "must be a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise _fail(where, value, "must be finite")
-    return v
-
-
-def _kind(values: Sequence[Any]) -> str:
-    if all(isinstance(v, bool) for v in values):
-        return "bool"
-    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-        return "int"
-    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        return "float"
-    if all(isinstance(v, str) for v in values):
-        return "str"
-    return "json"
-
-
-def _range_points(where: str, spec: Mapping[str, Any]) -> tuple[float, float, list[float] | None, bool]:
-    unknown = set(spec) - {"from", "to", "num", "step", "log", "values"}
-    if unknown:
-        key = sorted(unknown)[0]
-        raise _fail(f"{where}.{key}", spec[key], "unknown key; a range has from, to, num or step, log")
-    if "values" in spec:
-        if set(spec) != {"values"}:
-            raise _fail(where, dict(spec), "give values, or a range {from, to, num | step}, not both")
-        return 0.0, 0.0, None, False
-    for key in ("from", "to"):
-        if key not in spec:
-            raise _fail(f"{where}.{key}", None, "is required for a range {from, to, num | step}")
-    lo, hi = _number(f"{where}.from", spec["from"]), _number(f"{where}.to", spec["to"])
-    log = spec.get("log", False)
-    if not isinstance(log, bool):
-        raise _fail(f"{where}.log", log, "must be true or false")
-    if log and (lo <= 0 or hi <= 0):
-        raise _fail(where, dict(spec), "a log range needs from > 0 and to > 0")
-    if "num" in spec and "step" in spec:
-        raise _fail(where, dict(spec), "give num or step, not both")
-    points: list[float] | None = None
-    if "num" in spec:
-        num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int):
-            raise _fail(f"{where}.num", num, "must be a whole number")
-        if num < 1:
-            raise _fail(f"{where}.num", num, "empty range: num must be >= 1")
-        if num == 1:
-            points = [lo]
-        else:
-            points = (np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num)).tolist()
-    elif "step" in spec:
-        if log:
-            raise _fail(f"{where}.step", spec["step"], "a log range takes num, not step")
-        step = _number(f"{where}.step", spec["step"])
-        if step == 0 or (hi - lo) * step < 0:
-            raise _fail(f"{where}.step", step, f"empty range: no step of {step:g} goes from {lo:g} to {hi:g}")
-        count = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
-        points = [lo + k * step for k in range(count)]
-    elif lo == hi:
-        points = [lo]
-    if points is not None:  # 0.07500000000000001 -> 0.075: to 12 significant digits, for readable tables
-        points = [float(f"{v:.12g}") for v in points]
-    return lo, hi, points, log
-
-
-def parse_parameter(path: str, spec: Any, base: Mapping[str, Any], random: bool) -> Parameter:
-    where = f"parameters.{path}"
-    steps = resolve_path(base, path)
-    if isinstance(spec, Mapping) and "values" in spec and set(spec) == {"values"}:
-        spec = spec["values"]
-    if isinstance(spec, list):
-        if not spec:
-            raise _fail(where, spec, "empty list of values")
-        return Parameter(path, steps, tuple(spec), kind=_kind(spec), source=spec)
-    if isinstance(spec, Mapping):
-        lo, hi, points, log = _range_points(where, spec)
-        if points is not None:
-            return Parameter(path, steps, tuple(points), lo, hi, log, "float", dict(spec))
-        if not random:
-            raise _fail(where, dict(spec), "a grid needs num or step in a range {from, to, num | step}")
-        return Parameter(path, steps, None, lo, hi, log, "float", dict(spec))
-    raise _fail(where, spec, "must be a list of values or a range {from, to, num | step}")
-
-
-@dataclass(frozen=True)
-class Sampling:
-    """``grid`` or ``random`` (``samples``, ``seed``)."""
-
-    mode: str = "grid"
-    samples: int = 0
-    seed: int = 0
-
-    def to_json(self) -> Any:
-        return "grid" if self.mode == "grid" else {"random": self.samples, "seed": self.seed}
-
-
-def parse_sampling(value: Any) -> Sampling:
-    if value is None or value == "grid":
-        return Sampling()
-    if isinstance(value, Mapping) and set(value) <= {"random", "seed"} and "random" in value:
-        n, seed = value["random"], value.get("seed", 0)
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise _fail("sampling.random", n, "empty sample: the number of random samples must be a whole number >= 1")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise _fail("sampling.seed", seed, "must be a whole number >= 0")
-        return Sampling("random", n, seed)
-    raise _fail("sampling", value, "must be 'grid' or {random: N, seed: S}")
-
-
-@dataclass(frozen=True, eq=False)
-class Samples:
-    """The samples of a sweep: one tuple of parameter values per sample, and their normalized
-    coordinates (N, d) in [0, 1] used to find the nearest sample for a warm start."""
-
-    values: list[tuple[Any, ...]]
-    coords: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.values)
-
-
-def make_samples(parameters: Sequence[Parameter], sampling: Sampling) -> Samples:
-    d = len(parameters)
-    if sampling.mode == "grid":
-        sizes = [len(p.values or ()) for p in parameters]
-        n = int(np.prod(sizes)) if sizes else 1
-        index = np.indices(sizes).reshape(d, -1).T if d else np.zeros((1, 0), dtype=int)
-        values = [tuple(p.values[k] for p, k in zip(parameters, row)) for row in index]  # type: ignore[index]
-        scale = np.array([max(s - 1, 1) for s in sizes], dtype=float)
-        coords = index / scale if d else np.zeros((n, 0))
-        return Samples(values, np.asarray(coords, dtype=float))
-    rng = np.random.Generator(np.random.PCG64(sampling.seed))
-    n = sampling.samples
-    columns: list[list[Any]] = []
-    coords = np.zeros((n, d))
-    for j, p in enumerate(parameters):
-        if p.values is not None:
-            k = rng.integers(0, len(p.values), size=n)
-            columns.append([p.values[i] for i in k])
-            coords[:, j] = k / max(len(p.values) - 1, 1)
-        else:
-            assert p.low is not None and p.high is not None
-            u = rng.random(n)
-            if p.log:
-                v = np.exp(np.log(p.low) + u * (np.log(p.high) - np.log(p.low)))
-            else:
-                v = p.low + u * (p.high - p.low)
-            columns.append(v.tolist())
-            coords[:, j] = u
-    values = [tuple(col[i] for col in columns) for i in range(n)]
-    return Samples(values, coords)
+_fail = SweepSpecError
 
 
 # ---------------------------------------------------------------------------------------------
@@ -556,7 +235,7 @@ def _wrench(where: str, value: Any, words: Sequence[str]) -> tuple[float, ...] |
         raise _fail(where, value, f"must be 6 numbers or one of {', '.join(words)}")
     if not isinstance(value, (list, tuple)) or len(value) != 6:
         raise _fail(where, value, f"must be 6 numbers (force [N], moment [N m]) or one of {', '.join(words)}")
-    return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
+    return tuple(finite_number(f"{where}[{i}]", v) for i, v in enumerate(value))
 
 
 def _flag(where: str, value: Any) -> bool:
@@ -622,7 +301,7 @@ def parse_analyses(value: Any) -> Analyses:
             direction = _wrench(f"{where}.direction", o["direction"], ["payload"])
             if not isinstance(direction, str) and not any(direction):
                 raise _fail(f"{where}.direction", list(direction), "must be non-zero")
-            factor = _number(f"{where}.factor", o.get("factor", 1.01))
+            factor = finite_number(f"{where}.factor", o.get("factor", 1.01))
             if factor <= 1.0:
                 raise _fail(f"{where}.factor", factor, "must be > 1 (a wrench just above the capacity)")
             caps.append(
@@ -640,9 +319,9 @@ def parse_analyses(value: Any) -> Analyses:
     mf = value.get("min_friction")
     if mf not in (None, False):
         o = _options("analyses.min_friction", mf, ("lower", "upper", "tolerance"))
-        lo = _number("analyses.min_friction.lower", o.get("lower", 0.01))
-        hi = _number("analyses.min_friction.upper", o.get("upper", 2.0))
-        tol = _number("analyses.min_friction.tolerance", o.get("tolerance", 1e-3))
+        lo = finite_number("analyses.min_friction.lower", o.get("lower", 0.01))
+        hi = finite_number("analyses.min_friction.upper", o.get("upper", 2.0))
+        tol = finite_number("analyses.min_friction.tolerance", o.get("tolerance", 1e-3))
         if not 0 < lo < hi:
             raise _fail("analyses.min_friction", dict(o), "needs 0 < lower < upper")
         if tol <= 0:
@@ -705,7 +384,7 @@ def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]
                 raise _fail("base.ik.fingers", ik["fingers"], "must be a non-empty list of fingers")
             fingers = [str(f) for f in ik["fingers"]]
         if "tolerance" in ik:
-            tol = _number("base.ik.tolerance", ik["tolerance"])
+            tol = finite_number("base.ik.tolerance", ik["tolerance"])
             if tol <= 0:
                 raise _fail("base.ik.tolerance", tol, "must be > 0 [m]")
         if "max_iterations" in ik:
@@ -891,6 +570,8 @@ def _read(path: Path, what: str | None) -> dict[str, Any]:
         return read_document(path)
     except GraspFileError as err:
         if what is None:
+            if _parses_to_non_mapping(path):  # empty, or a list: say what a sweep spec is
+                raise _fail("spec", str(path), f"the file holds no mapping; {SPEC_NEEDS}") from None
             raise
         reason = str(err)
         if reason.startswith(f"{path}: "):
@@ -898,17 +579,32 @@ def _read(path: Path, what: str | None) -> dict[str, Any]:
         raise _fail(what, str(path), reason) from None
 
 
+def _parses_to_non_mapping(path: Path) -> bool:
+    """Is the file valid YAML/JSON whose top level is not a mapping (or empty)?"""
+    try:
+        text = path.read_text(encoding="utf-8")
+        if path.suffix.lower() in (".yaml", ".yml"):
+            import yaml
+
+            doc = yaml.safe_load(text)
+        else:
+            doc = json.loads(text) if text.strip() else None
+    except Exception:  # noqa: BLE001 - unreadable or invalid: read_document's message says why
+        return False
+    return not isinstance(doc, Mapping)
+
+
 def parse_sweep_spec(doc: Mapping[str, Any], base_dir: str | Path, source: str = "") -> SweepSpec:
     """A :class:`SweepSpec` from the mapping of a sweep spec file (relative paths from ``base_dir``)."""
     if not isinstance(doc, Mapping):
-        raise _fail("spec", doc, "a sweep spec must be a mapping")
+        raise _fail("spec", doc, f"must be a mapping; {SPEC_NEEDS}")
     unknown = set(doc) - set(SPEC_KEYS)
     if unknown:
         key = sorted(unknown)[0]
         raise _fail(key, doc[key], f"unknown key; keys of a sweep spec: {', '.join(SPEC_KEYS)}")
-    for key in ("base", "analyses"):
-        if key not in doc:
-            raise _fail(key, None, "is required in a sweep spec")
+    missing = [key for key in REQUIRED_KEYS if key not in doc]
+    if missing:
+        raise _fail(missing[0], None, f"is required in a sweep spec (missing: {', '.join(missing)}); {SPEC_NEEDS}")
     base_dir = Path(base_dir).resolve()
     base = doc["base"]
     doc_dir = base_dir
