@@ -473,7 +473,7 @@ def test_plots(study, tmp_path, capsys):
     code = main(
         ["plot", str(out), "--x", "object.position[0]", "--y", "object.radius", "--value", "force_closure.margin"]
     )
-    path = Path(capsys.readouterr().out.strip())
+    path = Path(capsys.readouterr().out.splitlines()[0].strip())
     assert code == 0 and path.parent == out and path.read_bytes()[:4] == b"\x89PNG"
     line = tmp_path / "line.png"
     code = main(
@@ -533,6 +533,72 @@ def test_plots(study, tmp_path, capsys):
     assert code == 2 and "no such column" in err and "object.radius" in err
     code = main(["plot", str(out), "--x", "object.radius", "--value", "status"])
     assert code == 2 and "numeric or boolean" in capsys.readouterr().err
+
+
+def _table_with_failures():
+    """9 samples over two parameters, 3 of them failed in the IK, 1 more not in contact."""
+    import pyarrow as pa
+
+    status = ["ok", "ik_failed", "ok", "ok", "ik_failed", "not_in_contact", "ok", "ik_failed", "ok"]
+    margin = [0.1 * (i + 1) if st == "ok" else None for i, st in enumerate(status)]
+    return pa.table(
+        {
+            "sample": list(range(9)),
+            "object.radius": [0.03, 0.03, 0.03, 0.04, 0.04, 0.04, 0.05, 0.05, 0.05],
+            "object.position[0]": [0.07, 0.08, 0.09] * 3,
+            "status": status,
+            "error": ["" if st == "ok" else "failed" for st in status],
+            "force_closure.margin": pa.array(margin, type=pa.float64()),
+        }
+    )
+
+
+def test_plot_says_how_many_samples_failed(tmp_path, capsys):
+    """The mean over the samples that survived the IK is marked as such: the figure and stdout
+    give the counts shown and failed, by status."""
+    from handgrasp.sweep.plots import plot_sweep_report
+
+    table = _table_with_failures()
+    report = plot_sweep_report(table, "object.position[0]", "force_closure.margin", out=tmp_path / "a.png")
+    assert (report.total, report.shown, dict(report.failed)) == (9, 5, {"ik_failed": 3, "not_in_contact": 1})
+    expected = "5 of 9 samples shown; 4 failed: 3 IK failed (a finger could not reach the object), 1 not in contact"
+    assert report.summary == expected
+    assert expected in [t.get_text() for t in report.figure.texts]
+    x, value, only = "object.position[0]", "force_closure.margin", ["object.radius=0.04"]
+    heat = plot_sweep_report(table, x, value, y="object.radius", where=only, out=tmp_path / "b.png")
+    ik = "IK failed (a finger could not reach the object)"
+    assert heat.summary == f"1 of 3 samples shown; 2 failed: 1 {ik}, 1 not in contact"
+    assert heat.summary in [t.get_text() for t in heat.figure.texts]
+    path = tmp_path / "results.parquet"
+    import pyarrow.parquet as pq
+
+    pq.write_table(table, path)
+    assert main(["plot", str(path), "--x", "object.radius", "--value", "force_closure.margin"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert Path(lines[0]).is_file() and lines[1] == expected
+
+
+def test_plot_out_into_a_missing_folder_says_it_creates_it(tmp_path, capsys):
+    path = tmp_path / "results.parquet"
+    import pyarrow.parquet as pq
+
+    pq.write_table(_table_with_failures(), path)
+    target = tmp_path / "figures" / "sweep" / "fc.png"
+    plot = ["plot", str(path), "--x", "object.radius", "--value", "force_closure.margin", "--out"]
+    assert main([*plot, str(target)]) == 0
+    captured = capsys.readouterr()
+    assert target.read_bytes()[:4] == b"\x89PNG"
+    assert f"created folder {tmp_path / 'figures'} (for --out)" in captured.err
+    assert f"created folder {tmp_path / 'figures' / 'sweep'} (for --out)" in captured.err
+    assert captured.out.splitlines()[0] == str(target)
+    # an existing folder: nothing said about folders
+    assert main([*plot, str(target)]) == 0
+    assert "created folder" not in capsys.readouterr().err
+    # a file where the folder should be: exit 2 naming --out
+    blocker = tmp_path / "plain"
+    blocker.write_text("x")
+    code = main([*plot, str(blocker / "fc.png")])
+    assert code == 2 and "--out" in capsys.readouterr().err
 
 
 def test_sweeping_models_mass_limits_and_a_joint(tmp_path):

@@ -67,7 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--bins", type=_positive, metavar="N", help="group numeric --x/--y values into N bins (random samples)"
     )
     p.add_argument("--title", help="figure title")
-    p.add_argument("--out", metavar="FILE", help="PNG file (default: DIR/plot-<value>-<x>[-<y>].png)")
+    p.add_argument(
+        "--out", metavar="FILE", help="PNG file (default: DIR/plot-<value>-<x>[-<y>].png; a missing folder is created)"
+    )
     p.set_defaults(handler=_plot)
 
 
@@ -100,9 +102,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from .plots import plot_sweep
+    from .plots import plot_sweep_report
 
-    path = plot_sweep(
+    report = plot_sweep_report(
         args.dir,
         x=args.x,
         y=args.y,
@@ -114,7 +116,10 @@ def _plot(args: argparse.Namespace) -> int:
         title=args.title,
         bins=args.bins,
     )
-    print(path)
+    for folder in report.created:
+        print(f"created folder {folder} (for --out)", file=sys.stderr)
+    print(report.path)
+    print(report.summary)
     return 0
 
 

@@ -5,14 +5,17 @@ Rows may be chosen first (``where``: ``column=value``); the rows that share an `
 ``y``, ``by``) value are then aggregated (mean, min, max or median, NaN ignored), so a
 heatmap over two of three parameters shows, say, the mean margin over the third. Boolean
 columns are plotted as 0/1 (the mean is then the share of true). Cells without a value
-(failed samples) are left grey.
+(failed samples) are left grey. The figure and :class:`PlotReport` say how many of the chosen
+samples are shown and how many failed, by status (a mean over the samples that survived the
+IK is not a mean over the sweep).
 """
 
 from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -108,6 +111,44 @@ def _label(v: Any) -> str:
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
+#: How the counts name the statuses of failed samples (``handgrasp.sweep.runner``).
+STATUS_TEXT = {
+    "ik_failed": "IK failed (a finger could not reach the object)",
+    "not_in_contact": "not in contact",
+    "invalid": "invalid document",
+    "error": "error",
+}
+
+
+@dataclass(frozen=True)
+class PlotReport:
+    """A plot and what it shows: path of the PNG; total: the samples chosen (``where``);
+    shown: those with a value; failed: status -> count for the samples that failed (status
+    other than ``ok``); without_value: samples that did not fail but have no value (e.g. an
+    analysis that failed); created: the folders made for the PNG (outermost first); figure:
+    the matplotlib ``Figure``."""
+
+    path: Path
+    total: int
+    shown: int
+    failed: Mapping[str, int]
+    without_value: int
+    created: tuple[Path, ...] = ()
+    figure: Any = None
+
+    @property
+    def summary(self) -> str:
+        """E.g. ``12 of 18 samples shown; 6 failed: 6 IK failed (a finger could not reach the object)``."""
+        text = f"{self.shown} of {self.total} samples shown"
+        k = sum(self.failed.values())
+        if k:
+            parts = [f"{n} {STATUS_TEXT.get(st, st)}" for st, n in self.failed.items()]
+            text += f"; {k} failed: " + ", ".join(parts)
+        if self.without_value:
+            text += f"; {self.without_value} without a value"
+        return text
+
+
 def plot_sweep(
     source: Any,
     x: str,
@@ -121,8 +162,27 @@ def plot_sweep(
     bins: int | None = None,
 ) -> Path:
     """Plot ``value`` over ``x`` (and ``y``: a heatmap) from a sweep folder, a results file or
-    a ``pyarrow.Table``; returns the PNG's path. ``bins``: group numeric ``x`` and ``y`` into
-    that many equal bins (random samples), each shown at its centre."""
+    a ``pyarrow.Table``; returns the PNG's path (:func:`plot_sweep_report`: with the counts)."""
+    return plot_sweep_report(source, x, value, y, out, where, by, agg, title, bins).path
+
+
+def plot_sweep_report(
+    source: Any,
+    x: str,
+    value: str,
+    y: str | None = None,
+    out: str | Path | None = None,
+    where: Sequence[str] = (),
+    by: str | None = None,
+    agg: str = "mean",
+    title: str | None = None,
+    bins: int | None = None,
+) -> PlotReport:
+    """Plot ``value`` over ``x`` (and ``y``: a heatmap) from a sweep folder, a results file or
+    a ``pyarrow.Table``; returns the PNG's path and the counts of samples shown and failed
+    (also written under the figure). ``bins``: group numeric ``x`` and ``y`` into that many
+    equal bins (random samples), each shown at its centre. A missing folder for ``out`` is
+    created and reported (``created``)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -138,6 +198,14 @@ def plot_sweep(
     if rows.size == 0:
         raise InvalidInputError("--where", list(where), "no row matches")
     fold: Any = _AGG[agg]
+    statuses = table.column("status").to_pylist() if "status" in table.column_names else [None] * table.num_rows
+    failed: dict[str, int] = {}
+    for i in rows:
+        st = statuses[i]
+        if st is not None and st != "ok":
+            failed[str(st)] = failed.get(str(st), 0) + 1
+    shown = int(np.sum(~np.isnan(vs[rows])))
+    without_value = int(rows.size - shown - sum(failed.values()))
 
     def reduce(sel: np.ndarray) -> float:
         v = vs[sel]
@@ -200,14 +268,25 @@ def plot_sweep(
     ax.set_xlabel(x)
     note = f"{agg} over {', '.join(varying)}" if varying else ""
     ax.set_title(title or (value + (f"\n({note})" if note else "")), fontsize=10)
-    fig.tight_layout()
+    report = PlotReport(Path("."), int(rows.size), shown, dict(sorted(failed.items())), max(without_value, 0))
+    fig.text(0.01, 0.005, report.summary, fontsize=7, ha="left", va="bottom", wrap=True, gid="sample-counts")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
     if out is None:
         stem = "-".join(_slug(s) for s in ([value, x] + ([y] if y else []) + ([by] if by else [])))
         out = folder / f"plot-{stem}.png"
     out = Path(out)
+    created = []
+    parent = out.parent
+    while not parent.exists():
+        created.append(parent)
+        parent = parent.parent
+    if parent.is_file() or (out.exists() and out.is_dir()):
+        raise InvalidInputError("--out", str(out), f"{parent if parent.is_file() else out} is not a folder for a PNG")
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
-    return out
+    return PlotReport(
+        out, report.total, report.shown, report.failed, report.without_value, tuple(reversed(created)), fig
+    )
 
 
 def _binned(values: list[Any], bins: int | None) -> list[Any]:
