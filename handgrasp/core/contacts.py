@@ -181,8 +181,8 @@ def contact_frames(normals: np.ndarray, t1: np.ndarray | None = None) -> tuple[n
     given = None
     if t1 is not None:
         t1 = np.asarray(t1, dtype=float)
-        mask = ~np.any(np.isnan(t1), axis=-1)
-        if np.any(mask):
+        mask = ~np.isnan(t1).any(axis=-1)
+        if mask.any():
             given = np.argwhere(mask)
             e[mask] = t1[mask]
     t = e - np.einsum("...i,...i->...", e, n)[..., None] * n

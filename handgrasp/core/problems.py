@@ -95,19 +95,23 @@ class Bounds:
         they are (read-only, shared when they already are), the others go through the
         constructor: the same fields either way."""
         J, g, effort = np.asarray(jacobian), np.asarray(gravity), np.asarray(effort)
+        try:
+            box = [None if v is None else np.array(v, dtype=float) for v in (force_lower, force_upper)]
+        except (TypeError, ValueError):
+            return cls(force_lower, force_upper, jacobian, gravity, -effort, effort)
         if not (
             J.ndim == 2
             and g.shape == effort.shape == (J.shape[1],)
-            and np.all(np.isfinite(J))
-            and np.all(np.isfinite(g))
-            and np.all(effort >= 0)
+            and np.isfinite(J).all()
+            and np.isfinite(g).all()
+            and (effort >= 0).all()
+            and not any(v is not None and np.isnan(v).any() for v in box)
         ):
             return cls(force_lower, force_upper, jacobian, gravity, -effort, effort)
-        fields: dict[str, object] = {}
-        for name, value in (("force_lower", force_lower), ("force_upper", force_upper)):
-            if value is not None:
-                value = _array(name, value)
-            fields[name] = value
+        for v in box:
+            if v is not None:
+                v.setflags(write=False)
+        fields = {"force_lower": box[0], "force_upper": box[1]}
         arrays = []
         for a in (J, g, -effort, effort):
             if not (a.dtype == float and not a.flags.writeable):

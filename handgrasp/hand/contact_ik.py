@@ -143,6 +143,7 @@ def _descend(
     iterations = 0
     merit = gaps.merit(e)
     merits = [merit]
+    reg = damping**2 * np.eye(e.size)
     while iterations < max_iterations:
         if float(np.max(np.abs(e))) <= tolerance:
             break
@@ -152,7 +153,6 @@ def _descend(
         assert A is not None
         q = values[idx]
         Am = A[:, idx]
-        reg = damping**2 * np.eye(Am.shape[0])
         at_lower = q <= lo + 1e-12
         at_upper = q >= hi - 1e-12
         dq = -Am.T @ np.linalg.solve(Am @ Am.T + reg, e)

@@ -431,9 +431,7 @@ def grasps_at_postures(
     g = np.empty((B, n))
     for b, inp in enumerate(inputs):
         kin.update(inp.values, jacobians=True)
-        O[b] = kin.origins(tips)
-        C[b] = O[b] if tips.at_origin else kin.centers(tips)
-        Jf[b] = kin.frame_jacobians(tips)
+        kin.tip_state(tips, O[b], C[b], Jf[b])
         g[b] = kin.gravity_torques(inp.values, inp.gravity)
     _readonly(g)
     # the closest surface points: spheres together, other objects one by one
@@ -459,7 +457,7 @@ def grasps_at_postures(
             D[b], Q[b], N_out[b] = inp.object.closest_surfaces(C[b])
     gaps = D - tips.radii
     tol = np.array([inp.tolerance for inp in inputs])
-    touching = np.all(np.abs(gaps) <= tol[:, None], axis=1)
+    touching = (np.abs(gaps) <= tol[:, None]).all(axis=1)
     out = [PostureGrasp(gaps[b].copy(), None, None) for b in range(B)]
     S = np.flatnonzero(touching)
     if not S.size:

@@ -104,6 +104,17 @@ class HandKinematics:
             return np.array([oMf[f].translation for f in tips.frame_ids])
         return np.array([oMf[f].rotation @ c + oMf[f].translation for f, c in zip(tips.frame_ids, tips.centers)])
 
+    def tip_state(self, tips: FingerSet, origins: np.ndarray, centers: np.ndarray, jacobians: np.ndarray) -> None:
+        """:meth:`origins`, :meth:`centers` and :meth:`frame_jacobians` written into the given
+        arrays ``(k, 3)``, ``(k, 3)``, ``(k, 6, n)`` (rows of bigger arrays, for many postures)."""
+        assert self._jacobians, "update(values, jacobians=True) first"
+        oMf = self.data.oMf
+        for i, f in enumerate(tips.frame_ids):
+            M = oMf[f]
+            origins[i] = M.translation
+            centers[i] = M.translation if tips.at_origin else M.rotation @ tips.centers[i] + M.translation
+            jacobians[i] = pin.getFrameJacobian(self.model, self.data, f, _LWA)
+
     def frame_jacobians(self, tips: FingerSet) -> np.ndarray:
         """``(k, 6, n)``: the tip frames' Jacobians, LOCAL_WORLD_ALIGNED (linear; angular)."""
         assert self._jacobians, "update(values, jacobians=True) first"
