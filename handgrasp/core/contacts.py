@@ -9,6 +9,7 @@ from typing import Literal
 import numpy as np
 
 from .exceptions import InvalidInputError
+from .validate import is_number, require_numbers
 
 ContactModel = Literal["pcwf", "sfce", "sfcl"]
 
@@ -22,6 +23,8 @@ MODEL_NAMES: dict[str, str] = {
 
 
 def _vector3(name: str, value: object) -> np.ndarray:
+    if not isinstance(value, np.ndarray):
+        require_numbers(name, value)
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as err:
@@ -43,6 +46,8 @@ def canonical_tangent(normal: np.ndarray) -> np.ndarray:
 
 
 def _positive(name: str, value: object) -> float:
+    if not is_number(value):
+        raise InvalidInputError(name, value, "must be a number")
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as err:
@@ -79,7 +84,7 @@ class Contact:
         if length < 1e-12:
             raise InvalidInputError("normal", self.normal, "must be non-zero")
         normal = normal / length
-        if self.model not in MODEL_DIMS:
+        if not isinstance(self.model, str) or self.model not in MODEL_DIMS:
             raise InvalidInputError("model", self.model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}")
         mu = _positive("mu", self.mu)
         mu_t: float | None

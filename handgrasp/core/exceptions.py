@@ -35,6 +35,18 @@ class SolverError(HandgraspError):
     """A backend failed; the original exception is chained as ``__cause__``."""
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with numpy arrays and scalars (also inside lists, tuples, dicts) as plain Python."""
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
 def _short(value: Any, limit: int = 80) -> str:
-    text = repr(value)
+    """``repr`` of ``value`` cut to ``limit`` characters; numpy arrays print as plain lists."""
+    text = repr(_plain(value))
     return text if len(text) <= limit else text[: limit - 3] + "..."

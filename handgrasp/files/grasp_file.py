@@ -24,6 +24,7 @@ from ..core.exceptions import GraspFileError, InvalidInputError
 from ..core.grasp import Grasp
 from ..core.problems import Bounds, as_wrench
 from ..core.spec import GraspSpec
+from ..core.validate import require_numbers
 
 PLAIN_FIELDS = {
     "contacts",
@@ -97,6 +98,7 @@ def _prefixed(prefix: str, err: InvalidInputError) -> InvalidInputError:
 
 
 def _matrix(name: str, value: Any, ndim: int) -> np.ndarray:
+    require_numbers(name, value)
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -209,6 +211,7 @@ def _force_bound(name: str, value: Any, m: int) -> np.ndarray | float:
 
 
 def _vector_or_scalar(name: str, value: Any, n: int, allow_inf: bool = True) -> np.ndarray:
+    require_numbers(name, value)
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -16,6 +16,7 @@ from typing import Any
 
 from ..core.exceptions import InvalidInputError
 from ..core.spec import GraspSpec
+from ..core.validate import is_number, require_numbers
 from ..hand.contact_ik import solve_contact_ik
 from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, as_finger_contact, grasp_at_posture
 from ..hand.model import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, load_hand
@@ -87,7 +88,14 @@ def hand_from_document(value: object, base_dir: Path) -> Hand:
     return Hand.from_name(str(name), fingertips=fingertips, position_limits=position_limits)
 
 
+#: Keys of a document, and of its ``object``, whose values are numbers or lists / mappings of numbers.
+_NUMERIC_KEYS = ("posture", "wrench", "external_wrench", "gravity", "effort_limits", "force_bounds", "weights")
+_NUMERIC_OBJECT_KEYS = ("position", "orientation", "mass", "center_of_mass", "radius", "size", "height", "scale")
+
+
 def _number(where: str, value: object, positive: bool = True) -> float:
+    if not is_number(value):
+        raise InvalidInputError(where, value, "must be a number")
     try:
         v = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as err:
@@ -129,6 +137,14 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     contact_items = doc.get(contacts_key)
     if not isinstance(contact_items, Sequence) or isinstance(contact_items, str) or not contact_items:
         raise InvalidInputError(contacts_key, contact_items, "must be a non-empty list of {finger, model, mu, mu_t}")
+
+    for key in _NUMERIC_KEYS:
+        if doc.get(key) is not None:
+            require_numbers(key, doc[key])
+    if isinstance(doc["object"], Mapping):
+        for key in _NUMERIC_OBJECT_KEYS:
+            if doc["object"].get(key) is not None:
+                require_numbers(f"object.{key}", doc["object"][key])
 
     hand = hand_from_document(doc["hand"], base_dir)
     if doc.get("effort_limits") is not None:

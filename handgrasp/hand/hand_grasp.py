@@ -31,6 +31,7 @@ from ..core.exceptions import InvalidInputError
 from ..core.grasp import Grasp
 from ..core.problems import Bounds
 from ..core.spec import GraspSpec
+from ..core.validate import require_numbers
 from .model import DEFAULT_GRAVITY, HandPosture
 from .objects import GraspObject, sphere_contact
 
@@ -64,6 +65,7 @@ class FingerContact:
             None if self.t1 is None else np.array([1.0, 0.0, 0.0]),
         )
         if self.t1 is not None:
+            require_numbers("t1", self.t1)
             t1 = np.asarray(self.t1, dtype=float)
             if t1.shape != (3,) or not np.all(np.isfinite(t1)):
                 raise InvalidInputError("t1", self.t1, "must be 3 finite numbers")
