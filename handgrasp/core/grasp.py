@@ -157,7 +157,17 @@ class Grasp:
         return [np.asarray(x)[o[i] : o[i + 1]] for i in range(self.k)]
 
     def normal_forces(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(x)[..., self.normal_index]
+        """The normal components ``x_i3`` of a contact wrench ``x`` (``(..., m)``), one per contact [N].
+
+        Raises :class:`InvalidInputError` (field ``x``) when ``x`` is None (the force of a result
+        that has none, e.g. an infeasible existence problem) or its last axis is not ``m`` long.
+        """
+        if x is None:
+            raise InvalidInputError("x", None, "no contact wrench (a result without a force, e.g. infeasible)")
+        x = np.asarray(x)
+        if x.ndim == 0 or x.shape[-1] != self.m:
+            raise InvalidInputError("x", x, f"must have m = {self.m} components (last axis), got shape {x.shape}")
+        return x[..., self.normal_index]
 
     def rotated(self, R: np.ndarray) -> Grasp:
         """The same grasp expressed in a frame rotated by ``R`` (wrenches rotate with it)."""
