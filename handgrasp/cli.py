@@ -27,6 +27,8 @@ EXIT_UNANSWERED = 3
 
 
 def _parser() -> argparse.ArgumentParser:
+    from .solvers import BACKENDS  # the registry names the solvers (handgrasp is imported already)
+
     parser = argparse.ArgumentParser(
         prog="handgrasp",
         description="Exact grasp analysis of multi-fingered hands (friction cones as LMIs).",
@@ -35,10 +37,10 @@ def _parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="force closure, existence and optimal forces of a grasp file")
     a.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
     a.add_argument("--json", action="store_true", help="print one JSON object (docs/json_output.md)")
-    a.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    a.add_argument("--solver", default="native", choices=list(BACKENDS))
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
     d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
-    d.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    d.add_argument("--solver", default="native", choices=list(BACKENDS))
     for module_name in COMMAND_MODULES:
         try:
             module = import_module(module_name)

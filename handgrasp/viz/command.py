@@ -18,6 +18,8 @@ EXIT_INPUT = 2
 
 
 def register(subparsers: Any) -> None:
+    from ..solvers import BACKENDS
+
     p = subparsers.add_parser(
         "view",
         help="draw a grasp file with Meshcat: hand, object, friction cones, contact forces",
@@ -32,7 +34,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--html", metavar="OUT.html", help="write the view as one offline HTML page")
     p.add_argument("--serve", action="store_true", help="serve the view live on localhost until Ctrl-C")
     p.add_argument("--open", action="store_true", help="with --serve, open the page in a web browser")
-    p.add_argument("--solver", default="native", choices=["native", "cvxpy", "linearized"])
+    p.add_argument("--solver", default="native", choices=list(BACKENDS))
     p.add_argument("--force-scale", type=float, metavar="M_PER_N", help="arrow length per newton [m/N]")
     p.add_argument(
         "--view-from", type=float, nargs=3, metavar=("X", "Y", "Z"), help="direction from the grasp to the camera"
