@@ -5,20 +5,21 @@ sphere, inward normals, mu in [0.3, 1], mu_t in [0.01, 0.2]), with no bounds, a 
 joint-effort bounds, compare the native solver with cvxpy (SOC form, Clarabel at 1e-10):
 force-closure margins, existence decisions and margins, MAXDET objectives and forces.
 
-Run: ``python analysis/agreement.py [N]`` (N grasps, default 60); writes
-``analysis/results/agreement.md``.
+Run: ``python analysis/agreement.py [N] [--out DIR | --update-results]`` (N grasps, default
+60); writes ``agreement.md`` into ``out/agreement/`` of the current folder, or DIR;
+``--update-results`` regenerates the committed ``analysis/results/agreement.md``.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import numpy as np
 
 from handgrasp import Bounds, Contact, ExistenceProblem, ForceClosureProblem, Grasp, OptimizationProblem, get_solver
+from handgrasp.files.outputs import add_output_arguments, output_folder, parsed_output_folder
 
-RESULTS = Path(__file__).resolve().parents[1] / "analysis" / "results"
 MODELS = ("pcwf", "sfce", "sfcl")
 
 
@@ -47,7 +48,9 @@ def interior_force(rng: np.random.Generator, grasp: Grasp) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def main(n: int = 60) -> None:
+def main(n: int = 60, out: Path | None = None) -> None:
+    """Compare on ``n`` grasps; write ``agreement.md`` into ``out`` (default ``out/agreement``)."""
+    out = output_folder(out, "agreement")
     native = get_solver("native")
     ref = get_solver("cvxpy", form="soc", tol=1e-10)
     rng = np.random.default_rng(2026)
@@ -111,9 +114,14 @@ def main(n: int = 60) -> None:
     ]
     text = "\n".join(lines)
     print(text)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "agreement.md").write_text(text + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "agreement.md").write_text(text + "\n")
+    print(f"wrote {out / 'agreement.md'}")
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 60)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("n", nargs="?", type=int, default=60, help="number of grasps (default 60)")
+    add_output_arguments(parser, "agreement")
+    args = parser.parse_args()
+    main(args.n, parsed_output_folder(parser, args, "agreement"))

@@ -13,10 +13,12 @@ without its contact-force box, so that only the joints limit the payload); 2. th
 3. reach and force closure; 4. payload and the limiting joints; 5. minimum friction;
 6. cross checks by independent routes (closure at mu = 0.5 against the minimum friction;
 samples re-analyzed from their hand grasp documents; the capacity bracketed by existence);
-7. the report, ``analysis/results/allegro_sphere_study/report.md``, with its figures.
+7. the report, ``report.md``, with its figures.
 
 Run: ``python analysis/allegro_sphere_study.py [--workers N] [--engine local|serial|dask]
-[--scheduler tcp://HOST:PORT] [--out DIR]`` (``--quick`` for a small grid).
+[--scheduler tcp://HOST:PORT] [--out DIR | --update-results]`` (``--quick`` for a small grid).
+The results go to ``out/allegro_sphere_study/`` of the current folder, or DIR;
+``--update-results`` regenerates the committed ``analysis/results/allegro_sphere_study/``.
 """
 
 from __future__ import annotations
@@ -32,7 +34,6 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "analysis" / "results" / "allegro_sphere_study"
 RADII = [0.03, 0.035, 0.04, 0.045, 0.05]
 FINGERS = ("index", "middle", "ring", "thumb")
 
@@ -115,13 +116,16 @@ def atlas(rows, path: Path, value: str, title: str, cmap: str = "viridis", fmt: 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=RESULTS, help=f"results folder (default {RESULTS})")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--engine", default="local", choices=("local", "serial", "dask"))
     parser.add_argument("--scheduler", default=None)
     parser.add_argument("--quick", action="store_true", help="a small grid (tests)")
     parser.add_argument("--no-progress", dest="progress", action="store_false")
+    from handgrasp.files.outputs import add_output_arguments, parsed_output_folder
+
+    add_output_arguments(parser, "allegro_sphere_study")
     args = parser.parse_args(argv)
+    out: Path = parsed_output_folder(parser, args, "allegro_sphere_study", "allegro_sphere_study")
 
     import pyarrow.parquet as pq
 
@@ -132,7 +136,6 @@ def main(argv: list[str] | None = None) -> int:
     from handgrasp.sweep.plots import plot_sweep
     from handgrasp.sweep.storage import SweepStorageError
 
-    out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
 

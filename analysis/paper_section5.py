@@ -15,12 +15,14 @@ Steps:
 4. a figure of the normal forces over the Newton iterations (the paper's Figs. 1 and 2);
 5. timings next to the paper's, and cross checks against cvxpy.
 
-Run: ``python analysis/paper_section5.py`` (writes ``analysis/results/paper_section5.png``
-and ``analysis/results/paper_section5.md``).
+Run: ``python analysis/paper_section5.py [--out DIR | --update-results]`` (writes
+``paper_section5.png`` and ``paper_section5.md`` into ``out/paper_section5/`` of the current
+folder, or DIR; ``--update-results`` regenerates the committed ones in ``analysis/results/``).
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 from pathlib import Path
@@ -34,10 +36,10 @@ from handgrasp import (
     get_solver,
 )
 from handgrasp.files.grasp_file import load_grasp_file
+from handgrasp.files.outputs import add_output_arguments, output_folder, parsed_output_folder, shown
 
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"
-RESULTS = ROOT / "analysis" / "results"
 
 #: the paper's times [s] (feasibility, optimization, total), Sec. 5
 PAPER_TIMES = {
@@ -58,7 +60,9 @@ def median_time(fn, repeats: int = 15) -> tuple[float, float]:
     return statistics.median(times), max(times) - min(times)
 
 
-def main() -> None:
+def main(out: Path | None = None) -> None:
+    """Run Sec. 5; write the report and the figure into ``out`` (default ``out/paper_section5``)."""
+    out = output_folder(out, "paper_section5")
     native = get_solver("native")
     cvx = get_solver("cvxpy", tol=1e-10)
     lines: list[str] = ["# Paper Sec. 5 reproduced", ""]
@@ -165,10 +169,10 @@ def main() -> None:
     say("")
 
     # 4. figure --------------------------------------------------------------------------
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    figure = RESULTS / "paper_section5.png"
+    out.mkdir(parents=True, exist_ok=True)
+    figure = out / "paper_section5.png"
     plot_histories(histories, figure)
-    say(f"Figure: `{figure.relative_to(ROOT)}` (normal forces over the solver's iterations).")
+    say(f"Figure: `{shown(figure)}` (normal forces over the solver's iterations).")
     say("")
 
     # 5. timings -------------------------------------------------------------------------
@@ -206,8 +210,8 @@ def main() -> None:
         say(f"| {name} | " + " | ".join(cells) + f" | {ptxt} |")
     say("")
     say("As in the paper's Remark 2, feasibility (phase I) costs more than optimization here too.")
-    (RESULTS / "paper_section5.md").write_text("\n".join(lines) + "\n")
-    print(f"\nwrote {RESULTS / 'paper_section5.md'} and {figure}")
+    (out / "paper_section5.md").write_text("\n".join(lines) + "\n")
+    print(f"\nwrote {out / 'paper_section5.md'} and {figure}")
 
 
 def plot_histories(histories: dict[str, np.ndarray], path: Path) -> None:
@@ -232,4 +236,7 @@ def plot_histories(histories: dict[str, np.ndarray], path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_output_arguments(parser, "paper_section5", "report and figure")
+    args = parser.parse_args()
+    main(parsed_output_folder(parser, args, "paper_section5"))

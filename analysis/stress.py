@@ -7,8 +7,9 @@ with cvxpy (SOC form, Clarabel, tolerance 1e-10). Count per family: agreements, 
 (must be 0), undecided answers (native said it could not decide) and why, and cases where the
 reference itself is unclear.
 
-Run: ``python analysis/stress.py [--full]`` (``--full``: 10x more cases); writes
-``analysis/results/stress.md``.
+Run: ``python analysis/stress.py [--full] [--out DIR | --update-results]`` (``--full``: 10x
+more cases); writes ``stress.md`` into ``out/stress/`` of the current folder, or DIR;
+``--update-results`` regenerates the committed ``analysis/results/stress.md``.
 """
 
 from __future__ import annotations
@@ -25,13 +26,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from handgrasp import CapacityProblem, get_solver  # noqa: E402
+from handgrasp.files.outputs import add_output_arguments, parsed_output_folder  # noqa: E402
 from tests.stress_sets import FAMILIES, family_boundary, judge  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="10x more cases per family")
+    add_output_arguments(parser, "stress")
     args = parser.parse_args()
+    out = parsed_output_folder(parser, args, "stress")
     n = 100 if args.full else 10
     native, reference = get_solver("native"), get_solver("cvxpy", form="soc", tol=1e-10)
 
@@ -75,9 +79,9 @@ def main() -> None:
     lines += [f"- {w}" for w in wrong_cases] or ["- none"]
     text = "\n".join(lines)
     print(text)
-    out = ROOT / "analysis" / "results"
     out.mkdir(parents=True, exist_ok=True)
     (out / "stress.md").write_text(text + "\n")
+    print(f"wrote {out / 'stress.md'}")
 
 
 if __name__ == "__main__":

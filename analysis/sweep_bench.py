@@ -12,8 +12,10 @@ the same; 4. the time shares from the chunks' own timings (document parsing, con
 kinematics and grasp assembly, solver, the rest of the analyses, the table); 5. cross check:
 the two tables are equal to the bit (timings aside).
 
-Run: ``python analysis/sweep_bench.py [--samples N] [--workers W] [--out DIR]``; the report
-goes to stdout and to ``analysis/results/sweep_bench.md``.
+Run: ``python analysis/sweep_bench.py [--samples N] [--workers W] [--out DIR] [--report FILE |
+--update-results]``: the sweeps run in DIR (default ``/tmp/handgrasp-sweep-bench``); the report
+goes to stdout and to FILE (default ``out/sweep_bench/sweep_bench.md`` of the current folder;
+``--update-results``: the committed ``analysis/results/sweep_bench.md``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,6 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "analysis" / "results"
 
 
 def bench_spec(samples: int, chunk_size: int) -> dict:
@@ -96,8 +97,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk-size", type=int, default=256)
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
     parser.add_argument("--out", type=Path, default=Path("/tmp/handgrasp-sweep-bench"))
-    parser.add_argument("--report", type=Path, default=RESULTS / "sweep_bench.md")
+    parser.add_argument(
+        "--report", type=Path, default=None, help="report file (default out/sweep_bench/sweep_bench.md)"
+    )
+    parser.add_argument(
+        "--update-results", action="store_true", help="write the report to analysis/results/sweep_bench.md"
+    )
     args = parser.parse_args(argv)
+    from handgrasp.core.exceptions import InvalidInputError
+    from handgrasp.files.outputs import check_output_file, check_output_folder, output_folder
+
+    try:
+        check_output_folder(args.out, "--out")
+        if args.report is not None:
+            if args.update_results:
+                raise InvalidInputError("--update-results", str(args.report), "give --report or --update-results")
+            check_output_file(args.report, "--report")
+        else:
+            args.report = output_folder(None, "sweep_bench", args.update_results) / "sweep_bench.md"
+    except InvalidInputError as err:
+        parser.error(str(err))
 
     import pyarrow.parquet as pq
 

@@ -614,17 +614,22 @@ def _jsonable(value: Any) -> Any:
 
 
 def default_output_folder() -> Path:
-    """``analysis/results`` of a source checkout, else ``./bench-results``."""
-    checkout = Path(__file__).resolve().parent.parent / "analysis" / "results"
-    return checkout if checkout.parent.is_dir() else Path("bench-results")
+    """``out/bench`` under the current folder (``--update-results``: ``analysis/results``)."""
+    from ..files.outputs import default_output_folder as default
+
+    return default("bench")
 
 
-def main(quick: bool = False, as_json: bool = False, out: str | None = None) -> int:
-    """The ``handgrasp bench`` command: run, write the files, print the table (or JSON)."""
+def main(quick: bool = False, as_json: bool = False, out: str | None = None, update_results: bool = False) -> int:
+    """The ``handgrasp bench`` command: check the output folder, run, write the files, print
+    the table (or JSON). ``out``: the folder (default ``out/bench``); ``update_results``: the
+    committed ``analysis/results`` of the checkout."""
     import sys
 
+    from ..files.outputs import output_folder
+
+    folder = output_folder(out, "bench", update_results)
     result = run_bench(quick, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
-    folder = Path(out) if out else default_output_folder()
     paths = write_outputs(result, folder, draw=result["config"]["plot"])
     if as_json:
         print(json.dumps(_jsonable(result)))
