@@ -125,10 +125,12 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _examples_folder() -> Path:
-    """The example grasps: ``examples/grasps`` of a source checkout, else the packaged copy."""
-    here = Path(__file__).resolve().parent
-    checkout = here.parent / "examples" / "grasps"
-    return checkout if checkout.is_dir() else here / "data"
+    """The example grasps: ``examples/grasps`` of a source checkout, else the packaged copy
+    (``handgrasp/data/grasps``, kept identical by a test)."""
+    from .files.examples import EXAMPLE_GRASPS
+
+    checkout = Path(__file__).resolve().parent.parent / "examples" / "grasps"
+    return checkout if checkout.is_dir() else EXAMPLE_GRASPS
 
 
 if __name__ == "__main__":  # pragma: no cover

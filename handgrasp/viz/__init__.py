@@ -5,11 +5,17 @@ use. Pure-NumPy geometry (cones, arrows, colours, camera) is in :mod:`handgrasp.
 the scene as data in :mod:`handgrasp.viz.scene`, the Meshcat drawing in
 :mod:`handgrasp.viz.meshcat_view`.
 
-    from handgrasp import analyze, load_grasp_file
-    from handgrasp.viz import view_grasp
-    spec = load_grasp_file("examples/grasps/two_finger_sfce.json")
-    view = view_grasp(spec, analyze(spec), html="two_finger.html")   # offline page
-    url = view.serve()                                                # live Meshcat
+>>> import tempfile, pathlib
+>>> from handgrasp.core.analyze import analyze
+>>> from handgrasp.files.examples import example_grasp_path
+>>> from handgrasp.files.grasp_file import load_grasp_file
+>>> from handgrasp.viz import view_grasp
+>>> spec = load_grasp_file(example_grasp_path("two_finger_sfce"))
+>>> page = pathlib.Path(tempfile.mkdtemp()) / "two_finger.html"
+>>> view = view_grasp(spec, analyze(spec), html=page)   # the offline page
+>>> page.read_text().startswith("<")
+True
+>>> url = view.serve()   # live Meshcat on localhost  # doctest: +SKIP
 """
 
 from __future__ import annotations
