@@ -97,7 +97,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from .files.grasp_file import load_grasp_file
 
     spec = load_grasp_file(args.file)
-    result = analyze(spec, args.solver)
+    result = analyze(spec, args.solver, payload=True)  # hand grasps: the payload along gravity too
     if args.json:
         print(json.dumps(result.to_json(matrices=args.matrices)))
     else:

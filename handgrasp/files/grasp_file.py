@@ -90,6 +90,7 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
         spec.matrices,
         str(path),
         str(document.get("description", "")),
+        spec.payload,
     )
 
 

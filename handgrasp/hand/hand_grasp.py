@@ -30,13 +30,43 @@ from ..core.contacts import MODEL_DIMS, Contact
 from ..core.exceptions import InvalidInputError
 from ..core.grasp import Grasp
 from ..core.problems import Bounds
-from ..core.spec import GraspSpec
+from ..core.spec import GraspSpec, PayloadTask
 from ..core.validate import require_numbers
 from .model import DEFAULT_GRAVITY, HandPosture
 from .objects import GraspObject, sphere_contact
 
 #: Largest ``|gap|`` between a fingertip and the object still taken as contact [m].
 DEFAULT_CONTACT_TOLERANCE = 1e-3
+
+#: Hands whose URDF effort limits are placeholders, not the motors' (payloads come out far too
+#: large with them): model or hand names containing the key, and the note printed with payloads.
+PLACEHOLDER_EFFORTS = {
+    "allegro": (
+        "effort limits are the Allegro URDF's (15 N m per joint), a placeholder far above what the hand's "
+        "motors give: this payload is an overestimate; set effort_limits (a number, joint -> value, or a "
+        "list in model order) to your hand's values"
+    ),
+}
+
+
+def urdf_effort_limits(hand: Any) -> np.ndarray:
+    """The effort limits the hand's URDF gives, per joint in model order [N m] (inf: none)."""
+    model = hand.model
+    effort = np.array([model.effortLimit[model.joints[j].idx_v] for j in range(1, model.njoints)], dtype=float)
+    effort[(effort <= 0.0) | (effort > 1e300)] = np.inf
+    return effort
+
+
+def effort_limit_note(hand: Any, effort_limits: np.ndarray) -> str:
+    """The warning of :data:`PLACEHOLDER_EFFORTS` when some joint still has the URDF's placeholder
+    limit; '' otherwise (limits overridden, or a hand with real limits)."""
+    names = f"{getattr(hand, 'name', '')} {hand.model.name}".lower()
+    for key, note in PLACEHOLDER_EFFORTS.items():
+        if key in names:
+            urdf = urdf_effort_limits(hand)
+            if np.any(np.isfinite(urdf) & (np.asarray(effort_limits) == urdf)):
+                return note
+    return ""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -243,6 +273,26 @@ class HandGrasp:
             "posture": self.posture.as_dict(),
         }
 
+    def payload_task(self) -> PayloadTask | None:
+        """The payload question (:class:`~handgrasp.core.spec.PayloadTask`): the object's weight
+        per kg as the direction, the rest of the task wrench as the base; None without gravity."""
+        g = np.asarray(self.gravity, dtype=float)
+        if not np.any(g):
+            return None
+        c = self.object.com_offset
+        direction = np.concatenate([-g, -np.cross(c, g)])
+        base = np.zeros(6) if self.wrench is None else np.array(self.wrench, dtype=float)
+        if self.object.mass:
+            base = base - self.object.holding_wrench(g)
+        return PayloadTask(
+            direction,
+            base,
+            float(np.linalg.norm(g)),
+            self.joint_names,
+            self.fingers,
+            effort_limit_note(self.posture.hand, self.effort_limits),
+        )
+
     def to_spec(self, source: str = "") -> GraspSpec:
         return GraspSpec(
             grasp=self.grasp,
@@ -252,6 +302,7 @@ class HandGrasp:
             joint_names=self.joint_names,
             matrices=self.matrices(),
             source=source,
+            payload=self.payload_task(),
         )
 
 
