@@ -134,10 +134,14 @@ def family_degenerate(rng: np.random.Generator, n: int) -> Iterator[StressCase]:
             pts = rng.normal(size=(k, 3))
             pts[1] = pts[0] + eps * rng.normal(size=3)
         else:  # two antipodal pcwf contacts plus a tiny third: rank near 5
-            pts = np.array([[0, 0, 1.0], [0, 0, -1.0], [eps, 0, 1.0]] + [list(rng.normal(size=3)) for _ in range(k - 3)])
+            pts = np.array(
+                [[0, 0, 1.0], [0, 0, -1.0], [eps, 0, 1.0]] + [list(rng.normal(size=3)) for _ in range(k - 3)]
+            )
         g = _sphere_contacts(rng, k, points=pts)
         for j, F in enumerate(_two_wrenches(rng, g, 1.0)):
-            yield StressCase("degenerate", f"kind={kind} eps={eps:.0e} #{i}.{j}", g, F, Bounds(-3.0, 3.0) if j else Bounds(), 1.0)
+            yield StressCase(
+                "degenerate", f"kind={kind} eps={eps:.0e} #{i}.{j}", g, F, Bounds(-3.0, 3.0) if j else Bounds(), 1.0
+            )
 
 
 def family_boundary(rng: np.random.Generator, n: int, capacity) -> Iterator[StressCase]:
@@ -217,8 +221,12 @@ def judge(case: StressCase, native, reference) -> list[Verdict]:
 def _decision(question, native_yes, ref_yes, native_status, ref_margin, scale, native_margin) -> Verdict:
     if native_status not in ANSWER_STATUSES:
         return Verdict(question, "undecided", f"native status {native_status}")
+    if np.isnan(ref_margin):  # the reference gave no answer: nothing to agree with (counted by the tests)
+        return Verdict(question, "unclear", "reference margin nan")
     if not np.isfinite(ref_margin) or abs(ref_margin) <= CLEAR * max(scale, 1e-300):
         return Verdict(question, "agree" if native_yes == ref_yes else "unclear", f"reference margin {ref_margin:.2e}")
     if bool(native_yes) == bool(ref_yes):
         return Verdict(question, "agree")
-    return Verdict(question, "wrong", f"native {native_yes} (margin {native_margin:.3e}), reference {ref_yes} ({ref_margin:.3e})")
+    return Verdict(
+        question, "wrong", f"native {native_yes} (margin {native_margin:.3e}), reference {ref_yes} ({ref_margin:.3e})"
+    )

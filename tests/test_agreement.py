@@ -55,8 +55,11 @@ def test_force_closure_agrees(solvers, seed):
     a = native.force_closure(ForceClosureProblem(g))
     b = soc.force_closure(ForceClosureProblem(g))
     assert a.rank == b.rank
+    assert not np.isnan(b.margin), f"the reference gave no margin ({b.status})"
     if np.isfinite(b.margin):
         assert a.margin == pytest.approx(b.margin, abs=1e-6)
+    else:
+        assert a.margin == b.margin
     if clear(b.margin, 1.0):
         assert a.has_force_closure == b.has_force_closure
 
@@ -70,6 +73,9 @@ def test_existence_agrees_on_feasible_and_random_wrenches(solvers, seed):
         problem = ExistenceProblem(g, bounds, F)
         a, b = native.existence(problem), soc.existence(problem)
         scale = max(1.0, np.abs(F).max())
+        assert not np.isnan(b.margin), f"the reference gave no margin ({b.status})"
+        if not np.isfinite(b.margin):  # -inf: the wrench is outside range(G), for both
+            assert a.margin == b.margin and not a.feasible
         if clear(b.margin, scale):
             assert a.feasible == b.feasible, (a.margin, b.margin)
         if np.isfinite(b.margin) and b.margin > -1e300:
@@ -88,9 +94,13 @@ def test_maxdet_agrees(solvers, seed):
     problem = OptimizationProblem(g, bounds, F, rng.uniform(0.5, 2.0, g.k))
     a = native.optimization(problem)
     b = soc.optimization(problem)
-    if b.status != "optimal":
-        pytest.skip(f"reference status {b.status}")
     assert a.status == "optimal"
+    if b.status != "optimal":
+        # Clarabel's known failure here (counted in test_reference_failures_are_few): native's
+        # answer is still checked, on its own (G x = F, inside the cones, within the bounds)
+        assert b.status == "inaccurate", b.status
+        assert a.check().ok(1e-7, max(1.0, np.abs(F).max()))
+        return
     assert a.objective == pytest.approx(b.objective, rel=1e-6, abs=1e-6)
     scale = np.abs(a.force).max()
     assert np.abs(a.force - b.force).max() <= 1e-5 * max(1.0, scale)
@@ -110,9 +120,11 @@ def test_linear_objective_agrees(solvers, seed):
     F = g.G @ random_interior_force(rng, g)
     problem = OptimizationProblem(g, bounds, F, objective="linear")
     a, b = native.optimization(problem), soc.optimization(problem)
-    if b.status != "optimal":
-        pytest.skip(f"reference status {b.status}")
     assert a.status == "optimal"
+    if b.status != "optimal":  # counted in test_reference_failures_are_few; native checked on its own
+        assert b.status == "inaccurate", b.status
+        assert a.check().ok(1e-7, max(1.0, np.abs(F).max()))
+        return
     assert a.objective == pytest.approx(b.objective, rel=1e-6, abs=1e-7)
 
 
@@ -129,3 +141,23 @@ def test_capacity_agrees(solvers, seed):
         assert a.capacity == pytest.approx(b.capacity, rel=1e-6, abs=1e-7)
     else:
         assert a.status == b.status or a.status == "no_interior", (a.status, b.status, a.capacity, b.capacity)
+
+
+def test_reference_failures_are_few(solvers):
+    """The MAXDET comparisons above skip the seeds where the reference (Clarabel) reports
+    ``inaccurate``: those are counted here, so that a reference that stops answering fails."""
+    native, soc, _ = solvers
+    failed = []
+    for seed in SEEDS:
+        rng, g, bounds = case(seed)
+        F = g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
+        b = soc.optimization(OptimizationProblem(g, bounds, F, rng.uniform(0.5, 2.0, g.k)))
+        if b.status != "optimal":
+            failed.append((seed, b.status))
+    for seed in SEEDS[::2]:
+        rng, g, bounds = case(seed)
+        F = g.G @ random_interior_force(rng, g)
+        b = soc.optimization(OptimizationProblem(g, bounds, F, objective="linear"))
+        if b.status != "optimal":
+            failed.append((seed, b.status))
+    assert len(failed) <= 4, failed  # 4 MAXDET seeds of 24 (Clarabel 'inaccurate') when written

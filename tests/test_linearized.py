@@ -23,7 +23,6 @@ from handgrasp import (
     Bounds,
     Contact,
     Grasp,
-    HandgraspError,
     InvalidInputError,
     check_existence,
     check_force_closure,
@@ -165,19 +164,14 @@ def random_grasp(rng: np.random.Generator) -> Grasp:
 
 @pytest.fixture(scope="module")
 def exact_solvers():
-    """The exact backends that load (cvxpy, native); the closed forms run without them."""
-    out = {}
-    for name in ("cvxpy", "native"):
-        try:
-            out[name] = get_solver(name)
-        except (ImportError, HandgraspError):  # not installed, or not written yet
-            pass
-    return out
+    """The exact backends (cvxpy, native), both required dependencies: a backend that cannot
+    be built fails the tests that compare with it, instead of leaving them without a reference."""
+    return {name: get_solver(name) for name in ("cvxpy", "native")}
 
 
 @pytest.fixture(scope="module")
 def exact_or_none(exact_solvers):
-    """One exact backend (cvxpy preferred) or None."""
+    """One exact backend (cvxpy preferred); never None now that both are required."""
     return next(iter(exact_solvers.values()), None)
 
 

@@ -81,7 +81,8 @@ def test_a_boundary_force_is_feasible_but_has_no_interior():
     ex = check_existence(g, F)
     assert ex.feasible and abs(ex.margin) < 1e-8
     opt = optimize_forces(g, F)
-    assert opt.status in ("no_interior", "optimal") and (opt.status == "no_interior" or opt.force is not None)
+    # on the cone's boundary ln det P is undefined: MAXDET has no optimum to report
+    assert opt.status == "no_interior" and opt.force is None
 
 
 def independent_certificate_check(result, rng, samples=4000):

@@ -25,7 +25,14 @@ def cases(seed: int, count: int = 9):
             bounds = Bounds(-4.0, 4.0)
         else:
             n = 2 * k
-            bounds = Bounds(-6.0, 6.0, rng.normal(size=(g.m, n)) * 0.05, rng.normal(size=n) * 0.02, -np.full(n, 0.3), np.full(n, 0.3))
+            bounds = Bounds(
+                -6.0,
+                6.0,
+                rng.normal(size=(g.m, n)) * 0.05,
+                rng.normal(size=n) * 0.02,
+                -np.full(n, 0.3),
+                np.full(n, 0.3),
+            )
         out.append(OptimizationProblem(g, bounds, F, rng.uniform(0.5, 2.0, k)))
     return out
 
@@ -106,7 +113,7 @@ def test_the_fallback_keeps_the_statuses():
     solver = NativeSolver()
     g = single_finger("pcwf", mu=0.5)
     boundary = solver.optimization(OptimizationProblem(g, Bounds(), g.G @ np.array([0.5, 0, 1.0])))
-    assert boundary.status in ("no_interior", "optimal")
+    assert boundary.status == "no_interior"  # on the cone's boundary MAXDET is undefined
     pulled = solver.optimization(OptimizationProblem(g, Bounds(), np.array([0, 0, -1.0, 0, 0, 0])))
     assert pulled.status == "infeasible"
     poles = sphere_poles("sfce")

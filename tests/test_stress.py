@@ -35,6 +35,8 @@ def test_no_wrong_answers(solvers, family):
                 wrong.append((case.label, verdict))
     assert not wrong, wrong
     assert counts["agree"] >= 0.8 * sum(counts.values()), counts
+    # a reference without an answer (NaN margin, a failed MAXDET) is counted, not taken as agreement
+    assert counts["unclear"] <= 0.1 * sum(counts.values()), counts
 
 
 def test_barely_feasible_and_barely_infeasible_box_bounds(solvers):
@@ -54,3 +56,24 @@ def test_barely_feasible_and_barely_infeasible_box_bounds(solvers):
                 outcomes[verdict.outcome] += 1
                 assert verdict.outcome != "wrong", (case.label, verdict)
     assert sum(outcomes.values()) >= 6
+    # cases dropped because the reference capacity failed (NaN) are counted: at most one of six
+    assert sum(outcomes.values()) >= 2 * 6 - 2, outcomes
+
+
+def test_a_nan_reference_is_unclear_not_agreement(solvers):
+    """judge must not count a reference that gave no answer (NaN margin) as agreeing."""
+    from types import SimpleNamespace
+
+    from handgrasp import ForceClosureProblem
+
+    native, _ = solvers
+    rng = np.random.default_rng(5)
+    case = next(iter(FAMILIES["contacts"](rng, 1)))
+    yes = native.force_closure(ForceClosureProblem(case.grasp)).has_force_closure
+    nan_reference = SimpleNamespace(
+        force_closure=lambda p: SimpleNamespace(has_force_closure=yes, margin=np.nan, status="error"),
+        existence=lambda p: SimpleNamespace(feasible=False, margin=np.nan, status="error"),
+    )
+    verdicts = judge(case, native, nan_reference)
+    closure = next(v for v in verdicts if v.question == "closure")
+    assert closure.outcome == "unclear" and "nan" in closure.detail
