@@ -43,20 +43,12 @@ FD_STEP = 1e-6
 FD_TOL = 2e-9
 
 
-def _available(module: str) -> bool:
-    try:
-        importlib.import_module(module)
-    except ImportError:
-        return False
-    return True
-
-
-SOLVERS = [
-    s
-    for s, m in (("native", "handgrasp.solvers.native.solver"), ("cvxpy", "handgrasp.solvers.cvxpy_backend"))
-    if _available(m)
-]
-SOLVER = SOLVERS[0] if SOLVERS else "native"
+# both backends are required dependencies: an import error fails here instead of skipping the
+# solver checks below (their ``if SOLVERS`` guards are always true)
+for _module in ("handgrasp.solvers.native.solver", "handgrasp.solvers.cvxpy_backend"):
+    importlib.import_module(_module)
+SOLVERS = ["native", "cvxpy"]
+SOLVER = SOLVERS[0]
 
 
 @pytest.fixture(scope="module")
