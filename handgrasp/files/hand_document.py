@@ -114,8 +114,10 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     orientation, mass, center_of_mass}``), ``contacts`` (or ``fingers``: list of ``{finger,
     model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations}``),
     ``wrench`` (what the fingers apply, ``F = G x``), ``external_wrench`` (acting on the
-    object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` (number, mapping or
-    list), ``force_bounds`` (``[lower, upper]``), ``weights``, ``contact_tolerance`` [m].
+    object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` [N m] overriding the
+    URDF's (a number for every joint; a mapping joint -> number or ``[lower, upper]``; or a list in
+    model order of numbers or pairs: :func:`~handgrasp.hand.hand_grasp.effort_bounds`),
+    ``force_bounds`` (``[lower, upper]``), ``weights``, ``contact_tolerance`` [m].
     Relative paths are taken from ``base_dir``. Every bad input raises
     :class:`InvalidInputError` naming the field.
     """
@@ -147,8 +149,6 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
                 require_numbers(f"object.{key}", doc["object"][key])
 
     hand = hand_from_document(doc["hand"], base_dir)
-    if doc.get("effort_limits") is not None:
-        hand = hand.with_limits(effort_limits=doc["effort_limits"])
     obj = object_from_dict(doc["object"], base_dir)
     finger_contacts = []
     for i, item in enumerate(contact_items):
@@ -187,6 +187,7 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
         gravity=doc.get("gravity", DEFAULT_GRAVITY),
         wrench=doc.get("wrench"),
         external_wrench=doc.get("external_wrench"),
+        effort_limits=doc.get("effort_limits"),
         force_bounds=doc.get("force_bounds"),
         weights=doc.get("weights"),
         tolerance=tolerance,

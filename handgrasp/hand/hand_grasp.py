@@ -43,8 +43,9 @@ DEFAULT_CONTACT_TOLERANCE = 1e-3
 PLACEHOLDER_EFFORTS = {
     "allegro": (
         "effort limits are the Allegro URDF's (15 N m per joint), a placeholder far above what the hand's "
-        "motors give: this payload is an overestimate; set effort_limits (a number, joint -> value, or a "
-        "list in model order) to your hand's values"
+        "motors give: payloads these limits allow are overestimates; set effort_limits (a number, joint -> "
+        "value or [lower, upper], or a list in model order; in Python Hand.with_limits(effort_limits=...)) "
+        "to your hand's values"
     ),
 }
 
@@ -55,6 +56,51 @@ def urdf_effort_limits(hand: Any) -> np.ndarray:
     effort = np.array([model.effortLimit[model.joints[j].idx_v] for j in range(1, model.njoints)], dtype=float)
     effort[(effort <= 0.0) | (effort > 1e300)] = np.inf
     return effort
+
+
+def effort_bounds(hand: Any, value: object = None, where: str = "effort_limits") -> tuple[np.ndarray, np.ndarray]:
+    """Joint torque bounds ``(lower, upper)`` [N m], model order: the hand's limits
+    (``|tau| <= hand.effort_limits``) with ``value`` overriding them:
+
+    - None: the hand's limits (its URDF's unless given to :class:`~handgrasp.hand.model.Hand`);
+    - a number ``L``: ``|tau_j| <= L`` at every joint;
+    - a mapping joint name -> ``L`` or ``[lower, upper]`` (the joints not named keep theirs);
+    - a list in model order of numbers ``L`` or ``[lower, upper]`` pairs.
+
+    The same overrides for a hand object: ``hand.with_limits(effort_limits=...)`` (symmetric).
+    """
+    upper = np.array(hand.effort_limits, dtype=float)
+    lower = -upper
+    if value is None:
+        return lower, upper
+    names = hand.joint_names
+
+    def is_pair(v: object) -> bool:
+        return isinstance(v, (list, tuple, np.ndarray)) and np.ndim(v) == 1 and len(v) == 2
+
+    if isinstance(value, Mapping):
+        items = list(value.items())
+    elif isinstance(value, (list, tuple, np.ndarray)) and any(is_pair(v) for v in value):
+        if len(value) != len(names):
+            raise InvalidInputError(
+                where, value, f"a list must have one entry per joint in model order ({len(names)})"
+            )
+        items = list(zip(names, value))
+    else:  # a number, or a list of numbers in model order: symmetric, as the hand takes it
+        upper = np.array(hand.with_limits(effort_limits=value).effort_limits, dtype=float)
+        return -upper, upper
+    for joint, v in items:
+        i = hand.joint_index(str(joint), f"{where}.{joint}")
+        if is_pair(v):
+            require_numbers(f"{where}.{joint}", v)
+            lo, hi = (float(b) for b in v)
+            if math.isnan(lo) or math.isnan(hi) or not lo <= hi:
+                raise InvalidInputError(f"{where}.{joint}", list(v), "must be [lower, upper] with lower <= upper [N m]")
+            lower[i], upper[i] = lo, hi
+        else:
+            limit = float(hand.with_limits(effort_limits={joint: v}).effort_limits[i])
+            lower[i], upper[i] = -limit, limit
+    return lower, upper
 
 
 def effort_limit_note(hand: Any, effort_limits: np.ndarray) -> str:
@@ -218,7 +264,8 @@ class HandGrasp:
 
     grasp: contacts and ``G`` (about the object's reference point, base frame); jacobian:
     ``J (m x n)``; gravity_torques: ``g(q)`` [N m]; gravity [m/s^2]; wrench: the wrench the
-    fingers must apply [N, N m] (None: none given); effort_limits: ``|tau| <= limit`` [N m].
+    fingers must apply [N, N m] (None: none given); effort_limits: ``tau <= limit`` [N m], and
+    ``tau >= -limit`` unless effort_lower [N m] is given (asymmetric ``[lower, upper]`` limits).
     """
 
     posture: HandPosture
@@ -234,6 +281,7 @@ class HandGrasp:
     force_lower: Any = None
     force_upper: Any = None
     weights: np.ndarray | None = None
+    effort_lower: np.ndarray | None = None
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -250,7 +298,7 @@ class HandGrasp:
             force_upper=self.force_upper,
             jacobian=self.jacobian,
             gravity=self.gravity_torques,
-            effort_lower=-self.effort_limits,
+            effort_lower=-self.effort_limits if self.effort_lower is None else self.effort_lower,
             effort_upper=self.effort_limits,
         )
 
@@ -326,7 +374,8 @@ def grasp_at_posture(
     wrench: the wrench the fingers must apply, as in grasp files (``F = G x``) [N, N m];
     external_wrench: a wrench acting on the object (the fingers must apply its negative);
     the object's weight is added when ``obj.mass`` is set. The task wrench is None when none
-    of these is given. effort_limits: override of the hand's [N m]; force_bounds:
+    of these is given. effort_limits: override of the hand's [N m] (a number, a mapping joint ->
+    number or ``[lower, upper]``, or a list in model order; see :func:`effort_bounds`); force_bounds:
     ``[lower, upper]`` on every contact-wrench component; tolerance: contact gap [m];
     field_name: how errors name the contact list.
     """
@@ -375,9 +424,8 @@ def grasp_at_posture(
     if obj.mass is not None:
         F = (np.zeros(6) if F is None else F) + obj.holding_wrench(g_vec)
 
-    effort = (
-        hand.effort_limits if effort_limits is None else hand.with_limits(effort_limits=effort_limits).effort_limits
-    )
+    effort_lo, effort = effort_bounds(hand, effort_limits)
+    symmetric = bool(np.array_equal(effort_lo, -effort))
     lo, hi = parse_force_bounds(force_bounds, grasp.m)
     w_arr = None
     if weights is not None:
@@ -405,6 +453,7 @@ def grasp_at_posture(
         lo,
         hi,
         w_arr,
+        None if symmetric else effort_lo,
     )
 
 
