@@ -82,9 +82,7 @@ def effort_bounds(hand: Any, value: object = None, where: str = "effort_limits")
         items = list(value.items())
     elif isinstance(value, (list, tuple, np.ndarray)) and any(is_pair(v) for v in value):
         if len(value) != len(names):
-            raise InvalidInputError(
-                where, value, f"a list must have one entry per joint in model order ({len(names)})"
-            )
+            raise InvalidInputError(where, value, f"a list must have one entry per joint in model order ({len(names)})")
         items = list(zip(names, value))
     else:  # a number, or a list of numbers in model order: symmetric, as the hand takes it
         upper = np.array(hand.with_limits(effort_limits=value).effort_limits, dtype=float)
