@@ -139,9 +139,8 @@ def main(out: Path | None = None) -> None:
     say("")
     say("Why: in the equilateral grasp the only fingers that push along +x are those at 120 and")
     say("240 degrees, whose normals are 60 degrees off the x axis; with every component at most 10,")
-    say(
-        f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {2 * bound * (0.5 + mu * np.sin(np.pi / 3)):.2f} < 17."
-    )
+    most = 2 * bound * (0.5 + mu * np.sin(np.pi / 3))
+    say(f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {most:.2f} < 17.")
     say("In the antipodal grasp the two fingers at 170 and 190 degrees push almost along +x:")
     say(f"2 * 10 * cos 10 = {2 * bound * np.cos(np.radians(10)):.2f} of normal force alone, enough for 17.")
     cap = {}

@@ -87,7 +87,12 @@ class BenchConfig:
             (4, m, b) for m in ("sfce", "sfcl") for b in BOUNDS
         )
         return BenchConfig(
-            sets, problems=3, repeats=3, native_repeats=30, batch_sizes=(1, 100, 10_000), margin_problems=2,
+            sets,
+            problems=3,
+            repeats=3,
+            native_repeats=30,
+            batch_sizes=(1, 100, 10_000),
+            margin_problems=2,
             margin_sets=margin_sets,
         )
 
@@ -97,7 +102,12 @@ class BenchConfig:
             (4, m, b) for m in ("sfce", "sfcl") for b in BOUNDS
         )
         return BenchConfig(
-            sets, problems=1, repeats=2, native_repeats=20, batch_sizes=(1, 100, 1000), margin_problems=1,
+            sets,
+            problems=1,
+            repeats=2,
+            native_repeats=20,
+            batch_sizes=(1, 100, 1000),
+            margin_problems=1,
             margin_sets=((2, "pcwf", "box"), (4, "pcwf", "box"), (8, "pcwf", "box"), (12, "pcwf", "box")),
         )
 
@@ -180,7 +190,10 @@ def machine_info() -> dict[str, Any]:
         "processor": platform.processor() or platform.machine(),
         "cpu_count": os.cpu_count(),
         "numpy": np.__version__,
-        "env_threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")},
+        "env_threads": {
+            k: os.environ.get(k)
+            for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+        },
     }
     try:
         from threadpoolctl import threadpool_info
@@ -276,7 +289,10 @@ def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Ca
         samples["native"] += _time_calls(lambda m=model_, F=p.wrench: m.solve_arrays(F), cfg.native_repeats)
         loop = MaxdetSolver(p, warm_start=True, solver=native)
         rng = np.random.default_rng(1)
-        wrenches = [p.wrench * (1.0 + 0.01 * np.sin(0.1 * i) + 0.001 * rng.normal(size=6)) for i in range(cfg.native_repeats + 1)]
+        wrenches = [
+            p.wrench * (1.0 + 0.01 * np.sin(0.1 * i) + 0.001 * rng.normal(size=6))
+            for i in range(cfg.native_repeats + 1)
+        ]
         loop.solve_arrays(wrenches[0])
         for F in wrenches[1:]:
             t = time.perf_counter()
@@ -309,7 +325,11 @@ def _bench_maxdet_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Ca
     out.iterations = float(np.mean(iterations))
     second = []
     for (x, _), ref, p in zip(answers, refs, problems):
-        close = ref.force is not None and x is not None and np.abs(x - ref.force).max() <= 1e-6 * max(1.0, np.abs(ref.force).max())
+        close = (
+            ref.force is not None
+            and x is not None
+            and np.abs(x - ref.force).max() <= 1e-6 * max(1.0, np.abs(ref.force).max())
+        )
         second.append(None if close else _scs_reference(p))
     out.accuracy = _accuracy(answers, refs, second)
     say(
@@ -378,7 +398,9 @@ def _bench_margin_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Ca
     return out
 
 
-def run_bench(quick: bool = False, config: BenchConfig | None = None, progress: Callable[[str], None] | None = None) -> dict:
+def run_bench(
+    quick: bool = False, config: BenchConfig | None = None, progress: Callable[[str], None] | None = None
+) -> dict:
     """Run the benchmark (``quick``: the short set of ``BenchConfig.quick``) and return the
     results as a JSON-ready dict: machine, settings, per-set times and accuracies, targets."""
     cfg = config or (BenchConfig.quick() if quick else BenchConfig.full())
@@ -422,7 +444,11 @@ def evaluate_targets(result: dict) -> dict[str, Any]:
         tb = [r["times"].get(f"native batch {biggest}", {}).get("median_s", np.nan) for r in four]
         rate = 1.0 / max(tb)
         out["batch_4_contact_box_per_s"] = {
-            "value": rate, "target": 1e5, "stretch": 5e5, "met": bool(rate >= 1e5), "batch": biggest,
+            "value": rate,
+            "target": 1e5,
+            "stretch": 5e5,
+            "met": bool(rate >= 1e5),
+            "batch": biggest,
         }
     upto12 = [r for r in sets if r["contacts"] <= 12]
     if upto12:
@@ -433,7 +459,11 @@ def evaluate_targets(result: dict) -> dict[str, Any]:
     slopes = {}
     for model in MODELS:
         for bounds in BOUNDS:
-            pts = [(r["contacts"], r["times"]["native"]["median_s"]) for r in sets if r["model"] == model and r["bounds"] == bounds]
+            pts = [
+                (r["contacts"], r["times"]["native"]["median_s"])
+                for r in sets
+                if r["model"] == model and r["bounds"] == bounds
+            ]
             pts_b = [
                 (r["contacts"], r["times"].get(f"native batch {biggest}", {}).get("median_s", np.nan))
                 for r in sets
@@ -449,11 +479,13 @@ def evaluate_targets(result: dict) -> dict[str, Any]:
     obj_f = [v for v in obj if np.isfinite(v)]
     force_f = [v for v in force if np.isfinite(v)]
     out["accuracy_objective_rel_max"] = {
-        "value": max(obj_f, default=float("nan")), "target": 1e-6,
+        "value": max(obj_f, default=float("nan")),
+        "target": 1e-6,
         "met": bool(obj_f and max(obj_f) <= 1e-6 and len(obj_f) == len(obj)),
     }
     out["accuracy_force_max"] = {
-        "value": max(force_f, default=float("nan")), "target": 1e-5,
+        "value": max(force_f, default=float("nan")),
+        "target": 1e-5,
         "met": bool(force_f and max(force_f) <= 1e-5 and len(force_f) == len(force)),
     }
     return out
@@ -476,7 +508,9 @@ def format_report(result: dict) -> str:
     lines = ["# handgrasp bench", ""]
     blas = mi.get("blas")
     if isinstance(blas, list):
-        blas_text = "; ".join(f"{b.get('internal_api')} {b.get('version')} ({b.get('num_threads')} threads)" for b in blas)
+        blas_text = "; ".join(
+            f"{b.get('internal_api')} {b.get('version')} ({b.get('num_threads')} threads)" for b in blas
+        )
     else:
         blas_text = str(blas)
     lines += [
@@ -513,7 +547,11 @@ def format_report(result: dict) -> str:
     batch_names = [f"native batch {B}" for B in result["config"]["batch_sizes"]]
     cols = ["native", "native warm", "native API", *batch_names, "cvxpy", "cvxpy DPP", "Clarabel solve", "linearized"]
     lines += ["", "## MAXDET, time per problem", ""]
-    lines.append("| k | model | bounds | " + " | ".join(cols) + " | iters | obj diff | force diff (Clarabel) | force diff (best ref) |")
+    lines.append(
+        "| k | model | bounds | "
+        + " | ".join(cols)
+        + " | iters | obj diff | force diff (Clarabel) | force diff (best ref) |"
+    )
     lines.append("|" + "---|" * (len(cols) + 7))
     for r in result["maxdet"]:
         cells = []
@@ -530,7 +568,8 @@ def format_report(result: dict) -> str:
             cells.append(cell)
         acc = r["accuracy"]
         lines.append(
-            f"| {r['contacts']} | {r['model']} | {r['bounds']} | " + " | ".join(cells)
+            f"| {r['contacts']} | {r['model']} | {r['bounds']} | "
+            + " | ".join(cells)
             + f" | {r['iterations']:.1f} | {acc['objective_rel']:.1e} | {acc['force']:.1e} | {acc['force_best']:.1e} |"
         )
     if result.get("margins"):
@@ -547,7 +586,8 @@ def format_report(result: dict) -> str:
                     t = d["times"][c]["median_s"]
                     cells.append(_fmt_time(t) + ("" if c == "native" else f" (x{t / base:.3g})"))
                 lines.append(
-                    f"| {r['contacts']} | {r['model']} | {r['bounds']} | {q.replace('_', ' ')} | " + " | ".join(cells)
+                    f"| {r['contacts']} | {r['model']} | {r['bounds']} | {q.replace('_', ' ')} | "
+                    + " | ".join(cells)
                     + f" | {d['margin_abs_diff']:.1e} | {'yes' if d['same_answer'] else 'NO'} |"
                 )
     return "\n".join(lines) + "\n"
@@ -562,7 +602,16 @@ def plot(result: dict, path: Path) -> Path:
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
     biggest = max(result["config"]["batch_sizes"])
-    methods = ["native", "native warm", "native API", f"native batch {biggest}", "cvxpy", "cvxpy DPP", "Clarabel solve", "linearized"]
+    methods = [
+        "native",
+        "native warm",
+        "native API",
+        f"native batch {biggest}",
+        "cvxpy",
+        "cvxpy DPP",
+        "Clarabel solve",
+        "linearized",
+    ]
     for ax, bounds in zip(axes, BOUNDS):
         for method in methods:
             pts = sorted(

@@ -178,8 +178,7 @@ def format_table(analysis: Analysis) -> str:
     assert ex is not None
     lines.append(
         f"  existence     : {'yes' if ex.feasible else 'no ':3}  margin t* = {ex.margin:.6g}"
-        f"   [{ex.status}, {ex.iterations} it]"
-        + (f"  ({ex.message})" if ex.message else "")
+        f"   [{ex.status}, {ex.iterations} it]" + (f"  ({ex.message})" if ex.message else "")
     )
     if ex.certificate is not None and not ex.feasible:
         cert = ex.certificate
