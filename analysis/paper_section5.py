@@ -15,12 +15,14 @@ Steps:
 4. a figure of the normal forces over the Newton iterations (the paper's Figs. 1 and 2);
 5. timings next to the paper's, and cross checks against cvxpy.
 
-Run: ``python analysis/paper_section5.py`` (writes ``analysis/results/paper_section5.png``
-and ``analysis/results/paper_section5.md``).
+Run: ``python analysis/paper_section5.py [--out DIR | --update-results]`` (writes
+``paper_section5.png`` and ``paper_section5.md`` into ``out/paper_section5/`` of the current
+folder, or DIR; ``--update-results`` regenerates the committed ones in ``analysis/results/``).
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 from pathlib import Path
@@ -34,10 +36,10 @@ from handgrasp import (
     get_solver,
 )
 from handgrasp.files.grasp_file import load_grasp_file
+from handgrasp.files.outputs import add_output_arguments, output_folder, parsed_output_folder, shown
 
 ROOT = Path(__file__).resolve().parents[1]
 GRASPS = ROOT / "examples" / "grasps"
-RESULTS = ROOT / "analysis" / "results"
 
 #: the paper's times [s] (feasibility, optimization, total), Sec. 5
 PAPER_TIMES = {
@@ -58,7 +60,9 @@ def median_time(fn, repeats: int = 15) -> tuple[float, float]:
     return statistics.median(times), max(times) - min(times)
 
 
-def main() -> None:
+def main(out: Path | None = None) -> None:
+    """Run Sec. 5; write the report and the figure into ``out`` (default ``out/paper_section5``)."""
+    out = output_folder(out, "paper_section5")
     native = get_solver("native")
     cvx = get_solver("cvxpy", tol=1e-10)
     lines: list[str] = ["# Paper Sec. 5 reproduced", ""]
@@ -135,9 +139,8 @@ def main() -> None:
     say("")
     say("Why: in the equilateral grasp the only fingers that push along +x are those at 120 and")
     say("240 degrees, whose normals are 60 degrees off the x axis; with every component at most 10,")
-    say(
-        f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {2 * bound * (0.5 + mu * np.sin(np.pi / 3)):.2f} < 17."
-    )
+    most = 2 * bound * (0.5 + mu * np.sin(np.pi / 3))
+    say(f"their x-force is at most 2 * 10 * (cos 60 + mu sin 60) = {most:.2f} < 17.")
     say("In the antipodal grasp the two fingers at 170 and 190 degrees push almost along +x:")
     say(f"2 * 10 * cos 10 = {2 * bound * np.cos(np.radians(10)):.2f} of normal force alone, enough for 17.")
     cap = {}
@@ -165,10 +168,10 @@ def main() -> None:
     say("")
 
     # 4. figure --------------------------------------------------------------------------
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    figure = RESULTS / "paper_section5.png"
+    out.mkdir(parents=True, exist_ok=True)
+    figure = out / "paper_section5.png"
     plot_histories(histories, figure)
-    say(f"Figure: `{figure.relative_to(ROOT)}` (normal forces over the solver's iterations).")
+    say(f"Figure: `{shown(figure)}` (normal forces over the solver's iterations).")
     say("")
 
     # 5. timings -------------------------------------------------------------------------
@@ -206,8 +209,8 @@ def main() -> None:
         say(f"| {name} | " + " | ".join(cells) + f" | {ptxt} |")
     say("")
     say("As in the paper's Remark 2, feasibility (phase I) costs more than optimization here too.")
-    (RESULTS / "paper_section5.md").write_text("\n".join(lines) + "\n")
-    print(f"\nwrote {RESULTS / 'paper_section5.md'} and {figure}")
+    (out / "paper_section5.md").write_text("\n".join(lines) + "\n")
+    print(f"\nwrote {out / 'paper_section5.md'} and {figure}")
 
 
 def plot_histories(histories: dict[str, np.ndarray], path: Path) -> None:
@@ -232,4 +235,7 @@ def plot_histories(histories: dict[str, np.ndarray], path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_output_arguments(parser, "paper_section5", "report and figure")
+    args = parser.parse_args()
+    main(parsed_output_folder(parser, args, "paper_section5"))

@@ -27,6 +27,8 @@ EXIT_UNANSWERED = 3
 
 
 def _parser() -> argparse.ArgumentParser:
+    from .solvers import BACKENDS  # the registry names the solvers (handgrasp is imported already)
+
     parser = argparse.ArgumentParser(
         prog="handgrasp",
         description="Exact grasp analysis of multi-fingered hands (friction cones as LMIs).",
@@ -35,10 +37,10 @@ def _parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="force closure, existence and optimal forces of a grasp file")
     a.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
     a.add_argument("--json", action="store_true", help="print one JSON object (docs/json_output.md)")
-    a.add_argument("--solver", default="auto", choices=["auto", "native", "cvxpy", "linearized"])
+    a.add_argument("--solver", default="auto", choices=list(BACKENDS))
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
     d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
-    d.add_argument("--solver", default="auto", choices=["auto", "native", "cvxpy", "linearized"])
+    d.add_argument("--solver", default="auto", choices=list(BACKENDS))
     for module_name in COMMAND_MODULES:
         try:
             module = import_module(module_name)
@@ -95,7 +97,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from .files.grasp_file import load_grasp_file
 
     spec = load_grasp_file(args.file)
-    result = analyze(spec, args.solver)
+    result = analyze(spec, args.solver, payload=True)  # hand grasps: the payload along gravity too
     if args.json:
         print(json.dumps(result.to_json(matrices=args.matrices)))
     else:
@@ -123,10 +125,12 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _examples_folder() -> Path:
-    """The example grasps: ``examples/grasps`` of a source checkout, else the packaged copy."""
-    here = Path(__file__).resolve().parent
-    checkout = here.parent / "examples" / "grasps"
-    return checkout if checkout.is_dir() else here / "data"
+    """The example grasps: ``examples/grasps`` of a source checkout, else the packaged copy
+    (``handgrasp/data/grasps``, kept identical by a test)."""
+    from .files.examples import EXAMPLE_GRASPS
+
+    checkout = Path(__file__).resolve().parent.parent / "examples" / "grasps"
+    return checkout if checkout.is_dir() else EXAMPLE_GRASPS
 
 
 if __name__ == "__main__":  # pragma: no cover
