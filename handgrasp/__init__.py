@@ -1,4 +1,28 @@
-"""handgrasp: exact grasp analysis of multi-fingered hands with friction cones as LMIs."""
+"""handgrasp: exact grasp analysis of multi-fingered hands with friction cones as LMIs.
+
+Three questions about contacts on an object (Han, Trinkle & Li, IEEE T-RA 2000), with the
+friction cones kept exact (point contacts ``pcwf``, soft fingers ``sfce`` and ``sfcl``):
+
+1. force closure: can the contacts resist every object wrench?  ``check_force_closure``
+2. force existence: can they apply a given wrench within the cones and joint-effort or
+   contact-force bounds (a "no" with a dual certificate)?  ``check_existence``
+3. force optimization: the best contact forces, ``min w^T x - ln det P(x)``.  ``optimize_forces``
+
+plus the wrench capacity along a direction, e.g. a payload in kg (``wrench_capacity``).
+
+Data flow: hand (``load_hand``, a URDF through Pinocchio) -> contacts (``Sphere``/``Box``/
+``Cylinder``, ``solve_contact_ik``, or plain ``Contact`` objects) -> grasp (``Grasp``: G;
+``grasp_at_posture``: also J, g(q), the task wrench) -> problem (``ForceClosureProblem``,
+``ExistenceProblem``, ``OptimizationProblem``, ``CapacityProblem``, with ``Bounds``) -> solver
+(``get_solver("native" | "cvxpy" | "linearized")``) -> result (frozen; ``result.check()``
+rechecks it, ``verify_certificate()`` checks a "no").
+
+Units are SI; contact wrenches ``x = (x1, x2, x3[, x4])`` are in each contact's frame
+``[t1 t2 n]`` with ``n`` the inward normal. Files: ``load_grasp_file`` (plain grasps and hand
+grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench``.
+Documentation: the ``docs/`` folder of the repository (concepts.md, python_api.md,
+grasp_files.md, hand_documents.md, json_output.md, solvers.md, sweeps.md, bench.md).
+"""
 
 from .core.cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
 from .core.contacts import MODEL_DIMS, Contact, canonical_tangent
