@@ -1,0 +1,280 @@
+"""Collision geometry of a hand and the object it holds: distances and penetration depths.
+
+A grasp whose links pass through the object is no grasp. This module reads the URDF's
+``<collision>`` geometry with Pinocchio (``pin.GeometryModel``, collision type; the distance
+queries are coal's, which comes with Pinocchio) and measures, at a posture:
+
+- every hand geometry against the object (primitives, and meshes as coal BVH models);
+- the hand's own geometries against each other (self-collision), leaving out pairs on the
+  same joint or on joints that are parent and child in the kinematic tree (the URDF's adjacent
+  links), and the pairs an SRDF's ``<disable_collisions>`` names, when one is given.
+
+Signed distances [m]: positive apart, negative inside. A :class:`Proximity` reports
+``depth = -distance``, so a penetration has ``depth > 0``. The fingertip spheres that are the
+grasp's contacts touch the object by design; they are reported separately as contacts.
+
+Mesh link geometries are replaced by their convex hulls (coal's signed distance needs convex
+shapes); a mesh object is queried as a triangle BVH, whose penetration depth coal takes from the
+deepest triangle contact.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from ..core.exceptions import InvalidInputError
+from .model import Hand, HandPosture
+from .objects import Box, Cylinder, GraspObject, MeshObject, Sphere
+
+#: Pairs closer than this are reported [m] (a penetration is always reported).
+DEFAULT_REPORT_DISTANCE = 1e-3
+
+#: The name a hand geometry's partner gets when it is the grasped object.
+OBJECT = "object"
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Proximity:
+    """Two geometries closer than the report distance.
+
+    link: the hand link (URDF link name); other: ``"object"`` or another hand link;
+    depth: penetration depth [m], positive when the two overlap, ``-distance`` when apart;
+    point, other_point: the nearest (or deepest) points on each, base frame [m];
+    fingertip: True for a fingertip sphere of the grasp against the object (a contact).
+    """
+
+    link: str
+    other: str
+    depth: float
+    point: np.ndarray
+    other_point: np.ndarray
+    fingertip: bool = False
+
+    @property
+    def penetrating(self) -> bool:
+        return self.depth > 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"link": self.link, "other": self.other, "depth": float(self.depth)}
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class CollisionReport:
+    """The proximities of a hand at a posture (and of the object it holds, if any).
+
+    proximities: every non-contact pair closer than ``report_distance`` [m], deepest first;
+    contacts: the fingertip spheres of the grasp against the object (depth as above);
+    report_distance: the threshold used [m].
+    """
+
+    proximities: tuple[Proximity, ...]
+    contacts: tuple[Proximity, ...]
+    report_distance: float
+
+    @property
+    def penetrations(self) -> tuple[Proximity, ...]:
+        """The pairs that overlap (``depth > 0``)."""
+        return tuple(p for p in self.proximities if p.penetrating)
+
+    @property
+    def deepest(self) -> Proximity | None:
+        """The deepest non-contact pair, or None when nothing is within the report distance."""
+        return self.proximities[0] if self.proximities else None
+
+    @property
+    def collision_free(self) -> bool:
+        return not self.penetrations
+
+    def to_json(self) -> list[dict[str, Any]]:
+        return [p.to_json() for p in self.proximities]
+
+
+def _object_geometry(obj: GraspObject) -> Any:
+    """The object's shape as a coal collision geometry (object frame)."""
+    if isinstance(obj, Sphere):
+        return coal.Sphere(obj.radius)
+    if isinstance(obj, Box):
+        return coal.Box(*(float(s) for s in obj.size))
+    if isinstance(obj, Cylinder):
+        return coal.Cylinder(obj.radius, obj.height)
+    if isinstance(obj, MeshObject):
+        model = coal.BVHModelOBBRSS()
+        model.beginModel(len(obj.mesh.faces), len(obj.mesh.vertices))
+        model.addVertices(np.asarray(obj.mesh.vertices, dtype=float))
+        model.addTriangles(np.asarray(obj.mesh.faces, dtype=np.int64))
+        model.endModel()
+        return model
+    raise InvalidInputError("object.type", type(obj).__name__, "no collision geometry for this object type")
+
+
+def _transform(rotation: np.ndarray, translation: np.ndarray) -> Any:
+    return coal.Transform3s(np.asarray(rotation, dtype=float), np.asarray(translation, dtype=float))
+
+
+def _disabled_pairs(srdf: str | Path | None, links: set[str]) -> set[frozenset[str]]:
+    """The link pairs an SRDF's ``<disable_collisions link1 link2>`` names."""
+    if srdf is None:
+        return set()
+    from lxml import etree
+
+    path = Path(srdf).expanduser()
+    if not path.is_file():
+        raise InvalidInputError("hand.srdf", str(path), "SRDF file not found")
+    try:
+        root = etree.parse(str(path)).getroot()
+    except etree.XMLSyntaxError as err:
+        raise InvalidInputError("hand.srdf", str(path), f"SRDF is not valid XML: {err}") from err
+    pairs = set()
+    for item in root.iter("disable_collisions"):
+        a, b = item.get("link1"), item.get("link2")
+        if a in links and b in links:
+            pairs.add(frozenset((a, b)))
+    return pairs
+
+
+class HandCollisionModel:
+    """The collision geometry of ``hand`` from its URDF (built once; see :func:`collision_model`).
+
+    geometries: the pin.GeometryObjects (placed on their joints); geometry_names: one per
+    geometry; links: the link each belongs to; self_pairs: the
+    geometry index pairs checked for self-collision (adjacent links and SRDF pairs left out).
+    """
+
+    def __init__(self, hand: Hand, srdf: str | Path | None = None) -> None:
+        model = hand.model
+        try:
+            geometry = pin.buildGeomFromUrdf(
+                model, str(hand.urdf_path), pin.GeometryType.COLLISION, None, [str(d) for d in hand.package_dirs]
+            )
+        except (ValueError, RuntimeError) as err:
+            raise InvalidInputError("hand.urdf", str(hand.urdf_path), f"collision geometry: {err}") from err
+        self.hand = hand
+        self.geometries = list(geometry.geometryObjects)
+        self._shapes = [self._convex(g.geometry) for g in self.geometries]
+        self.geometry_names = tuple(g.name for g in self.geometries)
+        self.links = tuple(model.frames[g.parentFrame].name for g in self.geometries)
+        tips = {tip.frame for tip in hand.fingertips.values()}
+        self._tip_finger = {
+            i: finger
+            for i, g in enumerate(self.geometries)
+            for finger, tip in hand.fingertips.items()
+            if self.links[i] == tip.frame and isinstance(g.geometry, coal.Sphere)
+        }
+        self._tip_frames = tips
+        disabled = _disabled_pairs(srdf, set(self.links))
+        parents = model.parents
+        pairs = []
+        for i in range(len(self.geometries)):
+            for j in range(i + 1, len(self.geometries)):
+                ji, jj = self.geometries[i].parentJoint, self.geometries[j].parentJoint
+                if ji == jj or parents[ji] == jj or parents[jj] == ji:
+                    continue
+                if frozenset((self.links[i], self.links[j])) in disabled:
+                    continue
+                pairs.append((i, j))
+        self.self_pairs = tuple(pairs)
+
+    @staticmethod
+    def _convex(shape: Any) -> Any:
+        """Meshes as their convex hulls (signed distances need convex shapes); primitives as they are."""
+        if isinstance(shape, coal.BVHModelBase):
+            shape.buildConvexRepresentation(False)
+            return shape.convex
+        return shape
+
+    def _placements(self, posture: HandPosture) -> list[Any]:
+        if posture.hand is not self.hand:
+            raise InvalidInputError("posture", repr(posture), "belongs to another hand than this collision model")
+        out = []
+        for g in self.geometries:
+            T = posture.joint_placement(g.parentJoint) * g.placement  # a geometry is placed on its joint
+            out.append(_transform(T.rotation, T.translation))
+        return out
+
+    @staticmethod
+    def _signed(a: Any, Ta: Any, b: Any, Tb: Any) -> tuple[float, np.ndarray, np.ndarray]:
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        request.enable_signed_distance = True
+        d = coal.distance(a, Ta, b, Tb, request, result)
+        if isinstance(b, coal.BVHModelBase) and d <= 0.0:
+            creq = coal.CollisionRequest(coal.CollisionRequestFlag.CONTACT, 64)
+            cres = coal.CollisionResult()
+            coal.collide(a, Ta, b, Tb, creq, cres)
+            if cres.isCollision():
+                deepest = max(cres.getContacts(), key=lambda c: c.penetration_depth)
+                point = np.asarray(deepest.pos, dtype=float)
+                return -abs(float(deepest.penetration_depth)), point, point
+        return float(d), np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+
+    def check(
+        self,
+        posture: HandPosture,
+        obj: GraspObject | None = None,
+        *,
+        contact_fingers: tuple[str, ...] | list[str] = (),
+        report_distance: float = DEFAULT_REPORT_DISTANCE,
+        self_collision: bool = True,
+    ) -> CollisionReport:
+        """Distances at ``posture``: each hand geometry to ``obj``, and the self-collision pairs.
+
+        contact_fingers: the fingers whose tip spheres are the grasp's contacts (reported as
+        contacts, not as collisions); report_distance [m]: pairs farther apart are left out.
+        """
+        if not math.isfinite(report_distance) or report_distance < 0.0:
+            raise InvalidInputError("report_distance", report_distance, "must be a finite number >= 0 [m]")
+        placements = self._placements(posture)
+        found: list[Proximity] = []
+        contacts: list[Proximity] = []
+        if obj is not None:
+            shape = _object_geometry(obj)
+            T_obj = _transform(obj.pose.rotation, obj.pose.position)
+            for i, (g, T) in enumerate(zip(self._shapes, placements)):
+                d, p, q = self._signed(g, T, shape, T_obj)
+                is_tip = self._tip_finger.get(i) in contact_fingers
+                if d > report_distance and not is_tip:
+                    continue
+                item = Proximity(link=self.links[i], other=OBJECT, depth=-d, point=p, other_point=q, fingertip=is_tip)
+                (contacts if is_tip else found).append(item)
+        if self_collision:
+            for i, j in self.self_pairs:
+                d, p, q = self._signed(self._shapes[i], placements[i], self._shapes[j], placements[j])
+                if d <= report_distance:
+                    found.append(Proximity(link=self.links[i], other=self.links[j], depth=-d, point=p, other_point=q))
+        found.sort(key=lambda p: -p.depth)
+        return CollisionReport(proximities=tuple(found), contacts=tuple(contacts), report_distance=report_distance)
+
+
+_MODELS: weakref.WeakKeyDictionary[Hand, HandCollisionModel] = weakref.WeakKeyDictionary()
+
+
+def collision_model(hand: Hand) -> HandCollisionModel:
+    """The collision model of ``hand``, built on first use and kept while the hand lives."""
+    model = _MODELS.get(hand)
+    if model is None:
+        model = _MODELS[hand] = HandCollisionModel(hand)
+    return model
+
+
+def check_collisions(
+    posture: HandPosture,
+    obj: GraspObject | None = None,
+    *,
+    contact_fingers: tuple[str, ...] | list[str] = (),
+    report_distance: float = DEFAULT_REPORT_DISTANCE,
+    self_collision: bool = True,
+) -> CollisionReport:
+    """Penetrations and near pairs of the hand at ``posture`` with ``obj`` and with itself.
+
+    See :meth:`HandCollisionModel.check`; the hand's collision model is built once and reused.
+    """
+    return collision_model(posture.hand).check(
+        posture, obj, contact_fingers=contact_fingers, report_distance=report_distance, self_collision=self_collision
+    )

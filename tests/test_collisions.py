@@ -1,0 +1,204 @@
+"""Collision geometry of the hand: coal's signed distances against closed forms.
+
+Closed forms used (independent of coal's GJK/EPA):
+- sphere (centre c, radius r) and an axis-aligned box (half sizes h) in the box frame: with
+  ``d = |max(|c| - h, 0)|`` the distance from c to the box, depth ``r - d`` when c is outside,
+  and ``r + min(h - |c|)`` when c is inside;
+- two spheres: depth ``r1 + r2 - |c1 - c2|``;
+- a sphere and a cylinder's side (axis z, radius R): depth ``r + R - rho`` with rho the
+  distance of the centre from the axis, when the centre lies within the cylinder's height.
+Tolerance: 1e-9 m for primitives (coal's EPA converges to ~1e-12 here), 1e-6 m for a mesh.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from handgrasp.core.exceptions import InvalidInputError
+from handgrasp.hand import load_hand, solve_contact_ik
+from handgrasp.hand.collisions import HandCollisionModel, check_collisions, collision_model
+from handgrasp.hand.objects import Box, Cylinder, MeshObject, Pose, Sphere, object_from_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+PALM_HALF = np.array([0.06, 0.06, 0.01])  # three_finger_hand.urdf: palm box 0.12 x 0.12 x 0.02 at z = -0.01
+PALM_CENTER = np.array([0.0, 0.0, -0.01])
+TIP_RADIUS = 0.01
+PRIMITIVE_TOL = 1e-9
+
+
+def sphere_box_depth(c_box: np.ndarray, r: float, half: np.ndarray) -> float:
+    """Penetration depth of a sphere (centre in the box frame) into an axis-aligned box [m]."""
+    outside = np.maximum(np.abs(c_box) - half, 0.0)
+    if np.any(outside > 0.0):
+        return r - float(np.linalg.norm(outside))
+    return r + float(np.min(half - np.abs(c_box)))
+
+
+@pytest.fixture(scope="module")
+def three() -> object:
+    return load_hand("three_finger_hand")
+
+
+def _posture(hand, **values):
+    return hand.at({**{j: 0.0 for j in hand.joint_names}, **values})
+
+
+def _pair(report, link, other):
+    found = [p for p in report.proximities if {p.link, p.other} == {link, other}]
+    assert len(found) <= 1
+    return found[0] if found else None
+
+
+@pytest.mark.parametrize(
+    "center, radius",
+    [
+        ([0.0, 0.0, 0.035], 0.04),  # 5 mm into the palm's top face
+        ([0.055, -0.03, 0.039], 0.04),  # 1 mm, near an edge
+        ([0.07, 0.0, 0.0], 0.015),  # on the side face, 5 mm
+        ([0.065, 0.065, 0.005], 0.01),  # near a corner: the distance to the corner decides
+    ],
+)
+def test_object_sphere_against_the_palm_box(three, center, radius) -> None:
+    post = _posture(three)
+    obj = Sphere(radius, pose=Pose(np.array(center)))
+    report = check_collisions(post, obj, self_collision=False)
+    palm = _pair(report, "palm", "object")
+    expected = sphere_box_depth(np.array(center) - PALM_CENTER, radius, PALM_HALF)
+    assert palm is not None
+    assert abs(palm.depth - expected) < PRIMITIVE_TOL
+    assert palm.penetrating == (expected > 0)
+
+
+def test_pairs_farther_than_the_report_distance_are_left_out(three) -> None:
+    post = _posture(three)
+    apart = Sphere(0.04, pose=Pose(np.array([0.0, 0.0, 0.0405])))  # 0.5 mm above the palm
+    far = Sphere(0.04, pose=Pose(np.array([0.0, 0.0, 0.05])))  # 10 mm above
+    near = _pair(check_collisions(post, apart, self_collision=False), "palm", "object")
+    assert near is not None and abs(near.depth + 0.0005) < PRIMITIVE_TOL and not near.penetrating
+    assert _pair(check_collisions(post, far, self_collision=False), "palm", "object") is None
+    wide = check_collisions(post, far, self_collision=False, report_distance=0.02)
+    assert abs(_pair(wide, "palm", "object").depth + 0.01) < PRIMITIVE_TOL
+
+
+@pytest.mark.parametrize("overlap", [0.002, 0.0, -0.0005])
+def test_fingertip_sphere_against_an_object_sphere(three, overlap) -> None:
+    post = _posture(three, f0_j1=0.3, f0_j2=0.4, f0_j3=0.2)
+    tip = post.fingertip_center("f0")
+    direction = np.array([1.0, 2.0, 2.0]) / 3.0
+    R = 0.03
+    obj = Sphere(R, pose=Pose(tip + direction * (R + TIP_RADIUS - overlap)))
+    as_collision = check_collisions(post, obj, self_collision=False)
+    tip_pair = _pair(as_collision, "f0_tip", "object")
+    assert abs(tip_pair.depth - overlap) < PRIMITIVE_TOL
+    as_contact = check_collisions(post, obj, contact_fingers=["f0"], self_collision=False)
+    assert _pair(as_contact, "f0_tip", "object") is None
+    (contact,) = [c for c in as_contact.contacts if c.link == "f0_tip"]
+    assert contact.fingertip and abs(contact.depth - overlap) < PRIMITIVE_TOL
+
+
+def test_fingertip_sphere_against_a_cylinder_side(three) -> None:
+    post = _posture(three, f1_j1=0.2, f1_j2=0.3)
+    tip = post.fingertip_center("f1")
+    R, rho = 0.02, 0.027  # centre 27 mm from the axis: 3 mm into the side
+    axis_point = tip + np.array([rho, 0.0, 0.0])
+    obj = Cylinder(R, 0.2, pose=Pose(axis_point))
+    pair = _pair(check_collisions(post, obj, self_collision=False), "f1_tip", "object")
+    assert abs(pair.depth - (TIP_RADIUS + R - rho)) < PRIMITIVE_TOL
+
+
+def test_box_object_against_a_fingertip(three) -> None:
+    post = _posture(three, f2_j2=0.5)
+    tip = post.fingertip_center("f2")
+    half = np.array([0.02, 0.03, 0.04])
+    R = Pose.from_rpy([0, 0, 0], [0.3, -0.2, 0.5]).rotation
+    c_box = np.array([0.0, 0.0, half[2] + TIP_RADIUS - 0.004])  # 4 mm into the top face
+    obj = Box(2 * half, pose=Pose(tip - R @ c_box, R))
+    pair = _pair(check_collisions(post, obj, self_collision=False), "f2_tip", "object")
+    assert abs(pair.depth - sphere_box_depth(c_box, TIP_RADIUS, half)) < PRIMITIVE_TOL
+
+
+def test_mesh_object_against_a_fingertip(three) -> None:
+    post = _posture(three, f2_j2=0.5)
+    tip = post.fingertip_center("f2")
+    half = np.array([0.02, 0.03, 0.04])
+    mesh = trimesh.creation.box(extents=2 * half)
+    for gap in (0.003, -0.002):  # 3 mm apart, then 2 mm in
+        c_box = np.array([0.0, 0.0, half[2] + TIP_RADIUS + gap])
+        obj = MeshObject(mesh=mesh, pose=Pose(tip - c_box))
+        pair = _pair(check_collisions(post, obj, self_collision=False, report_distance=0.01), "f2_tip", "object")
+        assert abs(pair.depth + gap) < 1e-6
+
+
+@pytest.mark.parametrize("fold", [(0.8, 1.2, 1.5), (1.0, 1.5, 1.5), (1.2, 1.8, 1.8)])
+def test_self_collision_of_a_folded_finger(three, fold) -> None:
+    """A finger curled into the palm: its tip sphere against the palm box by the closed form;
+    its first link (on the palm) and consecutive links are adjacent and never reported."""
+    post = _posture(three, f0_j1=fold[0], f0_j2=fold[1], f0_j3=fold[2])
+    report = check_collisions(post)
+    c = post.fingertip_center("f0") - PALM_CENTER
+    expected = sphere_box_depth(c, TIP_RADIUS, PALM_HALF)
+    pair = _pair(report, "palm", "f0_tip")
+    assert expected > 0 and pair is not None
+    assert abs(pair.depth - expected) < PRIMITIVE_TOL
+    assert not report.collision_free
+    adjacent = [("palm", "f0_link1"), ("f0_link1", "f0_link2"), ("f0_link2", "f0_link3"), ("f0_link3", "f0_tip")]
+    for a, b in adjacent:
+        assert _pair(report, a, b) is None
+
+
+def test_an_open_hand_is_free_of_self_collision(three) -> None:
+    report = check_collisions(_posture(three))
+    assert report.proximities == () and report.collision_free
+
+
+def test_srdf_disabled_pairs_are_not_checked(three, tmp_path) -> None:
+    srdf = tmp_path / "hand.srdf"
+    srdf.write_text('<robot name="h"><disable_collisions link1="palm" link2="f0_tip" reason="test"/></robot>')
+    post = _posture(three, f0_j1=0.8, f0_j2=1.2, f0_j3=1.5)
+    plain = HandCollisionModel(three).check(post)
+    masked = HandCollisionModel(three, srdf=srdf).check(post)
+    assert _pair(plain, "palm", "f0_tip") is not None
+    assert _pair(masked, "palm", "f0_tip") is None
+    assert _pair(masked, "palm", "f0_link3") is not None
+    with pytest.raises(InvalidInputError, match="hand.srdf"):
+        HandCollisionModel(three, srdf=tmp_path / "missing.srdf")
+
+
+def test_the_collision_model_is_built_once_per_hand(three) -> None:
+    assert collision_model(three) is collision_model(three)
+
+
+def test_allegro_example_posture_penetrates_the_sphere() -> None:
+    """At the contact-IK posture of examples/allegro_sphere.yaml the index and ring fingers'
+    ``link_2.0``/``link_3.0`` and ``link_10.0``/``link_11.0`` boxes are inside the sphere; the
+    depths are checked against the sphere-box closed form in each box's frame."""
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    hand = load_hand("allegro_right_hand")
+    obj = object_from_dict(doc["object"], ROOT / "examples")
+    fingers = [c["finger"] for c in doc["contacts"]]
+    ik = solve_contact_ik(hand, hand.at(doc["posture"]), obj, fingers)
+    assert ik.success
+    report = check_collisions(ik.posture, obj, contact_fingers=fingers)
+    penetrating = {p.link: p.depth for p in report.penetrations if p.other == "object"}
+    assert set(penetrating) == {"link_2.0", "link_3.0", "link_10.0", "link_11.0"}
+    model = collision_model(hand)
+    for i, geometry in enumerate(model.geometries):
+        if model.links[i] not in penetrating:
+            continue
+        T = ik.posture.joint_placement(geometry.parentJoint) * geometry.placement
+        c_box = T.rotation.T @ (obj.pose.position - T.translation)
+        half = np.asarray(geometry.geometry.halfSide)
+        assert abs(penetrating[model.links[i]] - _box_in_sphere_depth(c_box, half, obj.radius)) < PRIMITIVE_TOL
+    assert abs(penetrating["link_3.0"] - 4.35e-3) < 0.01e-3 and abs(penetrating["link_2.0"] - 2.30e-3) < 0.01e-3
+    assert all(abs(c.depth) < 1e-3 for c in report.contacts) and len(report.contacts) == 4
+
+
+def _box_in_sphere_depth(c_box: np.ndarray, half: np.ndarray, R: float) -> float:
+    """Depth of a box into a sphere of radius R whose centre lies outside the box (c_box in the
+    box frame): R minus the distance from the centre to the box."""
+    return R - float(np.linalg.norm(np.maximum(np.abs(c_box) - half, 0.0)))
