@@ -202,3 +202,23 @@ def _box_in_sphere_depth(c_box: np.ndarray, half: np.ndarray, R: float) -> float
     """Depth of a box into a sphere of radius R whose centre lies outside the box (c_box in the
     box frame): R minus the distance from the centre to the box."""
     return R - float(np.linalg.norm(np.maximum(np.abs(c_box) - half, 0.0)))
+
+
+def test_the_view_marks_penetrating_links_in_red() -> None:
+    from handgrasp.hand.hand_grasp import grasp_at_posture
+    from handgrasp.viz import geometry as geo
+    from handgrasp.viz.scene import build_scene
+
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    hand = load_hand("allegro_right_hand")
+    obj = object_from_dict(doc["object"], ROOT / "examples")
+    fingers = [c["finger"] for c in doc["contacts"]]
+    ik = solve_contact_ik(hand, hand.at(doc["posture"]), obj, fingers)
+    scene = build_scene(grasp_at_posture(ik.posture, obj, doc["contacts"]))
+    red = {g.path for g in scene.glyphs if g.color == geo.COLLISION_COLOR}
+    assert red == {f"collisions/link_{i}" for i in ("2.0", "3.0", "10.0", "11.0")}
+    (line,) = [s for s in scene.legend if s.startswith("Red:")]
+    assert "link_3.0 in object by 4.35 mm" in line
+    model = collision_model(hand)
+    vertices, _ = model.link_mesh(ik.posture, "link_3.0")
+    assert np.min(np.linalg.norm(vertices - obj.pose.position, axis=1)) < obj.radius  # drawn where it penetrates

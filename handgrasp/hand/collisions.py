@@ -199,6 +199,36 @@ class HandCollisionModel:
             out.append(_transform(T.rotation, T.translation))
         return out
 
+    def link_mesh(self, posture: HandPosture, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """The collision geometry of ``link`` at ``posture`` as a triangle mesh in the base frame:
+        ``(vertices (N, 3) [m], faces (M, 3))``, every geometry of the link merged."""
+        import trimesh
+
+        indices = [i for i, name in enumerate(self.links) if name == link]
+        if not indices:
+            known = ", ".join(sorted(set(self.links)))
+            raise InvalidInputError("link", link, f"no collision geometry; links with one: {known}")
+        meshes = []
+        for i in indices:
+            shape = self._shapes[i]
+            if isinstance(shape, coal.Box):
+                mesh = trimesh.creation.box(extents=2 * np.asarray(shape.halfSide))
+            elif isinstance(shape, coal.Sphere):
+                mesh = trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
+            elif isinstance(shape, coal.Cylinder):
+                mesh = trimesh.creation.cylinder(radius=shape.radius, height=2 * shape.halfLength, sections=24)
+            elif isinstance(shape, coal.Capsule):
+                mesh = trimesh.creation.capsule(radius=shape.radius, height=2 * shape.halfLength)
+            elif hasattr(shape, "points"):
+                mesh = trimesh.Trimesh(np.asarray(shape.points()), process=False).convex_hull
+            else:
+                continue
+            T = posture.joint_placement(self.geometries[i].parentJoint) * self.geometries[i].placement
+            mesh.apply_transform(T.homogeneous)
+            meshes.append(mesh)
+        merged = trimesh.util.concatenate(meshes) if meshes else trimesh.Trimesh()
+        return np.asarray(merged.vertices, dtype=float), np.asarray(merged.faces, dtype=np.int64)
+
     @staticmethod
     def _signed(a: Any, Ta: Any, b: Any, Tb: Any) -> tuple[float, np.ndarray, np.ndarray]:
         request, result = coal.DistanceRequest(), coal.DistanceResult()

@@ -34,6 +34,7 @@ WRENCH_COLOR = 0x3A0CA3  # the object wrench arrow
 MOMENT_COLOR = 0x7209B7  # the object moment arrow
 OUTSIDE_COLOR = 0xFF00FF  # a force outside its cone
 MARKER_COLOR = 0x404040  # the reference point marker
+COLLISION_COLOR = 0xE63946  # a hand link inside the object (or inside another link)
 
 
 @dataclass(frozen=True, eq=False)

@@ -96,6 +96,7 @@ class GraspScene:
     posture: np.ndarray | None = None
     obj: Any = None
     failed: bool = False
+    collisions: Any = None
 
     def points_of_interest(self) -> np.ndarray:
         """Contact points, cone axes and rims, arrow middles and tails: what the camera should see."""
@@ -401,18 +402,23 @@ def build_scene(
         glyphs += wrench_glyphs(reference, spec.wrench, force_scale, L)
 
     values = None
+    collisions = None
     if hand is not None:
         if posture is None:
             posture = spec.matrices.get("posture") if isinstance(spec.matrices, Mapping) else None
         if posture is None:
             raise ValueError("a hand needs a posture (give posture=, or a spec with matrices['posture'])")
         values = np.asarray(hand.values(posture), dtype=float)
+        fingers = [c.label for c in contacts if c.label in hand.fingertips]
+        collision_glyph_list, collisions = collision_glyphs(hand, values, obj, fingers)
+        glyphs += collision_glyph_list
 
     head = title if title is not None else (Path(spec.source).name if spec.source else "grasp")
     summary = [s for s in (f"NOT ANALYZED: {error}" if error else "", status) if s]
     legend = ([spec.description] if spec.description else []) + legend_lines(
         kind, force_scale, cone_height, L, contacts, spec.wrench
     )
+    legend += collision_lines(collisions)
     points = np.array([c.point for c in contacts]).reshape(-1, 3)
     center, radius = bounding_sphere([g.mesh.vertices for g in glyphs] + [points], L)
     return GraspScene(
@@ -433,7 +439,32 @@ def build_scene(
         posture=values,
         obj=obj,
         failed=bool(error),
+        collisions=collisions,
     )
+
+
+def collision_glyphs(hand: Any, values: np.ndarray, obj: Any, fingers: Sequence[str]) -> tuple[list[Glyph], Any]:
+    """Red, translucent collision geometry of every hand link that penetrates the object or
+    another link at the posture, and the :class:`~handgrasp.hand.collisions.CollisionReport`."""
+    from ..hand.collisions import check_collisions, collision_model
+
+    posture = hand.at(values, check_limits=False)
+    report = check_collisions(posture, obj, contact_fingers=tuple(fingers))
+    model = collision_model(hand)
+    glyphs = []
+    for link in dict.fromkeys(name for p in report.penetrations for name in (p.link, p.other) if name != "object"):
+        vertices, faces = model.link_mesh(posture, link)
+        if len(faces):
+            glyphs.append(Glyph(f"collisions/{_safe(link)}", Mesh(vertices, faces), geo.COLLISION_COLOR, 0.6))
+    return glyphs, report
+
+
+def collision_lines(report: Any) -> list[str]:
+    """One legend line for the penetrating pairs (none when the posture is free of them)."""
+    if report is None or not report.penetrations:
+        return []
+    pairs = ", ".join(f"{p.link} in {p.other} by {p.depth * 1000:.2f} mm" for p in report.penetrations)
+    return [f"Red: link collision geometry that penetrates (not a valid grasp as posed): {pairs}."]
 
 
 def legend_lines(
