@@ -222,3 +222,30 @@ def test_the_view_marks_penetrating_links_in_red() -> None:
     model = collision_model(hand)
     vertices, _ = model.link_mesh(ik.posture, "link_3.0")
     assert np.min(np.linalg.norm(vertices - obj.pose.position, axis=1)) < obj.radius  # drawn where it penetrates
+
+
+def test_analyze_reports_collisions_in_json_and_table() -> None:
+    import json
+    import subprocess
+    import sys
+
+    path = str(ROOT / "examples" / "allegro_sphere.yaml")
+    out = subprocess.run(
+        [sys.executable, "-m", "handgrasp.cli", "analyze", path, "--json"], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    collisions = json.loads(out.stdout)["collisions"]
+    depths = {c["link"]: c["depth"] for c in collisions if c["other"] == "object" and c["depth"] > 0}
+    assert set(depths) == {"link_2.0", "link_3.0", "link_10.0", "link_11.0"}
+    assert abs(depths["link_3.0"] - 4.35e-3) < 0.2e-3 and abs(depths["link_10.0"] - 2.30e-3) < 0.2e-3
+    assert all(set(c) == {"link", "other", "depth"} for c in collisions)
+    table = subprocess.run([sys.executable, "-m", "handgrasp.cli", "analyze", path], capture_output=True, text=True)
+    assert "collisions    : link_3.0 in object by 4.35 mm" in table.stdout
+
+
+def test_plain_grasp_files_have_no_collision_report() -> None:
+    from handgrasp.core.analyze import analyze
+    from handgrasp.files.grasp_file import load_grasp_file
+
+    spec = load_grasp_file(ROOT / "examples" / "grasps" / "two_finger_sfce.json")
+    assert spec.collisions is None and "collisions" not in analyze(spec).to_json()

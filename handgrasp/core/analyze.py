@@ -47,6 +47,8 @@ class Analysis:
             out["optimization"] = self.optimization.to_json()
             if self.spec.joint_names is not None and self.optimization.joint_torques is not None:
                 out["optimization"]["joint_names"] = list(self.spec.joint_names)
+        if self.spec.collisions is not None:
+            out["collisions"] = [dict(c) for c in self.spec.collisions]
         if matrices:
             out.update(_matrices(self.spec))
         return out
@@ -89,6 +91,7 @@ def format_table(analysis: Analysis) -> str:
         lines.append(f"  {spec.description}")
     models = ", ".join(g.models)
     lines.append(f"  {g.k} contacts ({models}), m = {g.m}, rank(G) = {g.rank}")
+    lines.extend(_collision_lines(spec))
     fc = analysis.force_closure
     lines.append(
         f"  force closure : {'yes' if fc.has_force_closure else 'no ':3}  margin t* = {fc.margin:.6g}"
@@ -130,6 +133,19 @@ def format_table(analysis: Analysis) -> str:
                     use = f"{abs(value) / limit:6.1%}" if np.isfinite(limit) and limit > 0 else "   -  "
                     lines.append(f"      {name:20s} {value:12.6g}  {use}")
     return "\n".join(lines)
+
+
+def _collision_lines(spec: GraspSpec) -> list[str]:
+    """The hand's penetrating links (depth > 0) and those within the report distance."""
+    if spec.collisions is None:
+        return []
+    inside = [c for c in spec.collisions if c["depth"] > 0]
+    near = [c for c in spec.collisions if c["depth"] <= 0]
+    if not inside:
+        words = f"none ({len(near)} link(s) within 1 mm)" if near else "none"
+        return [f"  collisions    : {words}"]
+    pairs = ", ".join(f"{c['link']} in {c['other']} by {c['depth'] * 1000:.2f} mm" for c in inside)
+    return [f"  collisions    : {pairs}  -- links pass through: not a valid grasp as posed"]
 
 
 def _vec(v: np.ndarray) -> str:

@@ -16,7 +16,10 @@ class GraspSpec:
     """A grasp with its task: wrench [N, N m] (optional), bounds, normal-force weights.
 
     joint_names: names of the Jacobian's columns (hand grasps); matrices: extra JSON
-    output for ``--matrices`` (grasp map, Jacobian, contact points, ...); source: file path.
+    output for ``--matrices`` (grasp map, Jacobian, contact points, ...); source: file path;
+    collisions: for hand grasps, the hand's links closer than 1 mm to the object or to each
+    other, each ``{link, other, depth}`` with depth [m] positive inside (None: not checked,
+    as for plain grasps).
     """
 
     grasp: Grasp
@@ -27,3 +30,4 @@ class GraspSpec:
     matrices: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     description: str = ""
+    collisions: tuple[dict[str, Any], ...] | None = None

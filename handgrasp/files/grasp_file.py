@@ -12,6 +12,7 @@ A document with a ``hand`` key is a hand grasp (URDF hand, posture, object; see
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -80,16 +81,7 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
         spec = spec_from_hand_document(document, path.parent)
     else:
         spec = spec_from_document(document)
-    return GraspSpec(
-        spec.grasp,
-        spec.wrench,
-        spec.bounds,
-        spec.weights,
-        spec.joint_names,
-        spec.matrices,
-        str(path),
-        str(document.get("description", "")),
-    )
+    return dataclasses.replace(spec, source=str(path), description=str(document.get("description", "")))
 
 
 def _prefixed(prefix: str, err: InvalidInputError) -> InvalidInputError:

@@ -31,6 +31,7 @@ from ..core.exceptions import InvalidInputError
 from ..core.grasp import Grasp
 from ..core.problems import Bounds
 from ..core.spec import GraspSpec
+from .collisions import DEFAULT_REPORT_DISTANCE, CollisionReport, check_collisions
 from .model import DEFAULT_GRAVITY, HandPosture
 from .objects import GraspObject, sphere_contact
 
@@ -241,7 +242,16 @@ class HandGrasp:
             "posture": self.posture.as_dict(),
         }
 
+    def collisions(self, report_distance: float = DEFAULT_REPORT_DISTANCE) -> CollisionReport:
+        """The hand's links against the object and against each other at this posture: every
+        pair closer than ``report_distance`` [m], the grasp's fingertip spheres aside
+        (:mod:`handgrasp.hand.collisions`)."""
+        return check_collisions(
+            self.posture, self.object, contact_fingers=self.fingers, report_distance=report_distance
+        )
+
     def to_spec(self, source: str = "") -> GraspSpec:
+        """The grasp and its task for the solvers, with the matrices and the collision report."""
         return GraspSpec(
             grasp=self.grasp,
             wrench=self.wrench,
@@ -250,6 +260,7 @@ class HandGrasp:
             joint_names=self.joint_names,
             matrices=self.matrices(),
             source=source,
+            collisions=tuple(self.collisions().to_json()),
         )
 
 
