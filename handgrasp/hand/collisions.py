@@ -15,7 +15,8 @@ grasp's contacts touch the object by design; they are reported separately as con
 
 Mesh link geometries are replaced by their convex hulls (coal's signed distance needs convex
 shapes); a mesh object is queried as a triangle BVH, whose penetration depth coal takes from the
-deepest triangle contact.
+deepest triangle contact. All pairs are measured in one call of Pinocchio's ``computeDistances``
+(about 40 us for the Allegro hand's 207 pairs).
 """
 
 from __future__ import annotations
@@ -161,14 +162,12 @@ class HandCollisionModel:
         self._shapes = [self._convex(g.geometry) for g in self.geometries]
         self.geometry_names = tuple(g.name for g in self.geometries)
         self.links = tuple(model.frames[g.parentFrame].name for g in self.geometries)
-        tips = {tip.frame for tip in hand.fingertips.values()}
         self._tip_finger = {
             i: finger
             for i, g in enumerate(self.geometries)
             for finger, tip in hand.fingertips.items()
             if self.links[i] == tip.frame and isinstance(g.geometry, coal.Sphere)
         }
-        self._tip_frames = tips
         disabled = _disabled_pairs(srdf, set(self.links))
         parents = model.parents
         pairs = []
@@ -181,6 +180,8 @@ class HandCollisionModel:
                     continue
                 pairs.append((i, j))
         self.self_pairs = tuple(pairs)
+        self._data = model.createData()
+        self._scenes: dict[Any, _Scene] = {}
 
     @staticmethod
     def _convex(shape: Any) -> Any:
@@ -189,15 +190,6 @@ class HandCollisionModel:
             shape.buildConvexRepresentation(False)
             return shape.convex
         return shape
-
-    def _placements(self, posture: HandPosture) -> list[Any]:
-        if posture.hand is not self.hand:
-            raise InvalidInputError("posture", repr(posture), "belongs to another hand than this collision model")
-        out = []
-        for g in self.geometries:
-            T = posture.joint_placement(g.parentJoint) * g.placement  # a geometry is placed on its joint
-            out.append(_transform(T.rotation, T.translation))
-        return out
 
     def link_mesh(self, posture: HandPosture, link: str) -> tuple[np.ndarray, np.ndarray]:
         """The collision geometry of ``link`` at ``posture`` as a triangle mesh in the base frame:
@@ -229,20 +221,42 @@ class HandCollisionModel:
         merged = trimesh.util.concatenate(meshes) if meshes else trimesh.Trimesh()
         return np.asarray(merged.vertices, dtype=float), np.asarray(merged.faces, dtype=np.int64)
 
-    @staticmethod
-    def _signed(a: Any, Ta: Any, b: Any, Tb: Any) -> tuple[float, np.ndarray, np.ndarray]:
-        request, result = coal.DistanceRequest(), coal.DistanceResult()
-        request.enable_signed_distance = True
-        d = coal.distance(a, Ta, b, Tb, request, result)
-        if isinstance(b, coal.BVHModelBase) and d <= 0.0:
-            creq = coal.CollisionRequest(coal.CollisionRequestFlag.CONTACT, 64)
-            cres = coal.CollisionResult()
-            coal.collide(a, Ta, b, Tb, creq, cres)
-            if cres.isCollision():
-                deepest = max(cres.getContacts(), key=lambda c: c.penetration_depth)
-                point = np.asarray(deepest.pos, dtype=float)
-                return -abs(float(deepest.penetration_depth)), point, point
-        return float(d), np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+    def _scene(self, obj: GraspObject | None) -> _Scene:
+        """The Pinocchio geometry model of the hand (convex shapes) with ``obj`` on the universe
+        joint, its pairs, and its data; one per object shape, kept for reuse."""
+        key = None if obj is None else _shape_key(obj)
+        scene = self._scenes.get(key)
+        if scene is not None:
+            return scene
+        gm = pin.GeometryModel()
+        for g, shape in zip(self.geometries, self._shapes):
+            gm.addGeometryObject(pin.GeometryObject(g.name, g.parentJoint, g.parentFrame, g.placement, shape))
+        object_index = None
+        if obj is not None:
+            shape = _object_geometry(obj)
+            object_index = gm.addGeometryObject(pin.GeometryObject(OBJECT, 0, 0, pin.SE3.Identity(), shape))
+            for i in range(len(self.geometries)):
+                gm.addCollisionPair(pin.CollisionPair(i, object_index))
+        for i, j in self.self_pairs:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        data = pin.GeometryData(gm)
+        for request in data.distanceRequests:
+            request.enable_signed_distance = True
+        pairs = list(gm.collisionPairs)
+        scene = _Scene(
+            model=gm,
+            data=data,
+            object_index=object_index,
+            mesh=isinstance(obj, MeshObject),
+            firsts=tuple(int(pair.first) for pair in pairs),
+            seconds=tuple(int(pair.second) for pair in pairs),
+            object_pair_indices=tuple(n for n, pair in enumerate(pairs) if pair.second == object_index),
+            self_pair_indices=tuple(n for n, pair in enumerate(pairs) if pair.second != object_index),
+        )
+        if len(self._scenes) >= 16:  # a sweep over many object sizes: keep the latest few
+            self._scenes.pop(next(iter(self._scenes)))
+        self._scenes[key] = scene
+        return scene
 
     def check(
         self,
@@ -257,29 +271,84 @@ class HandCollisionModel:
 
         contact_fingers: the fingers whose tip spheres are the grasp's contacts (reported as
         contacts, not as collisions); report_distance [m]: pairs farther apart are left out.
+        All pairs are measured in one call of Pinocchio's ``computeDistances`` (coal).
         """
         if not math.isfinite(report_distance) or report_distance < 0.0:
             raise InvalidInputError("report_distance", report_distance, "must be a finite number >= 0 [m]")
-        placements = self._placements(posture)
+        if posture.hand is not self.hand:
+            raise InvalidInputError("posture", repr(posture), "belongs to another hand than this collision model")
+        scene = self._scene(obj)
+        if obj is not None:
+            scene.model.geometryObjects[scene.object_index].placement = pin.SE3(obj.pose.rotation, obj.pose.position)
+        if scene.self_collision != self_collision:  # (de)activate the self pairs only on a change
+            for index in scene.self_pair_indices:
+                (scene.data.activateCollisionPair if self_collision else scene.data.deactivateCollisionPair)(index)
+            scene.self_collision = self_collision
+        pin.computeDistances(self.hand.model, self._data, scene.model, scene.data, posture.q)
+        results = scene.data.distanceResults
         found: list[Proximity] = []
         contacts: list[Proximity] = []
-        if obj is not None:
-            shape = _object_geometry(obj)
-            T_obj = _transform(obj.pose.rotation, obj.pose.position)
-            for i, (g, T) in enumerate(zip(self._shapes, placements)):
-                d, p, q = self._signed(g, T, shape, T_obj)
-                is_tip = self._tip_finger.get(i) in contact_fingers
-                if d > report_distance and not is_tip:
-                    continue
-                item = Proximity(link=self.links[i], other=OBJECT, depth=-d, point=p, other_point=q, fingertip=is_tip)
-                (contacts if is_tip else found).append(item)
+        for index in scene.object_pair_indices:
+            i, d = scene.firsts[index], float(results[index].min_distance)
+            is_tip = self._tip_finger.get(i) in contact_fingers
+            if d > report_distance and not is_tip:
+                continue
+            p, q = np.array(results[index].getNearestPoint1()), np.array(results[index].getNearestPoint2())
+            if scene.mesh and d <= 0.0:
+                d, p, q = self._mesh_penetration(scene, i)
+            item = Proximity(link=self.links[i], other=OBJECT, depth=-d, point=p, other_point=q, fingertip=is_tip)
+            (contacts if is_tip else found).append(item)
         if self_collision:
-            for i, j in self.self_pairs:
-                d, p, q = self._signed(self._shapes[i], placements[i], self._shapes[j], placements[j])
-                if d <= report_distance:
-                    found.append(Proximity(link=self.links[i], other=self.links[j], depth=-d, point=p, other_point=q))
-        found.sort(key=lambda p: -p.depth)
+            for index in scene.self_pair_indices:
+                d = float(results[index].min_distance)
+                if d > report_distance:
+                    continue
+                i, j = scene.firsts[index], scene.seconds[index]
+                p, q = np.array(results[index].getNearestPoint1()), np.array(results[index].getNearestPoint2())
+                found.append(Proximity(link=self.links[i], other=self.links[j], depth=-d, point=p, other_point=q))
+        found.sort(key=lambda item: -item.depth)
         return CollisionReport(proximities=tuple(found), contacts=tuple(contacts), report_distance=report_distance)
+
+    def _mesh_penetration(self, scene: _Scene, i: int) -> tuple[float, np.ndarray, np.ndarray]:
+        """Depth of geometry ``i`` into a mesh object: coal's deepest triangle contact."""
+        Ta = _transform(scene.data.oMg[i].rotation, scene.data.oMg[i].translation)
+        k = scene.object_index
+        Tb = _transform(scene.data.oMg[k].rotation, scene.data.oMg[k].translation)
+        request = coal.CollisionRequest(coal.CollisionRequestFlag.CONTACT, 64)
+        result = coal.CollisionResult()
+        coal.collide(self._shapes[i], Ta, scene.model.geometryObjects[k].geometry, Tb, request, result)
+        if not result.isCollision():
+            return 0.0, np.asarray(scene.data.oMg[i].translation), np.asarray(scene.data.oMg[k].translation)
+        deepest = max(result.getContacts(), key=lambda c: c.penetration_depth)
+        point = np.asarray(deepest.pos, dtype=float)
+        return -abs(float(deepest.penetration_depth)), point, point
+
+
+@dataclass(eq=False, kw_only=True)
+class _Scene:
+    """A geometry model with its pairs: ``firsts``/``seconds`` the geometry indices of each
+    pair; the object's pairs and the self pairs by pair index."""
+
+    model: Any  # pin.GeometryModel
+    data: Any  # pin.GeometryData
+    object_index: int | None
+    mesh: bool
+    firsts: tuple[int, ...]
+    seconds: tuple[int, ...]
+    object_pair_indices: tuple[int, ...]
+    self_pair_indices: tuple[int, ...]
+    self_collision: bool = True
+
+
+def _shape_key(obj: GraspObject) -> tuple:
+    """Objects of one shape share a geometry model (only their pose changes)."""
+    if isinstance(obj, Sphere):
+        return ("sphere", obj.radius)
+    if isinstance(obj, Box):
+        return ("box", *map(float, obj.size))
+    if isinstance(obj, Cylinder):
+        return ("cylinder", obj.radius, obj.height)
+    return ("object", id(obj))
 
 
 _MODELS: weakref.WeakKeyDictionary[Hand, HandCollisionModel] = weakref.WeakKeyDictionary()
