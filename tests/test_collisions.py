@@ -215,9 +215,9 @@ def test_the_view_marks_penetrating_links_in_red() -> None:
     fingers = [c["finger"] for c in doc["contacts"]]
     ik = solve_contact_ik(hand, hand.at(doc["posture"]), obj, fingers)
     scene = build_scene(grasp_at_posture(ik.posture, obj, doc["contacts"]))
-    red = {g.path for g in scene.glyphs if g.color == geo.COLLISION_COLOR}
+    red = {g.path for g in scene.glyphs if g.color == geo.COLLISION_COLOR and g.wireframe}
     assert red == {f"collisions/link_{i}" for i in ("2.0", "3.0", "10.0", "11.0")}
-    (line,) = [s for s in scene.legend if s.startswith("Red:")]
+    (line,) = [s for s in scene.legend if s.startswith("Red wireframes:")]
     assert "link_3.0 in object by 4.35 mm" in line
     model = collision_model(hand)
     vertices, _ = model.link_mesh(ik.posture, "link_3.0")
@@ -249,3 +249,55 @@ def test_plain_grasp_files_have_no_collision_report() -> None:
 
     spec = load_grasp_file(ROOT / "examples" / "grasps" / "two_finger_sfce.json")
     assert spec.collisions is None and "collisions" not in analyze(spec).to_json()
+
+
+def test_contact_ik_keeps_the_other_links_out_of_the_object() -> None:
+    """With a 1 mm collision margin the Allegro example's IK ends with every fingertip on the
+    sphere (gaps <= 1e-6 m) and every other link box at least 1 mm from it, checked with the
+    sphere-box closed form in each box's frame; without it, the boxes penetrate (above)."""
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    hand = load_hand("allegro_right_hand")
+    obj = object_from_dict(doc["object"], ROOT / "examples")
+    fingers = [c["finger"] for c in doc["contacts"]]
+    ik = solve_contact_ik(hand, hand.at(doc["posture"]), obj, fingers, collision_margin=1e-3)
+    assert ik.success and ik.blocking == {} and max(abs(g) for g in ik.gaps.values()) <= 1e-6
+    model = collision_model(hand)
+    tips = {hand.fingertip(f).frame for f in fingers}
+    for i, geometry in enumerate(model.geometries):
+        if model.links[i] in tips:
+            continue
+        T = ik.posture.joint_placement(geometry.parentJoint) * geometry.placement
+        c_box = T.rotation.T @ (obj.pose.position - T.translation)
+        if hasattr(geometry.geometry, "halfSide"):
+            clearance = -_box_in_sphere_depth(c_box, np.asarray(geometry.geometry.halfSide), obj.radius)
+            assert clearance >= 1e-3 - 1e-6, model.links[i]
+    assert check_collisions(ik.posture, obj, contact_fingers=fingers).penetrations == ()
+
+
+def test_contact_ik_names_the_link_in_the_way(three) -> None:
+    """The three-finger hand reaching for a sphere above its palm: with its joints at their
+    limits, finger f0 cannot touch without its last link coming within the margin; the result
+    says so and names the link, instead of a silent penetrating posture."""
+    obj = Sphere(0.035, pose=Pose(np.array([0.005, 0.002, 0.10])))
+    rough = {j: 0.3 for j in three.joint_names}
+    free = solve_contact_ik(three, rough, obj)
+    assert free.success
+    inside = check_collisions(free.posture, obj, contact_fingers=three.fingers).penetrations
+    assert any(p.link == "f0_link3" for p in inside)
+    kept = solve_contact_ik(three, rough, obj, collision_margin=1e-3)
+    assert not kept.success and "f0" in kept.unreached and "f0_link3" in kept.blocking
+    assert "f0_link3" in kept.message() and "1 mm margin" in kept.message()
+    report = check_collisions(kept.posture, obj, contact_fingers=three.fingers)
+    assert all(p.depth <= -1e-3 + 1e-6 for p in report.proximities if p.other == "object")
+
+
+def test_hand_documents_take_the_collision_margin(tmp_path) -> None:
+    from handgrasp.files.hand_document import spec_from_hand_document
+
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    doc["ik"] = {"collision_margin": 0.001}
+    spec = spec_from_hand_document(doc, ROOT / "examples")
+    assert spec.collisions is not None and all(c["depth"] <= -1e-3 + 1e-6 for c in spec.collisions)
+    doc["ik"] = {"collision_margin": -1}
+    with pytest.raises(InvalidInputError, match="ik.collision_margin"):
+        spec_from_hand_document(doc, ROOT / "examples")

@@ -104,7 +104,8 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     {finger: {frame, radius}}, position_limits}``), ``posture`` (joint name -> value, or a
     list in model order), ``object`` (``{type, radius | size | height | file, position,
     orientation, mass, center_of_mass}``), ``contacts`` (or ``fingers``: list of ``{finger,
-    model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations}``),
+    model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations, collision_margin}``; the
+    other links keep ``collision_margin`` [m] from the object; absent or null: unchecked),
     ``wrench`` (what the fingers apply, ``F = G x``), ``external_wrench`` (acting on the
     object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` (number, mapping or
     list), ``force_bounds`` (``[lower, upper]``), ``weights``, ``contact_tolerance`` [m].
@@ -148,17 +149,23 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
         if ik is True:
             fingers = [fc.finger for fc in finger_contacts]
         elif isinstance(ik, Mapping):
-            unknown_ik = set(ik) - {"fingers", "tolerance", "max_iterations"}
+            unknown_ik = set(ik) - {"fingers", "tolerance", "max_iterations", "collision_margin"}
             if unknown_ik:
                 key = sorted(unknown_ik)[0]
-                raise InvalidInputError(f"ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations")
+                raise InvalidInputError(
+                    f"ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations, collision_margin"
+                )
             fingers = list(ik.get("fingers", [fc.finger for fc in finger_contacts]))
             if "tolerance" in ik:
                 options["tolerance"] = _number("ik.tolerance", ik["tolerance"])
             if "max_iterations" in ik:
                 options["max_iterations"] = int(_number("ik.max_iterations", ik["max_iterations"]))
+            if "collision_margin" in ik:  # null: the IK ignores the other links
+                margin = ik["collision_margin"]
+                options["collision_margin"] = None if margin is None else _number("ik.collision_margin", margin, False)
         else:
-            raise InvalidInputError("ik", ik, "must be true, false or {fingers, tolerance, max_iterations}")
+            keys = "fingers, tolerance, max_iterations, collision_margin"
+            raise InvalidInputError("ik", ik, f"must be true, false or {{{keys}}}")
         result = solve_contact_ik(hand, posture, obj, fingers, **options)
         if not result.success:
             raise InvalidInputError("ik", ik, result.message())

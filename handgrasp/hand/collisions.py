@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -309,6 +310,44 @@ class HandCollisionModel:
         found.sort(key=lambda item: -item.depth)
         return CollisionReport(proximities=tuple(found), contacts=tuple(contacts), report_distance=report_distance)
 
+    def object_clearances(
+        self,
+        posture: HandPosture,
+        obj: GraspObject,
+        *,
+        exclude_fingers: Sequence[str] = (),
+        within: float = np.inf,
+    ) -> Clearances:
+        """Signed distances of the hand's geometries to ``obj`` and their gradients in the joints.
+
+        exclude_fingers: fingers whose tip spheres are left out (the grasp's contacts); within
+        [m]: only geometries closer than this. The gradient of a distance ``d`` is
+        ``-n^T J_p`` with ``n`` coal's unit normal from the link's nearest point towards the
+        object's and ``J_p`` the translational Jacobian of that point taken on the link
+        (``1 x n`` per geometry, per radian); for a penetration the same formula pushes the
+        link out along the separating direction.
+        """
+        report = self.check(posture, obj, report_distance=within, self_collision=False)
+        scene = self._scene(obj)
+        results = scene.data.distanceResults
+        by_link = {p.link: p for p in report.proximities}
+        links, distances, rows = [], [], []
+        for index in scene.object_pair_indices:
+            i = scene.firsts[index]
+            if self._tip_finger.get(i) in exclude_fingers:
+                continue
+            d = float(results[index].min_distance)
+            if d > within or self.links[i] not in by_link:
+                continue
+            point = np.array(results[index].getNearestPoint1())
+            normal = np.array(results[index].normal)
+            J = posture.point_jacobian(self.links[i], point)[:3]
+            links.append(self.links[i])
+            distances.append(d)
+            rows.append(-normal @ J)
+        gradients = np.array(rows).reshape(-1, self.hand.n)
+        return Clearances(links=tuple(links), distances=np.array(distances), gradients=gradients)
+
     def _mesh_penetration(self, scene: _Scene, i: int) -> tuple[float, np.ndarray, np.ndarray]:
         """Depth of geometry ``i`` into a mesh object: coal's deepest triangle contact."""
         Ta = _transform(scene.data.oMg[i].rotation, scene.data.oMg[i].translation)
@@ -322,6 +361,16 @@ class HandCollisionModel:
         deepest = max(result.getContacts(), key=lambda c: c.penetration_depth)
         point = np.asarray(deepest.pos, dtype=float)
         return -abs(float(deepest.penetration_depth)), point, point
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class Clearances:
+    """Signed distances of hand geometries to the object: ``links``, ``distances`` [m]
+    (negative inside) and ``gradients`` (k x n) [m/rad], rows in the order of ``links``."""
+
+    links: tuple[str, ...]
+    distances: np.ndarray
+    gradients: np.ndarray
 
 
 @dataclass(eq=False, kw_only=True)

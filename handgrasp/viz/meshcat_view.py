@@ -184,7 +184,9 @@ body {{ margin: 0; }}
 # Drawing
 
 
-def _material(color: int, opacity: float) -> Any:
+def _material(color: int, opacity: float, wireframe: bool = False) -> Any:
+    if wireframe:
+        return mg.MeshBasicMaterial(color=color, wireframe=True, wireframeLinewidth=2)
     if opacity < 1.0:
         return mg.MeshLambertMaterial(color=color, opacity=opacity, transparent=True, depthWrite=False)
     return mg.MeshLambertMaterial(color=color)
@@ -194,7 +196,7 @@ def draw_glyph(vis: Any, glyph: Glyph) -> None:
     if not len(glyph.mesh.faces):
         return
     geometry = mg.TriangularMeshGeometry(glyph.mesh.vertices, glyph.mesh.faces)
-    vis[glyph.path].set_object(geometry, _material(glyph.color, glyph.opacity))
+    vis[glyph.path].set_object(geometry, _material(glyph.color, glyph.opacity, glyph.wireframe))
 
 
 #: Opacity of the fingertip links' meshes, so that the forces at their contacts show through.

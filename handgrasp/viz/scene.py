@@ -33,12 +33,13 @@ CONE_HEIGHT_FACTOR = 1.25
 @dataclass(frozen=True, eq=False)
 class Glyph:
     """One mesh of the scene: ``path`` (Meshcat node under the scene root), colour 0xRRGGBB,
-    opacity in (0, 1]."""
+    opacity in (0, 1]; wireframe: its edges only."""
 
     path: str
     mesh: Mesh
     color: int
     opacity: float = 1.0
+    wireframe: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -403,6 +404,7 @@ def build_scene(
 
     values = None
     collisions = None
+    marked: list[Glyph] = []  # penetrating links: drawn, but not framed by the camera (they are on the hand)
     if hand is not None:
         if posture is None:
             posture = spec.matrices.get("posture") if isinstance(spec.matrices, Mapping) else None
@@ -410,8 +412,7 @@ def build_scene(
             raise ValueError("a hand needs a posture (give posture=, or a spec with matrices['posture'])")
         values = np.asarray(hand.values(posture), dtype=float)
         fingers = [c.label for c in contacts if c.label in hand.fingertips]
-        collision_glyph_list, collisions = collision_glyphs(hand, values, obj, fingers)
-        glyphs += collision_glyph_list
+        marked, collisions = collision_glyphs(hand, values, obj, fingers)
 
     head = title if title is not None else (Path(spec.source).name if spec.source else "grasp")
     summary = [s for s in (f"NOT ANALYZED: {error}" if error else "", status) if s]
@@ -421,6 +422,7 @@ def build_scene(
     legend += collision_lines(collisions)
     points = np.array([c.point for c in contacts]).reshape(-1, 3)
     center, radius = bounding_sphere([g.mesh.vertices for g in glyphs] + [points], L)
+    glyphs += marked
     return GraspScene(
         title=head + (" | " + " | ".join(summary) if summary else ""),
         legend=tuple(legend),
@@ -444,7 +446,7 @@ def build_scene(
 
 
 def collision_glyphs(hand: Any, values: np.ndarray, obj: Any, fingers: Sequence[str]) -> tuple[list[Glyph], Any]:
-    """Red, translucent collision geometry of every hand link that penetrates the object or
+    """Red wireframes of the collision geometry of every hand link that penetrates the object or
     another link at the posture, and the :class:`~handgrasp.hand.collisions.CollisionReport`."""
     from ..hand.collisions import check_collisions, collision_model
 
@@ -455,7 +457,8 @@ def collision_glyphs(hand: Any, values: np.ndarray, obj: Any, fingers: Sequence[
     for link in dict.fromkeys(name for p in report.penetrations for name in (p.link, p.other) if name != "object"):
         vertices, faces = model.link_mesh(posture, link)
         if len(faces):
-            glyphs.append(Glyph(f"collisions/{_safe(link)}", Mesh(vertices, faces), geo.COLLISION_COLOR, 0.6))
+            mesh = Mesh(vertices, faces)
+            glyphs.append(Glyph(f"collisions/{_safe(link)}", mesh, geo.COLLISION_COLOR, wireframe=True))
     return glyphs, report
 
 
@@ -464,7 +467,7 @@ def collision_lines(report: Any) -> list[str]:
     if report is None or not report.penetrations:
         return []
     pairs = ", ".join(f"{p.link} in {p.other} by {p.depth * 1000:.2f} mm" for p in report.penetrations)
-    return [f"Red: link collision geometry that penetrates (not a valid grasp as posed): {pairs}."]
+    return [f"Red wireframes: link collision geometry that penetrates (not a valid grasp as posed): {pairs}."]
 
 
 def legend_lines(
