@@ -119,6 +119,8 @@ class Analysis:
                 out["optimization"]["joint_names"] = list(self.spec.joint_names)
         if self.payload is not None:
             out["payload"] = self.payload.to_json()
+        if self.spec.collisions is not None:
+            out["collisions"] = [dict(c) for c in self.spec.collisions]
         if matrices:
             out.update(_matrices(self.spec))
         return out
@@ -163,6 +165,7 @@ def format_table(analysis: Analysis) -> str:
         lines.append(f"  {spec.description}")
     models = ", ".join(g.models)
     lines.append(f"  {g.k} contacts ({models}), m = {g.m}, rank(G) = {g.rank}")
+    lines.extend(_collision_lines(spec))
     fc = analysis.force_closure
     lines.append(
         f"  force closure : {'yes' if fc.has_force_closure else 'no ':3}  margin t* = {fc.margin:.6g}"
@@ -216,6 +219,19 @@ def _payload_lines(p: Payload | None) -> list[str]:
     if p.note:
         lines.append(f"    note        : {p.note}")
     return lines
+
+
+def _collision_lines(spec: GraspSpec) -> list[str]:
+    """The hand's penetrating links (depth > 0) and those within the report distance."""
+    if spec.collisions is None:
+        return []
+    inside = [c for c in spec.collisions if c["depth"] > 0]
+    near = [c for c in spec.collisions if c["depth"] <= 0]
+    if not inside:
+        words = f"none ({len(near)} link(s) within 1 mm)" if near else "none"
+        return [f"  collisions    : {words}"]
+    pairs = ", ".join(f"{c['link']} in {c['other']} by {c['depth'] * 1000:.2f} mm" for c in inside)
+    return [f"  collisions    : {pairs}  -- links pass through: not a valid grasp as posed"]
 
 
 def _vec(v: np.ndarray) -> str:

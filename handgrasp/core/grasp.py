@@ -220,7 +220,9 @@ class Grasp:
     def separating_wrench(self, wrench: np.ndarray) -> np.ndarray:
         """A unit ``y`` with ``G^T y = 0`` and ``y.F > 0`` when ``F`` is not in range(G):
         ``W^2 (F - G x0)``, orthogonal to range(G) because ``W r`` is orthogonal to range(W G)."""
-        y = self.row_weights**2 * self.wrench_residual(wrench)
+        W = self.row_weights / self.row_weights.max()  # the same direction, no overflow for tiny grasps
+        y = W**2 * self.wrench_residual(wrench)
+        y = y / np.abs(y).max()
         return y / np.linalg.norm(y)
 
     def range_residual(self, wrench: np.ndarray) -> float:

@@ -37,7 +37,10 @@ class GraspSpec:
 
     joint_names: names of the Jacobian's columns (hand grasps); matrices: extra JSON
     output for ``--matrices`` (grasp map, Jacobian, contact points, ...); source: file path;
-    payload: the payload question of a hand grasp (:class:`PayloadTask`; None for plain grasps).
+    payload: the payload question of a hand grasp (:class:`PayloadTask`; None for plain grasps);
+    collisions: for hand grasps, the hand's links closer than 1 mm to the object or to each
+    other, each ``{link, other, depth}`` with depth [m] positive inside (None: not checked,
+    as for plain grasps).
     """
 
     grasp: Grasp
@@ -49,3 +52,4 @@ class GraspSpec:
     source: str = ""
     description: str = ""
     payload: PayloadTask | None = None
+    collisions: tuple[dict[str, Any], ...] | None = None

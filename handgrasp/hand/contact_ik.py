@@ -22,16 +22,24 @@ shrunk by less than ``stall_ratio`` over that many iterations: a finger out of r
 along its limits for hundreds of tiny steps, one that reaches converges quadratically; off by
 default in :func:`solve_contact_ik`) and, in :func:`contact_ik`, a warm start (the moving
 joints taken from another posture, retried from the given one when that fails).
+
+With a ``collision_margin`` (:func:`solve_contact_ik`), every other link of the hand keeps that
+distance from the object: each step is then the least-squares step above subject to
+``d_l + grad d_l . dq >= margin`` for the links near the object (a QP solved with ProxSuite,
+the constraints softened by weighted slacks), and a link that keeps a finger from reaching
+is named in :attr:`ContactIKResult.blocking`.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..core.exceptions import InvalidInputError
+from .collisions import Clearances, collision_model
 from .kinematics import FingerSet, HandKinematics
 from .model import Hand, HandPosture
 from .objects import GraspObject
@@ -43,7 +51,10 @@ class ContactIKResult:
 
     posture: the final posture (within the joint limits); fingers: the fingers moved;
     gaps: finger -> final gap [m]; reached / unreached: fingers within / beyond ``tolerance``;
-    iterations: steps taken; initial_gaps: finger -> gap at the start [m].
+    iterations: steps taken; initial_gaps: finger -> gap at the start [m]; collision_margin:
+    the clearance kept from the object by the other links [m] (None: not checked); blocking:
+    link -> distance to the object [m] of the links inside the margin, or, when a finger did
+    not reach, held at it (the links in the way).
     """
 
     posture: HandPosture
@@ -54,17 +65,27 @@ class ContactIKResult:
     iterations: int
     tolerance: float
     initial_gaps: Mapping[str, float]
+    collision_margin: float | None = None
+    blocking: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
-        """True when every chosen finger touches the object (``|gap| <= tolerance``)."""
-        return not self.unreached
+        """True when every chosen finger touches the object (``|gap| <= tolerance``) and, with
+        a collision margin, no other link is closer to the object than the margin."""
+        return not self.unreached and not self.blocking
 
     def message(self) -> str:
         if self.success:
             return f"all fingers in contact after {self.iterations} iterations"
-        parts = [f"{f} (gap {self.gaps[f]:.4g} m)" for f in self.unreached]
-        return "fingers that could not reach the object: " + ", ".join(parts)
+        parts = []
+        if self.unreached:
+            gaps = [f"{f} (gap {self.gaps[f]:.4g} m)" for f in self.unreached]
+            parts.append("fingers that could not reach the object: " + ", ".join(gaps))
+        if self.blocking:
+            links = [f"{link} ({d * 1000:.3g} mm from the object)" for link, d in self.blocking.items()]
+            margin = 1000 * (self.collision_margin or 0.0)
+            parts.append(f"links in the way (at or inside the {margin:.3g} mm margin): " + ", ".join(links))
+        return "; ".join(parts)
 
 
 def _gaps_and_gradients(
@@ -196,6 +217,124 @@ def _descend(
     return values, e, initial, iterations
 
 
+#: The clearance a collision-aware contact IK is usually asked to keep from the object [m].
+RECOMMENDED_COLLISION_MARGIN = 1e-3
+
+#: Links within this distance beyond the margin enter the IK's constraints [m].
+CLEARANCE_ACTIVATION = 5e-3
+
+#: A link is in the way when it is closer than the margin by more than this [m].
+CLEARANCE_TOLERANCE = 1e-6
+
+#: A clearance within this of the margin holds its link there (an active constraint) [m].
+CLEARANCE_ACTIVE = 1e-5
+
+#: Weight of a clearance violation against a contact gap in the IK's merit (both in metres).
+CLEARANCE_WEIGHT = 1e4
+
+
+def _clearance_step(
+    A: np.ndarray,
+    e: np.ndarray,
+    values: np.ndarray,
+    free: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    damping: float,
+    max_step: float,
+    clearances: Clearances,
+    margin: float,
+) -> np.ndarray:
+    """The step of least ``|A dq + e|^2 + damping^2 |dq|^2`` that keeps each near link at
+    ``d + grad d . dq >= margin`` (softened by slacks weighted ``CLEARANCE_WEIGHT``), within the
+    joint limits and ``|dq| <= max_step``: a QP solved with ProxSuite."""
+    from proxsuite import proxqp
+
+    idx = np.flatnonzero(free)
+    rows = clearances.gradients[:, idx]
+    useful = np.abs(rows).max(axis=1, initial=0.0) > 1e-12 if rows.size else np.zeros(0, dtype=bool)
+    rows, d = rows[useful], clearances.distances[useful]
+    nf, nc = idx.size, rows.shape[0]
+    Af = A[:, idx]
+    H = np.zeros((nf + nc, nf + nc))
+    H[:nf, :nf] = Af.T @ Af + damping**2 * np.eye(nf)
+    H[nf:, nf:] = CLEARANCE_WEIGHT * np.eye(nc)
+    g = np.concatenate([Af.T @ e, np.zeros(nc)])
+    C = np.hstack([rows, np.eye(nc)]) if nc else None
+    lo = np.concatenate([np.maximum(lower[idx] - values[idx], -max_step), np.zeros(nc)])
+    hi = np.concatenate([np.minimum(upper[idx] - values[idx], max_step), np.full(nc, np.inf)])
+    result = proxqp.dense.solve(
+        H, g, None, None, C, (margin - d) if nc else None, np.full(nc, 1e20) if nc else None,
+        l_box=lo, u_box=hi, eps_abs=1e-12, max_iter=1000,
+    )
+    dq = np.zeros(values.size)
+    dq[idx] = np.clip(np.asarray(result.x[:nf]), lo[:nf], hi[:nf])
+    return dq
+
+
+def _merit(e: np.ndarray, clearances: Clearances | None, margin: float | None) -> float:
+    value = float(np.sum(e**2))
+    if clearances is not None and margin is not None:
+        value += CLEARANCE_WEIGHT * float(np.sum(np.maximum(margin - clearances.distances, 0.0) ** 2))
+    return value
+
+
+def _descend_with_clearance(
+    hand: Hand,
+    obj: GraspObject,
+    fingers: tuple[str, ...],
+    values: np.ndarray,
+    movable: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    damping: float,
+    max_step: float,
+    margin: float,
+) -> tuple[HandPosture, np.ndarray, np.ndarray, int, Clearances]:
+    """The iteration of :func:`_descend` with every other link of the hand kept ``margin`` [m]
+    from the object: each step a QP (:func:`_clearance_step`), each trial judged by
+    :func:`_merit`. Returns the final posture, gaps, initial gaps, iterations and clearances."""
+    collisions = collision_model(hand)
+    lower, upper = hand.lower_limits, hand.upper_limits
+
+    def clearances_at(p: HandPosture) -> Clearances:
+        return collisions.object_clearances(p, obj, exclude_fingers=fingers, within=margin + CLEARANCE_ACTIVATION)
+
+    current = hand.at(values, check_limits=False)
+    e, A = _gaps_and_gradients(current, obj, fingers)
+    cl = clearances_at(current)
+    initial = e
+    iterations = 0
+    while iterations < max_iterations:
+        if np.all(np.abs(e) <= tolerance) and np.all(cl.distances >= margin - CLEARANCE_TOLERANCE):
+            break
+        assert A is not None
+        dq = _clearance_step(A, e, values, movable, lower, upper, damping, max_step, cl, margin)
+        biggest = float(np.max(np.abs(dq)))
+        if biggest == 0.0:
+            break  # every finger still out of contact is stuck at its limits
+        if biggest > max_step:
+            dq *= max_step / biggest
+        merit = _merit(e, cl, margin)
+        step, accepted = 1.0, False
+        while step > 1e-6:
+            trial_values = np.clip(values + step * dq, lower, upper)
+            trial = hand.at(trial_values, check_limits=False)
+            e_trial, _ = _gaps_and_gradients(trial, obj, fingers, with_gradients=False)
+            cl_trial = clearances_at(trial)
+            if _merit(e_trial, cl_trial, margin) < merit:
+                accepted = True
+                break
+            step /= 2
+        if not accepted:
+            break  # no descent: a local minimum of the gaps and the clearance violations
+        iterations += 1
+        values, current = trial_values, trial
+        e, A = _gaps_and_gradients(current, obj, fingers)
+        cl = cl_trial
+    return current, e, initial, iterations, cl
+
+
 def solve_contact_ik(
     hand: Hand,
     posture: object,
@@ -209,6 +348,7 @@ def solve_contact_ik(
     check_limits: bool = True,
     stall_window: int | None = None,
     stall_ratio: float = 0.05,
+    collision_margin: float | None = None,
 ) -> ContactIKResult:
     """Bring the fingertips of ``fingers`` (default: all) onto the surface of ``obj``.
 
@@ -216,8 +356,12 @@ def solve_contact_ik(
     :class:`HandPosture`); tolerance: target ``|gap|`` [m]; damping: ``lambda`` [m];
     max_step: largest joint change per iteration [rad]; stall_window, stall_ratio: stop when
     the sum of squared gaps shrank by less than ``stall_ratio`` over the last ``stall_window``
-    iterations (None: never). Only the joints that move the chosen fingers change. Fingers
-    that cannot reach are reported, not raised.
+    iterations (None: never); collision_margin [m] (None, the default: collisions are not
+    looked at; 1 mm is a good value): every other collision geometry of the hand (the URDF's
+    ``<collision>``, see :mod:`handgrasp.hand.collisions`) keeps at least this distance from
+    the object, as one-sided constraints of each step (a QP, ProxSuite; the stall rule does not
+    apply); a link that cannot is reported in ``blocking``. Only the joints that move the
+    chosen fingers change. Fingers that cannot reach are reported, not raised.
     """
     fingers = tuple(hand.fingers if fingers is None else fingers)
     if not fingers:
@@ -228,34 +372,49 @@ def solve_contact_ik(
     if len(set(fingers)) != len(fingers):
         raise InvalidInputError("ik.fingers", list(fingers), "a finger is listed twice")
     _check_options(tolerance, max_iterations, damping, max_step, stall_window, stall_ratio)
+    if collision_margin is not None and not (math.isfinite(collision_margin) and collision_margin >= 0):
+        raise InvalidInputError("ik.collision_margin", collision_margin, "must be a finite number >= 0 [m]")
     start = posture if isinstance(posture, HandPosture) and posture.hand is hand else hand.at(posture, check_limits)
     values = hand.clip(start.values.copy())
     movable = np.zeros(hand.n, dtype=bool)
     for f in fingers:
         for j in hand.finger_joints(f):
             movable[hand.joint_index(j)] = True
-    gaps = _PostureGaps(hand, obj, fingers)
-    values, e, e0, iterations = _descend(
-        gaps,
-        values,
-        np.flatnonzero(movable),
-        hand.lower_limits,
-        hand.upper_limits,
-        tolerance,
-        max_iterations,
-        damping,
-        max_step,
-        stall_window,
-        stall_ratio,
-    )
-    current = gaps.posture
-    if current is None or not np.array_equal(current.values, values):
-        current = hand.at(values, check_limits=False)
+    blocking: dict[str, float] = {}
+    if collision_margin is None:
+        gaps = _PostureGaps(hand, obj, fingers)
+        values, e, e0, iterations = _descend(
+            gaps,
+            values,
+            np.flatnonzero(movable),
+            hand.lower_limits,
+            hand.upper_limits,
+            tolerance,
+            max_iterations,
+            damping,
+            max_step,
+            stall_window,
+            stall_ratio,
+        )
+        current = gaps.posture
+        if current is None or not np.array_equal(current.values, values):
+            current = hand.at(values, check_limits=False)
+    else:
+        current, e, e0, iterations, cl = _descend_with_clearance(
+            hand, obj, fingers, values, movable, tolerance, max_iterations, damping, max_step, collision_margin
+        )
     initial = dict(zip(fingers, e0.tolist()))
     gaps_out = dict(zip(fingers, e.tolist()))
     reached = tuple(f for f in fingers if abs(gaps_out[f]) <= tolerance)
     unreached = tuple(f for f in fingers if abs(gaps_out[f]) > tolerance)
-    return ContactIKResult(current, fingers, gaps_out, reached, unreached, iterations, tolerance, initial)
+    if collision_margin is not None:  # inside the margin; or, when a finger fell short, held at it
+        limit = collision_margin + (CLEARANCE_ACTIVE if unreached else -CLEARANCE_TOLERANCE)
+        for link, d in zip(cl.links, cl.distances):
+            if d < limit:
+                blocking[link] = min(float(d), blocking.get(link, np.inf))
+    return ContactIKResult(
+        current, fingers, gaps_out, reached, unreached, iterations, tolerance, initial, collision_margin, blocking
+    )
 
 
 def _check_options(

@@ -32,6 +32,7 @@ from ..core.grasp import Grasp, grasp_maps
 from ..core.problems import Bounds
 from ..core.spec import GraspSpec, PayloadTask
 from ..core.validate import require_numbers
+from .collisions import DEFAULT_REPORT_DISTANCE, CollisionReport, check_collisions
 from .kinematics import FingerSet, HandKinematics, shift_jacobians
 from .model import DEFAULT_GRAVITY, HandPosture
 from .objects import GraspObject, Sphere, sphere_contact
@@ -357,7 +358,16 @@ class HandGrasp:
             effort_limit_note(self.posture.hand, self.effort_limits),
         )
 
+    def collisions(self, report_distance: float = DEFAULT_REPORT_DISTANCE) -> CollisionReport:
+        """The hand's links against the object and against each other at this posture: every
+        pair closer than ``report_distance`` [m], the grasp's fingertip spheres aside
+        (:mod:`handgrasp.hand.collisions`)."""
+        return check_collisions(
+            self.posture, self.object, contact_fingers=self.fingers, report_distance=report_distance
+        )
+
     def to_spec(self, source: str = "") -> GraspSpec:
+        """The grasp and its task for the solvers, with the matrices and the collision report."""
         return GraspSpec(
             grasp=self.grasp,
             wrench=self.wrench,
@@ -367,6 +377,7 @@ class HandGrasp:
             matrices=self.matrices(),
             source=source,
             payload=self.payload_task(),
+            collisions=tuple(self.collisions().to_json()),
         )
 
 
