@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..solvers import Solver, get_solver
-from .problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from .problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem, describe_bound
 from .results import (
     ANSWERED,
     OPTIMAL,
@@ -70,8 +70,6 @@ def payload_capacity(spec: GraspSpec, solver: str | Solver = "auto", **options: 
     task = spec.payload
     if task is None:
         return None
-    from ..sweep.analyses import describe_bound  # the sweep's names of bounds (joint / finger component)
-
     backend = get_solver(solver, **options)
     grasp, bounds = spec.grasp, spec.bounds
     cap = backend.capacity(CapacityProblem(grasp, bounds, task.direction, task.base))

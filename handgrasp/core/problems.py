@@ -6,6 +6,7 @@ Build, then solve: every backend takes these objects and returns the results of
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from typing import Literal
@@ -278,3 +279,21 @@ class CapacityProblem(_Problem):
             raise InvalidInputError("direction", d.tolist(), "must be non-zero")
         object.__setattr__(self, "direction", d)
         object.__setattr__(self, "base_wrench", as_wrench(self.base_wrench, "base_wrench"))
+
+
+#: Names of the components of a contact wrench, in the order of ``x_i``.
+COMPONENTS = ("t1", "t2", "normal", "torsion")
+
+
+def describe_bound(label: str, joints: Sequence[str], grasp: Grasp, fingers: Sequence[str]) -> str:
+    """A bound row's label (:meth:`Bounds.inequalities`) in words: ``tau_upper[3]`` ->
+    ``joint_3.0 upper`` (``joints`` name the Jacobian's columns); ``x_lower[6]`` ->
+    ``middle.normal lower`` (``fingers`` name the contacts)."""
+    kind, _, rest = label.partition("[")
+    index = int(rest.rstrip("]"))
+    side = "upper" if kind.endswith("upper") else "lower"
+    if kind.startswith("tau"):
+        return f"{joints[index]} {side}"
+    offsets = grasp.offsets
+    i = int(np.searchsorted(offsets, index, side="right") - 1)
+    return f"{fingers[i]}.{COMPONENTS[index - offsets[i]]} {side}"

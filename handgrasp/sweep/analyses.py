@@ -17,11 +17,16 @@ from typing import Any
 import numpy as np
 
 from ..core.grasp import Grasp
-from ..core.problems import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ..core.problems import (
+    Bounds,
+    CapacityProblem,
+    ExistenceProblem,
+    ForceClosureProblem,
+    OptimizationProblem,
+    describe_bound,
+)
 from ..core.results import Certificate
 from .spec import Analyses
-
-COMPONENTS = ("t1", "t2", "normal", "torsion")
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,18 +167,6 @@ def torque_usage(tau: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.nd
         usage = np.where(np.isfinite(bound), tau / np.where(bound == 0, 1.0, bound), 0.0)
         usage = np.where(np.isfinite(bound) & (bound == 0), np.where(tau == 0, 0.0, np.inf), usage)
     return usage
-
-
-def describe_bound(label: str, joints: Sequence[str], grasp: Grasp, fingers: Sequence[str]) -> str:
-    """``tau_upper[3]`` -> ``joint_3.0 upper``; ``x_lower[6]`` -> ``middle.normal lower``."""
-    kind, _, rest = label.partition("[")
-    index = int(rest.rstrip("]"))
-    side = "upper" if kind.endswith("upper") else "lower"
-    if kind.startswith("tau"):
-        return f"{joints[index]} {side}"
-    offsets = grasp.offsets
-    i = int(np.searchsorted(offsets, index, side="right") - 1)
-    return f"{fingers[i]}.{COMPONENTS[index - offsets[i]]} {side}"
 
 
 def limiting_bounds(
