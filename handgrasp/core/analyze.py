@@ -182,7 +182,7 @@ def format_table(analysis: Analysis) -> str:
     if ex.certificate is not None and not ex.feasible:
         cert = ex.certificate
         lines.append(
-            f"  certificate   : y = {_vec(cert.y)}  (verified: {'yes' if ex.verify_certificate(1e-7) else 'NO'})"
+            f"  certificate   : y = {_vec(cert.y)}  (verified: {'yes' if ex.verify_certificate() else 'NO'})"
         )
         blocking = cert.active_bounds(spec.bounds, g.m, top=3)
         if blocking:

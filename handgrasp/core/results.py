@@ -46,6 +46,11 @@ UNVERIFIED = "unverified"  # the backend found no force, but its proof (certific
 ANSWERED = frozenset({OPTIMAL, INFEASIBLE, UNBOUNDED})
 
 
+#: Relative tolerance of a verified certificate (:meth:`Certificate.verify`): what "verified" means
+#: everywhere, the native backend's "infeasible" included.
+VERIFY_TOL = 1e-9
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ForceCheck:
     """Residuals of a contact wrench ``x`` against a grasp.
@@ -106,8 +111,9 @@ class Certificate:
         scale = float(np.linalg.norm(self.y) * max(1.0, np.linalg.norm(wrench)) + self.nu @ np.abs(b))
         return {"gap": gap, "dual_cone_margins": dual, "min_nu": float(self.nu.min(initial=0.0)), "scale": scale}
 
-    def verify(self, grasp: Grasp, wrench: np.ndarray, bounds: Bounds, tol: float = 1e-9) -> bool:
-        """Check the certificate independently of the solver that produced it."""
+    def verify(self, grasp: Grasp, wrench: np.ndarray, bounds: Bounds, tol: float = VERIFY_TOL) -> bool:
+        """Check the certificate independently of the solver that produced it: ``nu >= 0``, the
+        gap ``y.F - nu.b > tol * scale`` and every dual cone margin ``>= -tol * (1 + |y| + |nu|_1)``."""
         e = self.evidence(grasp, wrench, bounds)
         norm_s = 1.0 + float(np.linalg.norm(self.y)) + float(np.abs(self.nu).sum())
         return e["min_nu"] >= 0.0 and e["gap"] > tol * e["scale"] and min(e["dual_cone_margins"]) >= -tol * norm_s
@@ -194,7 +200,7 @@ class ExistenceResult(_Result):
         p = self.problem
         return check_force(p.grasp, self.force, p.wrench, p.bounds)
 
-    def verify_certificate(self, tol: float = 1e-9) -> bool:
+    def verify_certificate(self, tol: float = VERIFY_TOL) -> bool:
         p = self.problem
         return self.certificate is not None and self.certificate.verify(p.grasp, p.wrench, p.bounds, tol)
 

@@ -7,6 +7,8 @@ compiled code, so both implementations run with the same values.
 
 from __future__ import annotations
 
+from ...core.results import VERIFY_TOL
+
 # ---------------------------------------------------------------- barrier methods (phase I, paths)
 #: Relative accuracy of margins and capacities (duality gap / scale).
 GAP_TOL = 1e-10
@@ -48,9 +50,10 @@ STALL_DECREMENT = 1e-6
 
 #: Tolerance (relative) at which the certificate searches stop: a certificate that verifies at it.
 CERTIFICATE_TOL = 1e-9
-#: Tolerance at which a certificate must verify for the native backend to answer "infeasible"
-#: (``Certificate.verify``); a "no" whose certificate does not verify is ``unverified``.
-CERTIFICATE_ACCEPT_TOL = 1e-7
+#: Tolerance at which a certificate must verify for the native backend to answer "infeasible":
+#: the one of ``Certificate.verify`` (``results.VERIFY_TOL``); a "no" whose certificate does not
+#: verify is ``unverified``.
+CERTIFICATE_ACCEPT_TOL = VERIFY_TOL
 
 # ---------------------------------------------------------------- primal-dual MAXDET (maxdet.py)
 #: Run outcome codes.
