@@ -310,6 +310,43 @@ class HandCollisionModel:
         found.sort(key=lambda item: -item.depth)
         return CollisionReport(proximities=tuple(found), contacts=tuple(contacts), report_distance=report_distance)
 
+    def deepest(
+        self,
+        values: np.ndarray,
+        obj: GraspObject,
+        *,
+        contact_fingers: Sequence[str] = (),
+        self_collision: bool = True,
+    ) -> tuple[float, str, str]:
+        """The deepest pair at the joint values ``values`` (model order [rad]): ``(depth [m],
+        link, other)`` over every hand geometry against ``obj`` (the contact fingers' tip
+        spheres left out) and, with ``self_collision``, the self pairs; depth ``> 0`` inside,
+        else minus the smallest distance. No report objects are built: the sweeps' column."""
+        scene = self._scene(obj)
+        scene.model.geometryObjects[scene.object_index].placement = pin.SE3(obj.pose.rotation, obj.pose.position)
+        if scene.self_collision != self_collision:
+            for index in scene.self_pair_indices:
+                (scene.data.activateCollisionPair if self_collision else scene.data.deactivateCollisionPair)(index)
+            scene.self_collision = self_collision
+        pin.computeDistances(self.hand.model, self._data, scene.model, scene.data, self.hand.config(values))
+        results = scene.data.distanceResults
+        skip = {i for i, finger in self._tip_finger.items() if finger in contact_fingers}
+        best, pair = np.inf, (-1, -1)
+        indices = scene.object_pair_indices + (scene.self_pair_indices if self_collision else ())
+        for index in indices:
+            if scene.firsts[index] in skip and scene.seconds[index] == scene.object_index:
+                continue
+            d = results[index].min_distance
+            if d < best:
+                best, pair = d, (scene.firsts[index], scene.seconds[index])
+        if pair[0] < 0:
+            return -np.inf, "", ""
+        i, j = pair
+        if scene.mesh and j == scene.object_index and best <= 0.0:
+            best = self._mesh_penetration(scene, i)[0]
+        other = OBJECT if j == scene.object_index else self.links[j]
+        return -float(best), self.links[i], other
+
     def object_clearances(
         self,
         posture: HandPosture,

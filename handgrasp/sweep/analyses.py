@@ -103,6 +103,8 @@ def analysis_columns(analyses: Analyses, fingers: Sequence[str], joints: Sequenc
     if analyses.min_friction:
         common("min_friction", "float")
         cols.append(("min_friction.rounds", "int"))
+    if analyses.collisions:
+        cols.extend([("collisions.depth", "float"), ("collisions.link", "str"), ("collisions.other", "str")])
     return cols
 
 

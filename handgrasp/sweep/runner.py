@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import InvalidInputError
-from ..hand.contact_ik import contact_ik
+from ..hand.contact_ik import contact_ik, solve_contact_ik
 from ..hand.hand_grasp import GraspInputs, grasps_at_postures
 from ..hand.kinematics import FingerSet, HandKinematics
 from .analyses import Assembled, Rows, analysis_columns, run_analyses
@@ -168,6 +168,8 @@ def table_columns(spec: SweepSpec, hand: Any) -> list[tuple[str, str]]:
     cols += [("ik.success", "bool"), ("ik.iterations", "int"), ("ik.start", "int"), ("ik.max_gap", "float")]
     cols += [(f"ik.gap.{f}", "float") for f in fingers]
     cols += [("ik.time", "float")]
+    if spec.ik.collision_margin is not None:
+        cols += [("ik.blocking", "str")]  # the links in the way of a collision-aware IK (empty: none)
     cols += [(f"q.{j}", "float") for j in hand.joint_names]
     cols += [("kinematics.time", "float")]
     cols += analysis_columns(spec.analyses, fingers, hand.joint_names)
@@ -288,6 +290,8 @@ def compute_chunk(task: ChunkTask) -> Any:
     for r, _, _ in pending:
         rows.set(r, "kinematics.time", (t_an - t_kin) / len(pending))
     run_analyses(spec.analyses, rows, items, ctx.fingers, hand.joint_names, ctx.solver)
+    if spec.analyses.collisions:
+        _collision_columns(ctx, rows, pending, {item.row for item in items})
     t_end = time.perf_counter()
     solver_time = sum(
         v
@@ -341,6 +345,27 @@ def _assemble_rows(ctx: Context, rows: Rows, pending: list[tuple[int, SampleSetu
     return items
 
 
+def _collision_columns(
+    ctx: Context, rows: Rows, pending: list[tuple[int, SampleSetup, np.ndarray]], in_contact: set[int]
+) -> None:
+    """``collisions.depth`` [m] (the deepest pair: > 0 inside, else minus the smallest
+    distance), ``collisions.link`` and ``collisions.other`` of each sample in contact: every
+    hand link against the object (the contact fingertips left out) and, unless
+    ``analyses.collisions.self`` is false, against the other links."""
+    from ..hand.collisions import collision_model
+
+    model = collision_model(ctx.hand)
+    for r, setup, values in pending:
+        if r not in in_contact:
+            continue
+        depth, link, other = model.deepest(
+            values, setup.object, contact_fingers=ctx.fingers, self_collision=ctx.spec.analyses.self_collision
+        )
+        rows.set(r, "collisions.depth", depth)
+        rows.set(r, "collisions.link", link)
+        rows.set(r, "collisions.other", other)
+
+
 def _posture(
     ctx: Context,
     setup: SampleSetup,
@@ -370,17 +395,33 @@ def _posture(
     iterations = out.iterations
     if not out.warm:
         start_row = -1
-    rows.set(r, "ik.success", out.success)
+    values, gaps, success = out.values, out.gaps, out.success
+    margin = spec.ik.collision_margin
+    if success and margin is not None:  # then keep the other links off the object, from there
+        kept = solve_contact_ik(
+            ctx.hand,
+            ctx.hand.at(values, check_limits=False),
+            setup.object,
+            tips.fingers,
+            tolerance=spec.ik.tolerance,
+            max_iterations=spec.ik.max_iterations,
+            collision_margin=margin,
+        )
+        values, success = np.array(kept.posture.values), kept.success
+        gaps = np.array([kept.gaps[f] for f in tips.fingers])
+        iterations += kept.iterations
+        rows.set(r, "ik.blocking", ", ".join(f"{link} ({d * 1000:.3g} mm)" for link, d in kept.blocking.items()))
+    rows.set(r, "ik.success", success)
     rows.set(r, "ik.iterations", iterations)
     rows.set(r, "ik.start", -1 if start_row < 0 else int(rows.get(start_row, "sample")))
-    for f, gap in zip(tips.fingers, out.gaps):
+    for f, gap in zip(tips.fingers, gaps):
         if f in ctx.fingers:
             rows.set(r, f"ik.gap.{f}", gap)
-    rows.set(r, "ik.max_gap", float(np.max(np.abs(out.gaps))))
-    if out.success:
-        finals[r] = out.values
+    rows.set(r, "ik.max_gap", float(np.max(np.abs(gaps))))
+    if success:
+        finals[r] = values
         done.append(r)
-    return out.values, start_row, out.success
+    return values, start_row, success
 
 
 def _gap_message(ctx: Context, rows: Rows, r: int, tolerance: float | None = None) -> str:
@@ -388,7 +429,13 @@ def _gap_message(ctx: Context, rows: Rows, r: int, tolerance: float | None = Non
     if tolerance is None:
         assert ctx.ik_tips is not None
         bad = [(f, g) for f, g in gaps if f in ctx.ik_tips.fingers and abs(g) > ctx.spec.ik.tolerance]
-        return "fingers that could not reach the object: " + ", ".join(f"{f} (gap {g:.4g} m)" for f, g in bad)
+        text = "fingers that could not reach the object: " + ", ".join(f"{f} (gap {g:.4g} m)" for f, g in bad)
+        blocking = rows.get(r, "ik.blocking") if ctx.spec.ik.collision_margin is not None else None
+        if blocking:
+            margin = 1000 * ctx.spec.ik.collision_margin
+            way = f"links in the way (at or inside the {margin:.3g} mm margin): {blocking}"
+            text = f"{text}; {way}" if bad else way
+        return text
     bad = [(f, g) for f, g in gaps if abs(g) > tolerance]
     return f"fingertips beyond the contact tolerance {tolerance:g} m: " + ", ".join(
         f"{f} (gap {g:.4g} m)" for f, g in bad

@@ -125,7 +125,7 @@ SPEC_NEEDS = (
     "a sweep spec is a mapping with the keys base (a hand grasp document: a path or inline) and analyses "
     f"(e.g. {{force_closure: true}}); optional: {', '.join(k for k in SPEC_KEYS if k not in REQUIRED_KEYS)}"
 )
-ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction")
+ANALYSES = ("force_closure", "optimization", "existence", "capacity", "min_friction", "collisions")
 DEFAULT_CHUNK_SIZE = 64
 FORMAT_VERSION = 1
 
@@ -192,6 +192,8 @@ class Analyses:
     friction_lower: float = 0.01
     friction_upper: float = 2.0
     friction_tolerance: float = 1e-3
+    collisions: bool = False
+    self_collision: bool = True
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -221,6 +223,8 @@ class Analyses:
                 "upper": self.friction_upper,
                 "tolerance": self.friction_tolerance,
             }
+        if self.collisions:
+            out["collisions"] = {"self": self.self_collision}
         return out
 
 
@@ -327,6 +331,10 @@ def parse_analyses(value: Any) -> Analyses:
         if tol <= 0:
             raise _fail("analyses.min_friction.tolerance", tol, "must be > 0")
         kw.update(min_friction=True, friction_lower=lo, friction_upper=hi, friction_tolerance=tol)
+    col = value.get("collisions")
+    if col not in (None, False):
+        o = _options("analyses.collisions", col, ("self",)) if col is not True else {}
+        kw.update(collisions=True, self_collision=_flag("analyses.collisions.self", o.get("self", True)))
     analyses = Analyses(**kw)
     if not (
         analyses.force_closure
@@ -334,6 +342,7 @@ def parse_analyses(value: Any) -> Analyses:
         or analyses.existence
         or analyses.capacity
         or analyses.min_friction
+        or analyses.collisions
     ):
         raise _fail("analyses", dict(value), "every analysis is turned off")
     return analyses
@@ -352,15 +361,19 @@ class IKSettings:
     max_iterations: int = 200
     warm_start: bool = True
     retry: bool = True
+    collision_margin: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "fingers": None if self.fingers is None else list(self.fingers),
             "tolerance": self.tolerance,
             "max_iterations": self.max_iterations,
             "warm_start": self.warm_start,
             "retry": self.retry,
         }
+        if self.collision_margin is not None:  # absent when unset: older specs keep their hash
+            out["collision_margin"] = self.collision_margin
+        return out
 
 
 def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]) -> IKSettings:
@@ -373,12 +386,18 @@ def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]
     if ik in (False, None) and value is None:
         return IKSettings(None)
     fingers: list[str] = list(contact_fingers)
-    tol, iters = 1e-6, 200
+    tol, iters, margin = 1e-6, 200, None
     if isinstance(ik, Mapping):
-        unknown = set(ik) - {"fingers", "tolerance", "max_iterations"}
+        unknown = set(ik) - {"fingers", "tolerance", "max_iterations", "collision_margin"}
         if unknown:
             key = sorted(unknown)[0]
-            raise _fail(f"base.ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations")
+            raise _fail(
+                f"base.ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations, collision_margin"
+            )
+        if ik.get("collision_margin") is not None:
+            margin = finite_number("base.ik.collision_margin", ik["collision_margin"])
+            if margin < 0:
+                raise _fail("base.ik.collision_margin", margin, "must be >= 0 [m]")
         if "fingers" in ik:
             if not isinstance(ik["fingers"], list) or not ik["fingers"]:
                 raise _fail("base.ik.fingers", ik["fingers"], "must be a non-empty list of fingers")
@@ -394,7 +413,7 @@ def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]
             iters = m
     elif ik not in (True, False, None):
         raise _fail("base.ik", ik, "must be true, false or {fingers, tolerance, max_iterations}")
-    return IKSettings(tuple(fingers), tol, iters, warm, retry)
+    return IKSettings(tuple(fingers), tol, iters, warm, retry, margin)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -545,6 +564,7 @@ def _build(
             int(ik_settings["max_iterations"]),
             bool(ik_settings["warm_start"]),
             bool(ik_settings["retry"]),
+            ik_settings.get("collision_margin"),
         )
     else:
         ik = parse_ik(base, contact_ik, fingers)
