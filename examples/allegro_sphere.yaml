@@ -12,6 +12,8 @@ contacts:
   - {finger: middle, model: sfce, mu: 0.5, mu_t: 0.005}
   - {finger: ring,   model: sfce, mu: 0.5, mu_t: 0.005}
   - {finger: thumb,  model: sfce, mu: 0.5, mu_t: 0.005}
-ik: true
+# contact IK: fingertips onto the sphere, every other link kept 1 mm off it (without the margin the
+# index and ring fingers' distal boxes end 2.3 and 4.35 mm inside the sphere)
+ik: {collision_margin: 0.001}
 gravity: [0, 0, -9.81]
 force_bounds: [-20, 20]

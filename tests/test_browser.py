@@ -141,13 +141,18 @@ def test_allegro_page_renders_hand_sphere_cones_and_arrows(tmp_path):
     cone_colour = (hue > 180) & (hue < 215) & (sat > 0.2) & (val > 0.3)  # cyan, also seen through
     force_colour = (hue < 170) & (sat > 0.3) & (val > 0.3)  # green .. yellow .. red
     assert cone_colour.sum() > 5000
-    for p, n in zip(points, normals):
-        # each cone: cyan around its axis, out to the rim, on the finger side (axis -n)
-        assert count(cone_colour, p - scene.cone_height * n, 10) > 20
+    for p, n, c in zip(points, normals, scene.contacts):
+        # each cone: cyan around its axis, on the finger side (axis -n), and on its rim circle of
+        # radius mu h at height h (a cone seen end-on has no colour at the rim's centre)
         assert count(cone_colour, p - 0.7 * scene.cone_height * n, 10) > 20
+        h, t1, t2 = scene.cone_height, c.frame[:, 0], c.frame[:, 1]
+        rim = [p - h * n + h * c.mu * (np.cos(a) * t1 + np.sin(a) * t2) for a in np.linspace(0, 2 * np.pi, 12, False)]
+        assert sum(count(cone_colour, q, 4) > 3 for q in rim) >= 10, c.label
     for c in scene.contacts:
-        # each arrow: the usage colour half way along it
-        assert count(force_colour, c.point - 0.5 * scene.force_scale * c.force, 4) > 10, c.label
+        # each arrow: the usage colour along its outer half (the half at the contact may lie
+        # inside the translucent fingertip)
+        along = [c.point - f * scene.force_scale * c.force for f in np.linspace(0.5, 1.0, 7)]
+        assert sum(count(force_colour, q, 4) > 10 for q in along) >= 2, c.label
     # the sphere: translucent grey inside its silhouette
     R = camera.view_matrix()
     ring = [

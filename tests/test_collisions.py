@@ -224,23 +224,61 @@ def test_the_view_marks_penetrating_links_in_red() -> None:
     assert np.min(np.linalg.norm(vertices - obj.pose.position, axis=1)) < obj.radius  # drawn where it penetrates
 
 
-def test_analyze_reports_collisions_in_json_and_table() -> None:
+def _analyze_json(path: Path) -> dict:
     import json
     import subprocess
     import sys
 
-    path = str(ROOT / "examples" / "allegro_sphere.yaml")
     out = subprocess.run(
-        [sys.executable, "-m", "handgrasp.cli", "analyze", path, "--json"], capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "handgrasp.cli", "analyze", str(path), "--json", "--matrices"],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert out.returncode == 0, out.stderr
-    collisions = json.loads(out.stdout)["collisions"]
+    return json.loads(out.stdout)
+
+
+def test_analyze_reports_the_old_penetrating_posture(tmp_path) -> None:
+    """The example without its collision margin (``ik: true``, its IK posture before): analyze
+    names the four penetrating boxes with depths within 0.2 mm of 4.35 and 2.30 mm."""
+    import subprocess
+    import sys
+
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    doc["ik"] = True
+    path = tmp_path / "allegro_sphere_no_margin.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    collisions = _analyze_json(path)["collisions"]
     depths = {c["link"]: c["depth"] for c in collisions if c["other"] == "object" and c["depth"] > 0}
     assert set(depths) == {"link_2.0", "link_3.0", "link_10.0", "link_11.0"}
     assert abs(depths["link_3.0"] - 4.35e-3) < 0.2e-3 and abs(depths["link_10.0"] - 2.30e-3) < 0.2e-3
     assert all(set(c) == {"link", "other", "depth"} for c in collisions)
-    table = subprocess.run([sys.executable, "-m", "handgrasp.cli", "analyze", path], capture_output=True, text=True)
+    command = [sys.executable, "-m", "handgrasp.cli", "analyze", str(path)]
+    table = subprocess.run(command, capture_output=True, text=True, timeout=120)
     assert "collisions    : link_3.0 in object by 4.35 mm" in table.stdout
+
+
+def test_the_example_posture_keeps_every_link_out_of_the_sphere() -> None:
+    """examples/allegro_sphere.yaml (collision margin 1 mm): analyze reports no pair within
+    1 mm, and at the posture it reports every link box is at least 1 mm - 1e-6 m from the
+    sphere by the sphere-box closed form (the issue asks for at most 0.5 mm of penetration)."""
+    answer = _analyze_json(ROOT / "examples" / "allegro_sphere.yaml")
+    assert all(c["depth"] <= -1e-3 + 1e-6 for c in answer["collisions"])
+    hand = load_hand("allegro_right_hand")
+    posture = hand.at(answer["posture"])
+    doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
+    obj = object_from_dict(doc["object"], ROOT / "examples")
+    model = collision_model(hand)
+    checked = 0
+    for i, geometry in enumerate(model.geometries):
+        if hasattr(geometry.geometry, "halfSide"):
+            T = posture.joint_placement(geometry.parentJoint) * geometry.placement
+            c_box = T.rotation.T @ (obj.pose.position - T.translation)
+            depth = _box_in_sphere_depth(c_box, np.asarray(geometry.geometry.halfSide), obj.radius)
+            assert depth <= -1e-3 + 1e-6, model.links[i]
+            checked += 1
+    assert checked == 17  # the palm and every finger link: boxes in the Allegro URDF
 
 
 def test_plain_grasp_files_have_no_collision_report() -> None:

@@ -24,7 +24,7 @@ BASE = ROOT / "examples" / "allegro_sphere.yaml"
 FINGERS = ("index", "middle", "ring", "thumb")
 
 
-def _spec(tmp_path: Path, analyses: dict, ik: dict | None = None) -> Path:
+def _spec(tmp_path: Path, analyses: dict, ik: dict | bool | None = None) -> Path:
     base = yaml.safe_load(BASE.read_text())
     if ik is not None:
         base["ik"] = ik
@@ -50,7 +50,7 @@ def _box_in_sphere(c_box: np.ndarray, half: np.ndarray, radius: float) -> float:
 
 
 def test_collision_columns_match_the_report_and_the_closed_form(tmp_path) -> None:
-    spec = _spec(tmp_path, {"force_closure": True, "collisions": {"self": False}})
+    spec = _spec(tmp_path, {"force_closure": True, "collisions": {"self": False}}, ik=True)  # no margin
     run_sweep(spec, tmp_path / "out", engine="serial", progress=False)
     hand = load_hand("allegro_right_hand")
     model = collision_model(hand)
@@ -74,7 +74,7 @@ def test_collision_columns_match_the_report_and_the_closed_form(tmp_path) -> Non
                 c_box = T.rotation.T @ (obj.pose.position - T.translation)
                 depths.append(_box_in_sphere(c_box, np.asarray(geometry.geometry.halfSide), obj.radius))
         assert depths and abs(max(depths) - row["collisions.depth"]) < 1e-9
-        assert row["collisions.depth"] > 0  # this example's IK posture penetrates (see test_collisions)
+        assert row["collisions.depth"] > 0  # without the margin the example's IK postures penetrate
 
 
 def test_a_collision_margin_in_the_base_document_keeps_every_sample_clear(tmp_path) -> None:
@@ -100,5 +100,5 @@ def test_collision_options_are_checked(tmp_path) -> None:
     spec = parse_sweep_spec(doc, ROOT / "examples")
     assert spec.ik.collision_margin == 0.002 and spec.analyses.collisions and spec.analyses.self_collision
     assert spec.to_payload()["contact_ik"]["collision_margin"] == 0.002
-    doc["base"] = base
+    doc["base"] = dict(base, ik=True)
     assert "collision_margin" not in parse_sweep_spec(doc, ROOT / "examples").to_payload()["contact_ik"]

@@ -360,7 +360,7 @@ def test_static_page_is_self_contained(allegro_view, tmp_path):
     out = allegro_view.save_html(tmp_path / "a.html")
     page = out.read_text(encoding="utf-8")
     assert "<title>allegro_sphere.yaml | force closure: yes" in page
-    assert "1 N = 5 mm (200 N/m)" in page
+    assert "1 N = 2.5 mm (400 N/m)" in page
     assert "MeshCat.Viewer" in page and "http://" not in page.split("<script>")[0]
     assert not re.search(r"<script[^>]+src=", page)  # nothing fetched from elsewhere
     assert len(page_commands(page)) == len(allegro_view.recorder.packed_commands())
