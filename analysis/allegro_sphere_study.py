@@ -38,16 +38,20 @@ RADII = [0.03, 0.035, 0.04, 0.045, 0.05]
 FINGERS = ("index", "middle", "ring", "thumb")
 
 
-def study_spec(quick: bool = False, warm_start: bool = False) -> dict:
+def study_spec(quick: bool = False, warm_start: bool = False, collision_margin: bool = True) -> dict:
     """The sweep spec of the study (inline base: the example document without force bounds).
 
     Each sample's contact IK starts from the document's rough posture (``warm_start: false``):
     the posture, and all that depends on it, is then a function of the sample alone. With warm
     starts the posture is continued from neighbour to neighbour, and the hand's redundancy
-    (16 joints, 4 gaps) lets it drift along the chain: step 6 measures by how much.
+    (16 joints, 4 gaps) lets it drift along the chain: step 6 measures by how much. The example's
+    contact IK keeps every other link 1 mm off the sphere; ``collision_margin=False`` drops that
+    (the IK of the study before collisions were looked at; step 6 compares the two).
     """
     base = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
     base.pop("force_bounds", None)  # the joints alone limit the payload
+    if not collision_margin:
+        base["ik"] = True
     base["description"] = "Allegro right hand, four sfce fingertips on a 100 g sphere, URDF effort limits"
     parameters = {
         "object.radius": RADII[::2] if quick else RADII,
@@ -66,6 +70,8 @@ def study_spec(quick: bool = False, warm_start: bool = False) -> dict:
             "optimization": {"wrench": "document", "joint_torques": True},
             "capacity": {"payload": {"direction": "payload", "base": "document", "limiting": True}},
             "min_friction": {"lower": 0.02, "upper": 2.0, "tolerance": 0.002},
+            "collisions": {"self": False},  # the links against the sphere (the URDF's boxes of the palm and
+            # the thumb's base overlap at rest: self pairs would need an SRDF to be meaningful)
         },
         "chunk_size": 65,
     }
@@ -274,6 +280,40 @@ def main(argv: list[str] | None = None) -> int:
         for r, w in zip(rows, warm_rows)
         if (r["status"], r["force_closure.answer"]) != (w["status"], w["force_closure.answer"])
     ]
+    free_spec = study_spec(args.quick, collision_margin=False)
+    free_path = out / "study_no_margin.yaml"
+    free_path.write_text(text + yaml.safe_dump(free_spec, sort_keys=False))
+    free_report = sweep(free_path, out / "sweep_no_margin")
+    free_rows = pq.read_table(free_report.table_path).to_pylist()
+    free_ok = [r for r in free_rows if r["status"] == "ok"]
+    inside = [r for r in free_ok if r["collisions.depth"] > 0]
+    inside_links = Counter(f"{r['collisions.link']} in {r['collisions.other']}" for r in inside)
+    depths_inside = np.array([r["collisions.depth"] for r in inside], dtype=float)
+    clear_ok = [r for r in ok if r["collisions.depth"] <= -1e-3 + 1e-6]
+    lost = [r for r, f in zip(rows, free_rows) if f["status"] == "ok" and r["status"] != "ok"]
+    blocked = Counter(
+        link.split(" (")[0] for r in lost for link in (r.get("ik.blocking") or "").split(", ") if link
+    )
+    both = [(r, f) for r, f in zip(rows, free_rows) if r["status"] == f["status"] == "ok"]
+    fc_flip = Counter(
+        (bool(f["force_closure.answer"]), bool(r["force_closure.answer"]))
+        for r, f in both
+        if bool(f["force_closure.answer"]) != bool(r["force_closure.answer"])
+    )
+    margin_change = np.array([r["force_closure.margin"] - f["force_closure.margin"] for r, f in both], dtype=float)
+    payload_ratio = np.array(
+        [
+            r["capacity.payload.answer"] / f["capacity.payload.answer"]
+            for r, f in both
+            if r["force_closure.answer"] and f["force_closure.answer"] and f["capacity.payload.answer"]
+        ],
+        dtype=float,
+    )
+    print(
+        f"   without the collision margin: {len(inside)} of {len(free_ok)} samples in contact have a link inside "
+        f"the sphere (deepest {np.max(depths_inside, initial=0.0) * 1000:.2f} mm); with it {len(clear_ok)} of "
+        f"{len(ok)} keep 1 mm; {len(lost)} samples lost (a link in the way)"
+    )
     iters_cold = np.mean([r["ik.iterations"] for r in ok]) if ok else math.nan
     iters_warm = np.mean([w["ik.iterations"] for w in warm_rows if w["status"] == "ok"])
     print(
@@ -451,6 +491,33 @@ def main(argv: list[str] | None = None) -> int:
         f"objective and capacity {worst:.1e}.",
         f"- Their capacities are bracketed by force existence (99 % feasible, 101 % infeasible with a verified "
         f"dual certificate): {brackets}.",
+        "",
+        "## Collisions: links kept out of the sphere",
+        "",
+        "The contact IK of this study keeps every link of the hand other than the contact fingertips at least 1 mm "
+        "from the sphere (`ik: {collision_margin: 0.001}` in the example document; the `collisions` columns give "
+        "each sample's deepest link against the sphere). The same sweep without the "
+        "margin (`study_no_margin.yaml`, table `sweep_no_margin/results.parquet`), as this study ran before "
+        "collisions were looked at:",
+        "",
+        f"- Without the margin, {len(inside)} of the {len(free_ok)} samples in contact have a link inside the "
+        f"sphere (median depth {np.median(depths_inside) * 1000 if inside else 0:.2f} mm, deepest "
+        f"{np.max(depths_inside, initial=0.0) * 1000:.2f} mm): "
+        + (", ".join(f"{pair} {count}" for pair, count in inside_links.most_common(6)) or "none")
+        + ". Those answers were about a hand that cannot exist.",
+        f"- With the margin, {len(ok)} samples are in contact ({len(clear_ok)} keep the full 1 mm; the `collisions` "
+        f"column says so for each); {len(lost)} that were in contact without it are not: the IK reports the links "
+        "in the way ("
+        + (", ".join(f"{link} {count}" for link, count in blocked.most_common(6)) or "none")
+        + ").",
+        f"- Of the {len(both)} samples in contact both ways, force closure changes in "
+        f"{sum(fc_flip.values())} (" + ", ".join(
+            f"{'yes' if a else 'no'} -> {'yes' if b else 'no'}: {c}" for (a, b), c in fc_flip.most_common()
+        ) + "); the margin changes by "
+        f"{np.median(margin_change) if both else 0:+.3f} in the median (from {np.min(margin_change, initial=0):+.3f} "
+        f"to {np.max(margin_change, initial=0):+.3f}): kept off the sphere, the fingers touch it at other points "
+        "of their tip spheres, so the contact normals turn. The payload of the grasps with closure both ways is "
+        f"{np.median(payload_ratio) if payload_ratio.size else float('nan'):.2f} times the old one in the median.",
         "",
         "## Warm starts move the posture",
         "",
