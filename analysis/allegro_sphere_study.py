@@ -224,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     opt_status = Counter(r["optimization.status"] for r in ok)
     usage_fc = np.array([r["optimization.torque_usage"] for r in closure], dtype=float)
     thumb_failures = sum(1 for r in rows if r["status"] == "ik_failed" and "thumb (gap" in r["error"])
+    blocked_by_links = sum(1 for r in rows if r["status"] == "ik_failed" and r.get("ik.blocking"))
 
     # 5. minimum friction ------------------------------------------------------------------------------
     mus = np.array([r["min_friction.answer"] for r in ok], dtype=float)
@@ -434,12 +435,19 @@ def main(argv: list[str] | None = None) -> int:
         md.append(f"| {radius * 100:g} | {total} | {reach} | {fc} | {where} |")
     md += [
         "",
-        f"The IK does not reach {statuses.get('ik_failed', 0)} samples, all high in the palm (large z, and larger x "
-        f"for small spheres); the thumb is among the fingers that cannot reach in {thumb_failures} of them (the "
-        "`error` column names the fingers and their gaps). Of the samples in contact, "
-        f"{len(not_fc)} have no force closure, all close to the palm (x <= {worst_x * 100:.1f} cm): the margin "
-        "falls as the sphere nears the palm and turns negative there, at larger x for smaller spheres and lower "
-        f"positions.{example_note}",
+        f"The IK does not reach {statuses.get('ik_failed', 0)} samples: in {blocked_by_links} of them a link of "
+        "the hand would come within the 1 mm margin of the sphere (see Collisions), in the others a finger cannot "
+        f"reach it; the thumb is among the fingers that fall short in {thumb_failures} (the `error` column names the "
+        "fingers, their gaps and the links in the way). Of the samples in contact, "
+        f"{len(not_fc)} have no force closure"
+        + (
+            f", at x = {min(r['object.position[0]'] for r in not_fc) * 100:.1f}-{worst_x * 100:.1f} cm and "
+            f"z = {min(r['object.position[2]'] for r in not_fc) * 100:.0f}-"
+            f"{max(r['object.position[2]'] for r in not_fc) * 100:.0f} cm"
+            if not_fc
+            else ""
+        )
+        + f".{example_note}",
         "",
         "![margin](force_closure_margin.png)",
         "",

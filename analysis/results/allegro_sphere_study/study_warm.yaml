@@ -53,7 +53,8 @@ base:
     model: sfce
     mu: 0.5
     mu_t: 0.005
-  ik: true
+  ik:
+    collision_margin: 0.001
   gravity:
   - 0
   - 0
@@ -90,4 +91,6 @@ analyses:
     lower: 0.02
     upper: 2.0
     tolerance: 0.002
+  collisions:
+    self: false
 chunk_size: 65
