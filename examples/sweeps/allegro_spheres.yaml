@@ -4,7 +4,7 @@
 # Format: see the docstring of handgrasp/sweep/spec.py.
 name: allegro_spheres
 description: Allegro right hand, four soft fingertips, spheres of radius 3.5-4.5 cm at x = 7-9 cm, z = 5-7 cm
-base: ../allegro_sphere.yaml          # the hand grasp document each sample starts from (ik: true in it)
+base: ../allegro_sphere.yaml          # the hand grasp document each sample starts from (its contact IK keeps the other links 1 mm off)
 parameters:
   object.radius: [0.035, 0.04, 0.045]
   object.position[2]: {from: 0.05, to: 0.07, num: 3}
