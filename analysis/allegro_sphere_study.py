@@ -51,7 +51,7 @@ def study_spec(quick: bool = False, warm_start: bool = False, collision_margin: 
     base = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
     base.pop("force_bounds", None)  # the joints alone limit the payload
     if not collision_margin:
-        base["ik"] = True
+        base["ik"] = {"collision_margin": None}
     base["description"] = "Allegro right hand, four sfce fingertips on a 100 g sphere, URDF effort limits"
     parameters = {
         "object.radius": RADII[::2] if quick else RADII,

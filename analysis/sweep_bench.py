@@ -38,11 +38,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def bench_spec(samples: int, chunk_size: int, collision_margin: float | None = None) -> dict:
     """A grid of about ``samples`` spheres: 3 radii x 4 heights x n positions along x. The base is
-    the example document with the contact IK alone (``ik: true``), as this bench has always
-    measured; ``collision_margin`` [m] adds the collision-aware IK the example uses."""
+    the example document with the contact IK alone (``collision_margin: null``), as this bench has
+    always measured; ``collision_margin`` [m] adds the collision-aware IK the example uses."""
     n_x = max(2, round(samples / 12))
     base = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
-    base["ik"] = True if collision_margin is None else {"collision_margin": collision_margin}
+    base["ik"] = {"collision_margin": collision_margin}
     return {
         "name": "sweep_bench",
         "description": "Allegro right hand, sphere radius x height x position grid; force closure + optimal forces",

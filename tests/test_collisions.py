@@ -240,13 +240,13 @@ def _analyze_json(path: Path) -> dict:
 
 
 def test_analyze_reports_the_old_penetrating_posture(tmp_path) -> None:
-    """The example without its collision margin (``ik: true``, its IK posture before): analyze
+    """The example without its collision margin (``collision_margin: null``, its IK posture before): analyze
     names the four penetrating boxes with depths within 0.2 mm of 4.35 and 2.30 mm."""
     import subprocess
     import sys
 
     doc = yaml.safe_load((ROOT / "examples" / "allegro_sphere.yaml").read_text())
-    doc["ik"] = True
+    doc["ik"] = {"collision_margin": None}
     path = tmp_path / "allegro_sphere_no_margin.yaml"
     path.write_text(yaml.safe_dump(doc))
     collisions = _analyze_json(path)["collisions"]

@@ -474,7 +474,7 @@ def test_document_ik_brings_fingers_into_contact(tmp_path: Path) -> None:
             "orientation": {"rpy": [0, 0, 0.3]},
             "mass": 0.05,
         },
-        ik={"tolerance": 1e-7},
+        ik={"tolerance": 1e-7, "collision_margin": None},  # the fingers' contact alone
         contact_tolerance=1e-6,
     )
     spec = spec_from_hand_document(doc, tmp_path)

@@ -607,7 +607,7 @@ def test_sweeping_models_mass_limits_and_a_joint(tmp_path):
     base = yaml.safe_load(BASE.read_text())
     base["contacts"] = [c for c in base["contacts"] if c["finger"] != "ring"]
     base.pop("force_bounds")
-    base["ik"] = True  # without the collision margin: the ring finger, out of contact and not moved, stays where set
+    base["ik"] = {"collision_margin": None}  # the ring finger, out of contact and not moved, stays where set
     spec = write_spec(
         tmp_path,
         base=base,

@@ -50,7 +50,7 @@ def _box_in_sphere(c_box: np.ndarray, half: np.ndarray, radius: float) -> float:
 
 
 def test_collision_columns_match_the_report_and_the_closed_form(tmp_path) -> None:
-    spec = _spec(tmp_path, {"force_closure": True, "collisions": {"self": False}}, ik=True)  # no margin
+    spec = _spec(tmp_path, {"force_closure": True, "collisions": {"self": False}}, ik={"collision_margin": None})  # no margin
     run_sweep(spec, tmp_path / "out", engine="serial", progress=False)
     hand = load_hand("allegro_right_hand")
     model = collision_model(hand)
@@ -100,5 +100,7 @@ def test_collision_options_are_checked(tmp_path) -> None:
     spec = parse_sweep_spec(doc, ROOT / "examples")
     assert spec.ik.collision_margin == 0.002 and spec.analyses.collisions and spec.analyses.self_collision
     assert spec.to_payload()["contact_ik"]["collision_margin"] == 0.002
-    doc["base"] = dict(base, ik=True)
+    doc["base"] = dict(base, ik=True)  # no margin unless asked for
+    assert parse_sweep_spec(doc, ROOT / "examples").ik.collision_margin is None
+    doc["base"] = dict(base, ik={"collision_margin": None})
     assert "collision_margin" not in parse_sweep_spec(doc, ROOT / "examples").to_payload()["contact_ik"]

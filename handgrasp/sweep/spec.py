@@ -394,9 +394,10 @@ def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]
             raise _fail(
                 f"base.ik.{key}", ik[key], "unknown key; use fingers, tolerance, max_iterations, collision_margin"
             )
-        if ik.get("collision_margin") is not None:
-            margin = finite_number("base.ik.collision_margin", ik["collision_margin"])
-            if margin < 0:
+        if "collision_margin" in ik:
+            value = ik["collision_margin"]
+            margin = None if value is None else finite_number("base.ik.collision_margin", value)
+            if margin is not None and margin < 0:
                 raise _fail("base.ik.collision_margin", margin, "must be >= 0 [m]")
         if "fingers" in ik:
             if not isinstance(ik["fingers"], list) or not ik["fingers"]:
