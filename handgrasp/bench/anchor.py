@@ -245,7 +245,7 @@ class GeneratedSolver:
     def __post_init__(self) -> None:
         self._par = getattr(self.module, f"{self.prefix}_cpg_params")()
         self._upd = getattr(self.module, f"{self.prefix}_cpg_updated")()
-        getattr(self.module, "set_solver_default_settings")()
+        self.module.set_solver_default_settings()
 
     def _run(self) -> float:
         res = self.module.solve(self._upd, self._par)
@@ -310,13 +310,17 @@ def generated_solver(
     try:
         module = importlib.import_module(f"{package}.cpg_module")
     except ImportError as err:
-        raise RuntimeError(f"the generated {solver} module in {folder} does not load ({err}); delete the folder") from err
+        raise RuntimeError(
+            f"the generated {solver} module in {folder} does not load ({err}); delete the folder"
+        ) from err
     finally:
         sys.path.remove(str(folder))
     return GeneratedSolver(solver, program, folder, built, seconds, module, prefix)
 
 
-def _build(program: MarginProgram, solver: str, package: str, prefix: str, root: Path, folder: Path, shape: dict) -> None:
+def _build(
+    program: MarginProgram, solver: str, package: str, prefix: str, root: Path, folder: Path, shape: dict
+) -> None:
     """Generate and compile into a private temporary folder, then move it into place (two runs
     building the same shape at once do not see each other's half-built code)."""
     from cvxpygen import cpg

@@ -1,6 +1,6 @@
 """``handgrasp bench``: time the native solver against cvxpy, Clarabel and ProxSuite.
 
-    handgrasp bench [--quick] [--json] [--out DIR | --update-results]
+    handgrasp bench [--quick] [--json] [--out DIR | --update-results] [--anchor-cache DIR | --no-anchor]
 
 Results go to ``out/bench/`` under the current folder unless ``--out DIR`` is given;
 ``--update-results`` regenerates the committed ``analysis/results/bench.*`` of a checkout. The
@@ -36,10 +36,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="write into analysis/results of the source checkout (the results the README cites)",
     )
+    b.add_argument(
+        "--anchor-cache",
+        metavar="DIR",
+        default=None,
+        help="root of the CVXPYgen code cache of the anchor rows (default $HANDGRASP_CVXPYGEN_CACHE "
+        "or ~/.cache/handgrasp/cvxpygen)",
+    )
+    b.add_argument(
+        "--no-anchor", action="store_true", help="leave out the generated-code anchor rows (CVXPYgen, QOCO, ECOS)"
+    )
     b.set_defaults(handler=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from .runner import main
 
-    return main(quick=args.quick, as_json=args.json, out=args.out, update_results=args.update_results)
+    return main(
+        quick=args.quick,
+        as_json=args.json,
+        out=args.out,
+        update_results=args.update_results,
+        anchor_cache=args.anchor_cache,
+        anchor=not args.no_anchor,
+    )

@@ -63,6 +63,23 @@ MAXDET_METHODS = (
     "linearized",
 )
 MARGIN_METHODS = ("native", "native batch", "cvxpy", "linearized")
+#: The anchor rows (``anchor.py``): one solve per call, a slightly moved grasp each call.
+#: ``one-call``: ``check_force_closure`` / ``check_existence`` (the ``auto`` backend);
+#: ``qoco Python``: the same parametrized cvxpy problem re-solved by cvxpy with ``solver="QOCO"``
+#: (the qoco package), ``qoco solve``: qoco's own solve time in those calls.
+ANCHOR_METHODS = (
+    "native",
+    "one-call",
+    "QOCO generated",
+    "ECOS generated",
+    "qoco Python",
+    "qoco solve",
+    "cvxpy",
+    "linearized",
+)
+#: Relative size of the per-call grasp perturbation (positions by this times the grasp's length
+#: scale, normals by this) of the anchor rows.
+ANCHOR_PERTURBATION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -79,6 +96,10 @@ class BenchConfig:
     margin_sets: tuple[tuple[int, str, str], ...] | None = None  # None: the MAXDET sets
     plot: bool = True
     seed: int = 0
+    # generated-code anchor rows: example grasp names or (contacts, model, bounds) margin sets
+    anchor_sets: tuple[str | tuple[int, str, str], ...] = ()
+    anchor_calls: int = 100  # solves per method, a new G each call
+    anchor_cache: str | None = None  # None: $HANDGRASP_CVXPYGEN_CACHE or ~/.cache/handgrasp/cvxpygen
 
     @staticmethod
     def full() -> BenchConfig:
@@ -94,6 +115,13 @@ class BenchConfig:
             batch_sizes=(1, 100, 10_000),
             margin_problems=2,
             margin_sets=margin_sets,
+            anchor_sets=(
+                "four_finger_box",
+                *((k, "pcwf", "box") for k in CONTACTS),
+                (4, "sfce", "box"),
+                (4, "sfcl", "box"),
+            ),
+            anchor_calls=200,
         )
 
     @staticmethod
@@ -109,6 +137,8 @@ class BenchConfig:
             batch_sizes=(1, 100, 1000),
             margin_problems=1,
             margin_sets=((2, "pcwf", "box"), (4, "pcwf", "box"), (8, "pcwf", "box"), (12, "pcwf", "box")),
+            anchor_sets=("four_finger_box", (4, "pcwf", "box")),
+            anchor_calls=100,
         )
 
 
@@ -219,7 +249,7 @@ def machine_info() -> dict[str, Any]:
         info["numba_threads"] = numba.get_num_threads()
     except ImportError:
         info["numba"] = None
-    for name in ("cvxpy", "clarabel", "proxsuite"):
+    for name in ("cvxpy", "clarabel", "proxsuite", "cvxpygen", "qoco", "ecos"):
         try:
             module = __import__(name)
             info[name] = getattr(module, "__version__", "installed")
@@ -398,6 +428,158 @@ def _bench_margin_set(k: int, model: str, bounds: str, cfg: BenchConfig, say: Ca
     return out
 
 
+# ---------------------------------------------------------------------- generated-code anchors
+def _anchor_case(item: str | tuple[int, str, str], seed: int) -> tuple[str, Grasp, np.ndarray, Bounds]:
+    """The grasp, wrench and bounds of an anchor set: a packaged example grasp by name, or the
+    first problem of a margin set ``(contacts, model, bounds)``."""
+    if isinstance(item, str):
+        from ..files.examples import example_grasp_path
+        from ..files.grasp_file import load_grasp_file
+
+        spec = load_grasp_file(example_grasp_path(item))
+        wrench = spec.wrench if spec.wrench is not None else np.zeros(6)
+        return item, spec.grasp, np.asarray(wrench, dtype=float), spec.bounds
+    k, model, bounds = item
+    p = make_problems(k, model, bounds, 1, seed + 1)[0]
+    return f"k={k} {model} {bounds}", p.grasp, p.wrench, p.bounds
+
+
+def perturbed_geometry(grasp: Grasp, calls: int, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``calls`` slightly moved copies of the contact positions and normals, as a control loop
+    sees them: positions by about ``ANCHOR_PERTURBATION`` times the length scale, normals by about
+    ``ANCHOR_PERTURBATION`` [rad], seeded."""
+    rng = np.random.default_rng([seed, 7])
+    P = np.array([c.position for c in grasp.contacts])
+    N = np.array([c.normal for c in grasp.contacts])
+    out = []
+    for _ in range(calls):
+        dp = ANCHOR_PERTURBATION * grasp.length_scale * rng.normal(size=P.shape)
+        dn = ANCHOR_PERTURBATION * rng.normal(size=N.shape)
+        out.append((P + dp, N + dn))
+    return out
+
+
+def _grasps_of(template: Grasp, geometry: list[tuple[np.ndarray, np.ndarray]]) -> list[Grasp]:
+    """Fresh ``Grasp`` objects of the moved geometry (nothing cached on them yet): one list per
+    method, so that no method reuses another's factorizations."""
+    cs = template.contacts
+    models, mu, mu_t = [c.model for c in cs], [c.mu for c in cs], [c.mu_t for c in cs]
+    t1 = [c.t1 for c in cs]
+    return [Grasp.from_arrays(P, N, models, mu, mu_t, t1) for P, N in geometry]
+
+
+def _bench_anchor_set(item: str | tuple[int, str, str], cfg: BenchConfig, say: Callable[[str], None]) -> dict[str, Any]:
+    """Force closure and existence margins of one grasp, a new ``G`` each call, by every method
+    of ``ANCHOR_METHODS`` side by side; the generated solvers say why when they cannot run."""
+    from ..core.solve import check_existence, check_force_closure
+    from ..solvers.cvxpy_backend import CvxpySolver
+    from ..solvers.linearized import LinearizedSolver
+    from ..solvers.native import NativeSolver
+    from . import anchor
+
+    label, grasp, wrench, bounds = _anchor_case(item, cfg.seed)
+    geometry = perturbed_geometry(grasp, cfg.anchor_calls + 1, cfg.seed)
+    A, b, _ = bounds.inequalities(grasp.m)
+    native, cvx, lin = NativeSolver(), CvxpySolver(form="soc"), LinearizedSolver()
+    unavailable = anchor.anchor_unavailable()
+    out: dict[str, Any] = {"grasp": label, "contacts": grasp.k, "models": sorted(set(grasp.models)), "m": grasp.m}
+    for question in anchor.QUESTIONS:
+        fc = question == "force_closure"
+        calls: dict[str, Callable[[Grasp], float]] = {
+            "native": (
+                (lambda g: native.force_closure(ForceClosureProblem(g)).margin)
+                if fc
+                else (lambda g: native.existence(ExistenceProblem(g, bounds, wrench)).margin)
+            ),
+            "one-call": (
+                (lambda g: check_force_closure(g).margin)
+                if fc
+                else (lambda g: check_existence(g, wrench, bounds).margin)
+            ),
+            "cvxpy": (
+                (lambda g: cvx.force_closure(ForceClosureProblem(g)).margin)
+                if fc
+                else (lambda g: cvx.existence(ExistenceProblem(g, bounds, wrench)).margin)
+            ),
+            "linearized": (
+                (lambda g: lin.force_closure(ForceClosureProblem(g)).margin)
+                if fc
+                else (lambda g: lin.existence(ExistenceProblem(g, bounds, wrench)).margin)
+            ),
+        }
+        notes: dict[str, str] = {}
+        builds: dict[str, Any] = {}
+        F = None if fc else wrench
+        for solver in anchor.ANCHOR_SOLVERS:
+            name = f"{solver} generated"
+            if unavailable:
+                notes[name] = unavailable
+                continue
+            try:
+                gen = anchor.generated_solver(grasp, question, solver, A=A, cache=cfg.anchor_cache, say=say)
+                gen.bind(grasp, F, b)
+            except Exception as err:  # no compiler, a failed build: the row says so
+                notes[name] = f"not available: {err}"
+                continue
+            builds[solver] = {"folder": str(gen.folder), "built": gen.built, "build_s": gen.build_seconds}
+            calls[name] = lambda g, gen=gen: gen.solve(g, F)
+        solve_stats: list[float] = []
+        try:
+            import qoco  # noqa: F401
+
+            program = anchor.margin_program(grasp, question, A)
+
+            def qoco_python(g: Grasp, program=program) -> float:
+                value = program.solve(g, F, b, solver="QOCO")
+                stats = program.problem.solver_stats
+                solve_stats.append(float(stats.solve_time) if stats and stats.solve_time is not None else np.nan)
+                return value
+
+            calls["qoco Python"] = qoco_python
+        except ImportError:
+            notes["qoco Python"] = notes["qoco solve"] = f"{anchor.INSTALL_HINT}: qoco is missing"
+        samples: dict[str, list[float]] = {}
+        margins: dict[str, list[float]] = {}
+        for name, fn in calls.items():
+            grasps = _grasps_of(grasp, geometry)
+            fn(grasps[0])  # warm-up: numba, cvxpy's DPP compile, the first load
+            solve_stats.clear()
+            values, times = [], []
+            for g in grasps[1:]:
+                t0 = time.perf_counter()
+                values.append(fn(g))
+                times.append(time.perf_counter() - t0)
+            samples[name], margins[name] = times, values
+            if name == "qoco Python":
+                samples["qoco solve"] = list(solve_stats)
+        base = np.asarray(margins["native"], dtype=float)
+        times = {name: _summary(samples[name]) for name in ANCHOR_METHODS if name in samples}
+        diffs = {}
+        for name, vals in margins.items():
+            d = np.abs(np.asarray(vals, dtype=float) - base)
+            diffs[name] = float(d.max()) if np.all(np.isfinite(d)) else float("nan")
+        native_t = times["native"]["median_s"]
+        ratio = {name: t["median_s"] / native_t for name, t in times.items()}
+        q = times.get("QOCO generated", {}).get("median_s", float("nan"))
+        out[question] = {
+            "times": times,
+            "ratio_to_native": ratio,
+            "native_over_qoco_generated": native_t / q if np.isfinite(q) else float("nan"),
+            "one_call_over_qoco_generated": times["one-call"]["median_s"] / q if np.isfinite(q) else float("nan"),
+            "margin_abs_diff": diffs,
+            "margin_median": float(np.median(base)),
+            "notes": notes,
+            "generated": builds,
+        }
+        gen_text = (
+            f"QOCO generated {_fmt_time(q)}, native/QOCO x{native_t / q:.3g}"
+            if np.isfinite(q)
+            else notes.get("QOCO generated", "")
+        )
+        say(f"anchor {label} {question}: native {_fmt_time(native_t)}, {gen_text}")
+    return out
+
+
 def run_bench(
     quick: bool = False, config: BenchConfig | None = None, progress: Callable[[str], None] | None = None
 ) -> dict:
@@ -417,6 +599,7 @@ def run_bench(
         result["margins"] = [_bench_margin_set(k, m, b, cfg, say) for k, m, b in margin_sets]
     else:
         result["margins"] = []
+    result["anchor"] = [_bench_anchor_set(item, cfg, say) for item in cfg.anchor_sets]
     result["targets"] = evaluate_targets(result)
     result["seconds"] = time.perf_counter() - started
     return result
@@ -590,7 +773,56 @@ def format_report(result: dict) -> str:
                     + " | ".join(cells)
                     + f" | {d['margin_abs_diff']:.1e} | {'yes' if d['same_answer'] else 'NO'} |"
                 )
+    if result.get("anchor"):
+        lines += _anchor_report(result["anchor"])
     return "\n".join(lines) + "\n"
+
+
+def _anchor_report(rows: list[dict]) -> list[str]:
+    """The generated-code anchor table: time per solve, ratio to native, margin difference."""
+    lines = [
+        "",
+        "## Generated-code anchors (CVXPYgen), time per solve, a new G each call",
+        "",
+        "Each call a slightly moved grasp (a control loop). Cells: median [x method/native; largest margin "
+        "difference to native over the calls]. `one-call`: `check_force_closure` / `check_existence`; "
+        "`QOCO/ECOS generated`: CVXPYgen C code called from Python; `qoco Python`: the same parametrized "
+        "cvxpy problem re-solved by cvxpy with the qoco package, `qoco solve` qoco's own time in it; "
+        "`linearized`: ProxSuite pyramids (a different margin, so a different value). "
+        "`native/QOCO gen`: native median over QOCO generated median (above 1: the generated code is faster).",
+        "",
+        "| grasp | question | " + " | ".join(ANCHOR_METHODS) + " | native/QOCO gen | margin |",
+        "|" + "---|" * (len(ANCHOR_METHODS) + 4),
+    ]
+    notes: dict[str, str] = {}
+    for r in rows:
+        for q in ("force_closure", "existence"):
+            d = r[q]
+            cells = []
+            for c in ANCHOR_METHODS:
+                t = d["times"].get(c)
+                if t is None:
+                    note = d["notes"].get(c, "n/a")
+                    cells.append(note.split(":")[0] if note.startswith("not installed") else note[:60])
+                    notes.setdefault(c, note)
+                    continue
+                cell = _fmt_time(t["median_s"])
+                if c == "native":
+                    cell += f" [{_fmt_time(t['p25_s'])}-{_fmt_time(t['p75_s'])}]"
+                else:
+                    diff = d["margin_abs_diff"].get(c)
+                    extra = "" if diff is None else ("; n/a" if not np.isfinite(diff) else f"; {diff:.0e}")
+                    cell += f" [x{d['ratio_to_native'][c]:.3g}{extra}]"
+                cells.append(cell)
+            ratio = d["native_over_qoco_generated"]
+            lines.append(
+                f"| {r['grasp']} | {q.replace('_', ' ')} | "
+                + " | ".join(cells)
+                + f" | {'n/a' if not np.isfinite(ratio) else f'{ratio:.3g}'} | {d['margin_median']:.4g} |"
+            )
+    for c, note in notes.items():
+        lines.append(f"\n`{c}`: {note}")
+    return lines
 
 
 def plot(result: dict, path: Path) -> Path:
@@ -669,16 +901,27 @@ def default_output_folder() -> Path:
     return default("bench")
 
 
-def main(quick: bool = False, as_json: bool = False, out: str | None = None, update_results: bool = False) -> int:
+def main(
+    quick: bool = False,
+    as_json: bool = False,
+    out: str | None = None,
+    update_results: bool = False,
+    anchor_cache: str | None = None,
+    anchor: bool = True,
+) -> int:
     """The ``handgrasp bench`` command: check the output folder, run, write the files, print
     the table (or JSON). ``out``: the folder (default ``out/bench``); ``update_results``: the
-    committed ``analysis/results`` of the checkout."""
+    committed ``analysis/results`` of the checkout; ``anchor_cache``: the root of the generated-code
+    cache (``anchor.py``); ``anchor=False`` leaves the anchor rows out."""
     import sys
+    from dataclasses import replace
 
     from ..files.outputs import output_folder
 
     folder = output_folder(out, "bench", update_results)
-    result = run_bench(quick, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    cfg = BenchConfig.quick() if quick else BenchConfig.full()
+    cfg = replace(cfg, anchor_cache=anchor_cache, anchor_sets=cfg.anchor_sets if anchor else ())
+    result = run_bench(quick, config=cfg, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
     paths = write_outputs(result, folder, draw=result["config"]["plot"])
     if as_json:
         print(json.dumps(_jsonable(result)))
