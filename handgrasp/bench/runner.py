@@ -22,6 +22,11 @@ MAXDET (``min w.x - ln det P(x)`` s.t. ``G x = F``, bounds):
 Margins (phase I): force closure and existence margins by ``native`` (single and batched API),
 ``cvxpy`` and ``linearized``.
 
+Anchors (``anchor.py``): the same margins by C code that CVXPYgen generates (QOCO, ECOS), the
+``qoco`` package through cvxpy, ``native`` (API and one-call), ``cvxpy`` and ``linearized``, a
+slightly moved grasp each call (``ANCHOR_METHODS``); without the ``anchor`` extra the generated
+rows say "not installed".
+
 Accuracy is measured against cvxpy + Clarabel at tolerance 1e-10 (SOC form): the relative
 objective difference and the largest force difference relative to ``max(1, |x|_inf)``.
 Timings are medians over repeats with the 25th-75th percentiles; the machine is reported
