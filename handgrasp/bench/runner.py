@@ -924,9 +924,13 @@ def main(
     from ..files.outputs import output_folder
 
     folder = output_folder(out, "bench", update_results)
-    cfg = BenchConfig.quick() if quick else BenchConfig.full()
-    cfg = replace(cfg, anchor_cache=anchor_cache, anchor_sets=cfg.anchor_sets if anchor else ())
-    result = run_bench(quick, config=cfg, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    say = lambda msg: print(msg, file=sys.stderr, flush=True)  # noqa: E731
+    if anchor_cache is None and anchor:
+        result = run_bench(quick, progress=say)
+    else:
+        cfg = BenchConfig.quick() if quick else BenchConfig.full()
+        cfg = replace(cfg, anchor_cache=anchor_cache, anchor_sets=cfg.anchor_sets if anchor else ())
+        result = run_bench(quick, config=cfg, progress=say)
     paths = write_outputs(result, folder, draw=result["config"]["plot"])
     if as_json:
         print(json.dumps(_jsonable(result)))
