@@ -53,7 +53,8 @@ base:
     model: sfce
     mu: 0.5
     mu_t: 0.005
-  ik: true
+  ik:
+    collision_margin: null
   gravity:
   - 0
   - 0
