@@ -26,7 +26,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "the committed analysis/results/ of a checkout)."
         ),
     )
-    b.add_argument("--quick", action="store_true", help="a short run (under 2 minutes once the generated anchor code is cached; its first build adds about a minute)")
+    b.add_argument(
+        "--quick",
+        action="store_true",
+        help="a short run (under 2 minutes once the generated anchor code is cached; its first build adds a minute)",
+    )
     b.add_argument("--json", action="store_true", help="print the results as one JSON object")
     b.add_argument(
         "--out", metavar="DIR", default=None, help="folder for bench.md, bench.json, bench.png (default out/bench)"
