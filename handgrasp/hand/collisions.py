@@ -259,6 +259,19 @@ class HandCollisionModel:
         self._scenes[key] = scene
         return scene
 
+    def _measure(self, q: np.ndarray, obj: GraspObject | None, self_collision: bool) -> _Scene:
+        """Every pair's distance at the configuration ``q`` (one ``computeDistances`` call), the
+        object placed at its pose; the self pairs (de)activated only when that choice changes."""
+        scene = self._scene(obj)
+        if obj is not None:
+            scene.model.geometryObjects[scene.object_index].placement = pin.SE3(obj.pose.rotation, obj.pose.position)
+        if scene.self_collision != self_collision:
+            for index in scene.self_pair_indices:
+                (scene.data.activateCollisionPair if self_collision else scene.data.deactivateCollisionPair)(index)
+            scene.self_collision = self_collision
+        pin.computeDistances(self.hand.model, self._data, scene.model, scene.data, q)
+        return scene
+
     def check(
         self,
         posture: HandPosture,
@@ -278,14 +291,7 @@ class HandCollisionModel:
             raise InvalidInputError("report_distance", report_distance, "must be a finite number >= 0 [m]")
         if posture.hand is not self.hand:
             raise InvalidInputError("posture", repr(posture), "belongs to another hand than this collision model")
-        scene = self._scene(obj)
-        if obj is not None:
-            scene.model.geometryObjects[scene.object_index].placement = pin.SE3(obj.pose.rotation, obj.pose.position)
-        if scene.self_collision != self_collision:  # (de)activate the self pairs only on a change
-            for index in scene.self_pair_indices:
-                (scene.data.activateCollisionPair if self_collision else scene.data.deactivateCollisionPair)(index)
-            scene.self_collision = self_collision
-        pin.computeDistances(self.hand.model, self._data, scene.model, scene.data, posture.q)
+        scene = self._measure(posture.q, obj, self_collision)
         results = scene.data.distanceResults
         found: list[Proximity] = []
         contacts: list[Proximity] = []
@@ -322,13 +328,7 @@ class HandCollisionModel:
         link, other)`` over every hand geometry against ``obj`` (the contact fingers' tip
         spheres left out) and, with ``self_collision``, the self pairs; depth ``> 0`` inside,
         else minus the smallest distance. No report objects are built: the sweeps' column."""
-        scene = self._scene(obj)
-        scene.model.geometryObjects[scene.object_index].placement = pin.SE3(obj.pose.rotation, obj.pose.position)
-        if scene.self_collision != self_collision:
-            for index in scene.self_pair_indices:
-                (scene.data.activateCollisionPair if self_collision else scene.data.deactivateCollisionPair)(index)
-            scene.self_collision = self_collision
-        pin.computeDistances(self.hand.model, self._data, scene.model, scene.data, self.hand.config(values))
+        scene = self._measure(self.hand.config(values), obj, self_collision)
         results = scene.data.distanceResults
         skip = {i for i, finger in self._tip_finger.items() if finger in contact_fingers}
         best, pair = np.inf, (-1, -1)
