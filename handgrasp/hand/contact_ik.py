@@ -67,6 +67,7 @@ class ContactIKResult:
     initial_gaps: Mapping[str, float]
     collision_margin: float | None = None
     blocking: Mapping[str, float] = field(default_factory=dict)
+    restarts: int = 0
 
     @property
     def success(self) -> bool:
@@ -290,15 +291,29 @@ def _descend_with_clearance(
     damping: float,
     max_step: float,
     margin: float,
+    exclude: tuple[str, ...] | None = None,
+    links: frozenset[str] | None = None,
 ) -> tuple[HandPosture, np.ndarray, np.ndarray, int, Clearances]:
     """The iteration of :func:`_descend` with every other link of the hand kept ``margin`` [m]
     from the object: each step a QP (:func:`_clearance_step`), each trial judged by
-    :func:`_merit`. Returns the final posture, gaps, initial gaps, iterations and clearances."""
+    :func:`_merit`. Returns the final posture, gaps, initial gaps, iterations and clearances.
+
+    exclude: the fingers whose tip spheres are left out of the clearances (default
+    ``fingers``); links: only these links' clearances are looked at (default all)."""
     collisions = collision_model(hand)
     lower, upper = hand.lower_limits, hand.upper_limits
+    exclude = fingers if exclude is None else exclude
 
     def clearances_at(p: HandPosture) -> Clearances:
-        return collisions.object_clearances(p, obj, exclude_fingers=fingers, within=margin + CLEARANCE_ACTIVATION)
+        cl = collisions.object_clearances(p, obj, exclude_fingers=exclude, within=margin + CLEARANCE_ACTIVATION)
+        if links is None:
+            return cl
+        keep = np.array([link in links for link in cl.links], dtype=bool)
+        return Clearances(
+            links=tuple(link for link, k in zip(cl.links, keep) if k),
+            distances=cl.distances[keep],
+            gradients=cl.gradients[keep],
+        )
 
     current = hand.at(values, check_limits=False)
     e, A = _gaps_and_gradients(current, obj, fingers)
@@ -335,6 +350,156 @@ def _descend_with_clearance(
     return current, e, initial, iterations, cl
 
 
+#: Re-seeds per finger (group of fingers sharing joints) of the collision-aware contact IK.
+DEFAULT_RESTARTS = 8
+
+#: The seeds tried, in order (bench switch): "free" the finger's contact IK without the margin,
+#: "mid" the middle of its joint ranges, "random" uniform in its joint ranges.
+RESTART_SEEDS: tuple[str, ...] = ("free", "grid")
+
+
+def _finger_groups(hand: Hand, fingers: tuple[str, ...]) -> list[tuple[tuple[str, ...], np.ndarray]]:
+    """The chosen fingers grouped by shared joints (connected components), each group with
+    the indices of its joints: fingers of one group move together, groups independently."""
+    joints = {f: {hand.joint_index(j) for j in hand.finger_joints(f)} for f in fingers}
+    groups: list[tuple[list[str], set[int]]] = []
+    for f in fingers:
+        merged = [g for g in groups if g[1] & joints[f]]
+        members, idx = [f], set(joints[f])
+        for g in merged:
+            groups.remove(g)
+            members = g[0] + members
+            idx |= g[1]
+        groups.append((members, idx))
+    order = {f: i for i, f in enumerate(fingers)}
+    out = [(tuple(sorted(m, key=order.__getitem__)), np.array(sorted(i), dtype=int)) for m, i in groups]
+    return sorted(out, key=lambda g: order[g[0][0]])
+
+
+def _moved_links(hand: Hand, joints: np.ndarray) -> frozenset[str]:
+    """The collision links that the joints (indices) move."""
+    model = hand.model
+    ids = {int(model.getJointId(hand.joint_names[int(j)])) for j in joints}
+    names = set()
+    for link in set(collision_model(hand).links):
+        frame = model.frames[model.getFrameId(link)]
+        if ids & set(model.supports[frame.parentJoint]):
+            names.add(link)
+    return frozenset(names)
+
+
+def _group_failures(
+    e: np.ndarray, cl: Clearances, links: frozenset[str], tolerance: float, margin: float
+) -> tuple[int, float]:
+    """(failing count, merit) of a group: its fingers out of contact, plus one when one of its
+    links is inside the margin; the merit of :func:`_merit` on its gaps and links."""
+    unreached = int(np.sum(np.abs(e) > tolerance))
+    inside = [d for link, d in zip(cl.links, cl.distances) if link in links]
+    d = np.array(inside)
+    violated = bool(np.any(d < margin - CLEARANCE_TOLERANCE)) if d.size else False
+    merit = float(np.sum(e**2)) + CLEARANCE_WEIGHT * float(np.sum(np.maximum(margin - d, 0.0) ** 2))
+    return unreached + int(violated), merit
+
+
+#: Grid points per joint of the restarts' seed grid, by the number of joints re-seeded.
+def _grid_levels(k: int) -> int:
+    return max(2, int(GRID_EVALUATIONS ** (1.0 / k)))
+
+
+#: The most postures of the seed grid evaluated per finger group.
+GRID_EVALUATIONS = 300
+
+
+def _grid_seeds(hand: Hand, idx: np.ndarray, values: np.ndarray, status, count: int) -> list[np.ndarray]:
+    """The ``count`` best points (by failing count, then merit) of a grid over the joints
+    ``idx`` (``_grid_levels`` points per joint, the limits included), the others at ``values``."""
+    lower, upper = hand.lower_limits[idx], hand.upper_limits[idx]
+    levels = _grid_levels(idx.size)
+    axes = [np.linspace(lo, hi, levels) for lo, hi in zip(lower, upper)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, idx.size)
+    scored = []
+    for k, point in enumerate(points):
+        v = values.copy()
+        v[idx] = point
+        scored.append((status(v), k))
+    scored.sort()
+    return [points[k] for _, k in scored[:count]]
+
+
+def _restart_fingers(
+    hand: Hand,
+    obj: GraspObject,
+    fingers: tuple[str, ...],
+    values: np.ndarray,
+    movable: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+    damping: float,
+    max_step: float,
+    margin: float,
+    restarts: int,
+    start: np.ndarray,
+) -> tuple[np.ndarray, int, int]:
+    """Re-seed the failing fingers of a collision-aware solution one group at a time (see
+    :func:`solve_contact_ik`). Returns the joint values, the iterations and the restarts."""
+    values = values.copy()
+    lower, upper = hand.lower_limits, hand.upper_limits
+    collisions = collision_model(hand)
+    total_iterations = total_restarts = 0
+    for group, idx in _finger_groups(hand, fingers):
+        idx = idx[movable[idx]]
+        if idx.size == 0:
+            continue
+        mask = np.zeros(hand.n, dtype=bool)
+        mask[idx] = True
+        links = _moved_links(hand, idx)
+        args = (tolerance, max_iterations, damping, max_step, margin)
+
+        def status(v: np.ndarray) -> tuple[int, float]:
+            p = hand.at(v, check_limits=False)
+            e, _ = _gaps_and_gradients(p, obj, group, with_gradients=False)
+            cl = collisions.object_clearances(p, obj, exclude_fingers=fingers, within=margin + CLEARANCE_ACTIVATION)
+            return _group_failures(e, cl, links, tolerance, margin)
+
+        best = status(values)
+        if best[0] == 0:
+            continue
+        best_values = values[idx].copy()
+        rng = np.random.default_rng(hand.fingers.index(group[0]))
+        seeds: list[object] = []
+        for kind in RESTART_SEEDS:
+            if kind == "random":
+                seeds += [kind] * restarts
+            elif kind == "grid":
+                seeds += list(_grid_seeds(hand, idx, values, status, restarts))
+            else:
+                seeds.append(kind)
+        for kind in seeds[:restarts]:
+            seed = values.copy()
+            if isinstance(kind, np.ndarray):
+                seed[idx] = kind
+            elif kind == "free":
+                seed[idx] = start[idx]
+                seed, _, _, it = _descend(
+                    _PostureGaps(hand, obj, group), seed, idx, lower, upper, *args[:4], None, 0.05
+                )
+                total_iterations += it
+            elif kind == "mid":
+                seed[idx] = 0.5 * (lower[idx] + upper[idx])
+            else:
+                seed[idx] = rng.uniform(lower[idx], upper[idx])
+            p, _, _, it, _ = _descend_with_clearance(hand, obj, group, seed, mask, *args, exclude=fingers, links=links)
+            total_iterations += it
+            total_restarts += 1
+            trial = status(p.values)
+            if trial < best:
+                best, best_values = trial, p.values[idx].copy()
+            if best[0] == 0:
+                break
+        values[idx] = best_values
+    return values, total_iterations, total_restarts
+
+
 def solve_contact_ik(
     hand: Hand,
     posture: object,
@@ -349,6 +514,7 @@ def solve_contact_ik(
     stall_window: int | None = None,
     stall_ratio: float = 0.05,
     collision_margin: float | None = None,
+    restarts: int = DEFAULT_RESTARTS,
 ) -> ContactIKResult:
     """Bring the fingertips of ``fingers`` (default: all) onto the surface of ``obj``.
 
@@ -374,6 +540,8 @@ def solve_contact_ik(
     _check_options(tolerance, max_iterations, damping, max_step, stall_window, stall_ratio)
     if collision_margin is not None and not (math.isfinite(collision_margin) and collision_margin >= 0):
         raise InvalidInputError("ik.collision_margin", collision_margin, "must be a finite number >= 0 [m]")
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 0:
+        raise InvalidInputError("ik.restarts", restarts, "must be an integer >= 0")
     start = posture if isinstance(posture, HandPosture) and posture.hand is hand else hand.at(posture, check_limits)
     values = hand.clip(start.values.copy())
     movable = np.zeros(hand.n, dtype=bool)
@@ -381,6 +549,7 @@ def solve_contact_ik(
         for j in hand.finger_joints(f):
             movable[hand.joint_index(j)] = True
     blocking: dict[str, float] = {}
+    n_restarts = 0
     if collision_margin is None:
         gaps = _PostureGaps(hand, obj, fingers)
         values, e, e0, iterations = _descend(
@@ -403,6 +572,20 @@ def solve_contact_ik(
         current, e, e0, iterations, cl = _descend_with_clearance(
             hand, obj, fingers, values, movable, tolerance, max_iterations, damping, max_step, collision_margin
         )
+        unreached_first = bool(np.any(np.abs(e) > tolerance))
+        limit = collision_margin + (CLEARANCE_ACTIVE if unreached_first else -CLEARANCE_TOLERANCE)
+        if restarts > 0 and (unreached_first or bool(np.any(cl.distances < limit))):
+            new_values, more, n_restarts = _restart_fingers(
+                hand, obj, fingers, current.values, movable, tolerance, max_iterations, damping, max_step,
+                collision_margin, restarts, values,
+            )
+            iterations += more
+            if n_restarts and not np.array_equal(new_values, current.values):
+                current = hand.at(new_values, check_limits=False)
+                e, _ = _gaps_and_gradients(current, obj, fingers, with_gradients=False)
+                cl = collision_model(hand).object_clearances(
+                    current, obj, exclude_fingers=fingers, within=collision_margin + CLEARANCE_ACTIVATION
+                )
     initial = dict(zip(fingers, e0.tolist()))
     gaps_out = dict(zip(fingers, e.tolist()))
     reached = tuple(f for f in fingers if abs(gaps_out[f]) <= tolerance)
@@ -413,7 +596,8 @@ def solve_contact_ik(
             if d < limit:
                 blocking[link] = min(float(d), blocking.get(link, np.inf))
     return ContactIKResult(
-        current, fingers, gaps_out, reached, unreached, iterations, tolerance, initial, collision_margin, blocking
+        current, fingers, gaps_out, reached, unreached, iterations, tolerance, initial, collision_margin, blocking,
+        n_restarts,
     )
 
 
