@@ -314,19 +314,62 @@ def test_contact_ik_keeps_the_other_links_out_of_the_object() -> None:
 
 def test_contact_ik_names_the_link_in_the_way(three) -> None:
     """The three-finger hand reaching for a sphere above its palm: with its joints at their
-    limits, finger f0 cannot touch without its last link coming within the margin; the result
-    says so and names the link, instead of a silent penetrating posture."""
+    limits, finger f0 cannot touch without its last link coming within the margin; the local
+    IK (no restarts) says so and names the link, instead of a silent penetrating posture."""
     obj = Sphere(0.035, pose=Pose(np.array([0.005, 0.002, 0.10])))
     rough = {j: 0.3 for j in three.joint_names}
     free = solve_contact_ik(three, rough, obj)
     assert free.success
     inside = check_collisions(free.posture, obj, contact_fingers=three.fingers).penetrations
     assert any(p.link == "f0_link3" for p in inside)
-    kept = solve_contact_ik(three, rough, obj, collision_margin=1e-3)
-    assert not kept.success and "f0" in kept.unreached and "f0_link3" in kept.blocking
+    kept = solve_contact_ik(three, rough, obj, collision_margin=1e-3, restarts=0)
+    assert not kept.success and "f0" in kept.unreached and "f0_link3" in kept.blocking and kept.restarts == 0
     assert "f0_link3" in kept.message() and "1 mm margin" in kept.message()
     report = check_collisions(kept.posture, obj, contact_fingers=three.fingers)
     assert all(p.depth <= -1e-3 + 1e-6 for p in report.proximities if p.other == "object")
+
+
+def _assert_kept_off(result, obj, margin=1e-3) -> None:
+    assert result.success, result.message()
+    assert all(abs(g) <= result.tolerance for g in result.gaps.values())
+    report = check_collisions(
+        result.posture, obj, contact_fingers=result.fingers, report_distance=0.01, self_collision=False
+    )
+    assert report.proximities and all(p.depth <= -margin + 1e-6 for p in report.proximities if not p.fingertip)
+
+
+@pytest.mark.parametrize("height", [0.09, 0.10])
+def test_contact_ik_restarts_the_blocked_fingers(three, height) -> None:
+    """The case above (and the issue's, 1 cm lower): the local IK leaves every finger at its
+    limits, short of the sphere; re-seeding only the failing fingers' joints (from a coarse
+    grid over them) finds postures with the tips on the sphere and every link >= 1 mm off."""
+    obj = Sphere(0.035, pose=Pose(np.array([0.005, 0.002, height])))
+    rough = {j: 0.3 for j in three.joint_names}
+    local = solve_contact_ik(three, rough, obj, collision_margin=1e-3, restarts=0)
+    assert not local.success
+    kept = solve_contact_ik(three, rough, obj, collision_margin=1e-3)
+    _assert_kept_off(kept, obj)
+    assert 1 <= kept.restarts <= 3 * 8
+    again = solve_contact_ik(three, rough, obj, collision_margin=1e-3)  # deterministic
+    assert np.array_equal(again.posture.values, kept.posture.values) and again.restarts == kept.restarts
+    assert again.iterations == kept.iterations
+
+
+def test_contact_ik_restarts_leave_reached_fingers_alone(three) -> None:
+    """Only the failing fingers are re-seeded: at 10 cm the local IK leaves f0 short (its last
+    link at the margin) while f1 and f2 touch with their links kept off; the restarts change
+    f0's joints only. Without a margin nothing restarts."""
+    obj = Sphere(0.035, pose=Pose(np.array([0.005, 0.002, 0.10])))
+    rough = {j: 0.3 for j in three.joint_names}
+    local = solve_contact_ik(three, rough, obj, collision_margin=1e-3, restarts=0)
+    assert local.unreached == ("f0",) and local.restarts == 0
+    kept = solve_contact_ik(three, rough, obj, collision_margin=1e-3)
+    _assert_kept_off(kept, obj)
+    others = [three.joint_index(j) for f in ("f1", "f2") for j in three.finger_joints(f)]
+    assert np.array_equal(kept.posture.values[others], local.posture.values[others])
+    assert solve_contact_ik(three, rough, obj).restarts == 0
+    with pytest.raises(InvalidInputError, match="ik.restarts"):
+        solve_contact_ik(three, rough, obj, collision_margin=1e-3, restarts=-1)
 
 
 def test_hand_documents_take_the_collision_margin(tmp_path) -> None:

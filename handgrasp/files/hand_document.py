@@ -17,7 +17,7 @@ from typing import Any
 from ..core.exceptions import InvalidInputError
 from ..core.spec import GraspSpec
 from ..core.validate import is_number, require_numbers
-from ..hand.contact_ik import solve_contact_ik
+from ..hand.contact_ik import RECOMMENDED_COLLISION_MARGIN, solve_contact_ik
 from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, as_finger_contact, grasp_at_posture
 from ..hand.model import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, load_hand
 from ..hand.objects import object_from_dict
@@ -113,7 +113,8 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
     list in model order), ``object`` (``{type, radius | size | height | file, position,
     orientation, mass, center_of_mass}``), ``contacts`` (or ``fingers``: list of ``{finger,
     model, mu, mu_t, t1}``), ``ik`` (true, or ``{fingers, tolerance, max_iterations, collision_margin}``; the
-    other links keep ``collision_margin`` [m] from the object; absent or null: unchecked),
+    other links keep ``collision_margin`` [m] from the object, default
+    :data:`~handgrasp.hand.contact_ik.RECOMMENDED_COLLISION_MARGIN` (1 mm); null: unchecked),
     ``wrench`` (what the fingers apply, ``F = G x``), ``external_wrench`` (acting on the
     object), ``gravity`` (default ``[0, 0, -9.81]``), ``effort_limits`` [N m] overriding the
     URDF's (a number for every joint; a mapping joint -> number or ``[lower, upper]``; or a list in
@@ -161,7 +162,7 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
 
     ik = doc.get("ik", False)
     if ik not in (False, None):
-        options: dict[str, Any] = {}
+        options: dict[str, Any] = {"collision_margin": RECOMMENDED_COLLISION_MARGIN}
         if ik is True:
             fingers = [fc.finger for fc in finger_contacts]
         elif isinstance(ik, Mapping):

@@ -355,7 +355,7 @@ DEFAULT_RESTARTS = 8
 
 #: The seeds tried, in order (bench switch): "free" the finger's contact IK without the margin,
 #: "mid" the middle of its joint ranges, "random" uniform in its joint ranges.
-RESTART_SEEDS: tuple[str, ...] = ("free", "grid")
+RESTART_SEEDS: tuple[str, ...] = ("grid",)
 
 
 def _finger_groups(hand: Hand, fingers: tuple[str, ...]) -> list[tuple[tuple[str, ...], np.ndarray]]:

@@ -352,9 +352,15 @@ def parse_analyses(value: Any) -> Analyses:
 # Contact IK settings
 
 
+#: The sweeps' default ``base.ik.collision_margin`` [m]: the contact IK's
+#: ``RECOMMENDED_COLLISION_MARGIN`` (not imported: the spec module stays free of Pinocchio).
+DEFAULT_COLLISION_MARGIN = 1e-3
+
+
 @dataclass(frozen=True)
 class IKSettings:
-    """Contact IK of a sweep: which fingers it moves (None: no IK), tolerance [m], iterations."""
+    """Contact IK of a sweep: which fingers it moves (None: no IK), tolerance [m], iterations,
+    collision_margin [m] (parsed specs default to 1 mm; None: the other links are not looked at)."""
 
     fingers: tuple[str, ...] | None
     tolerance: float = 1e-6
@@ -386,7 +392,7 @@ def parse_ik(base: Mapping[str, Any], value: Any, contact_fingers: Sequence[str]
     if ik in (False, None) and value is None:
         return IKSettings(None)
     fingers: list[str] = list(contact_fingers)
-    tol, iters, margin = 1e-6, 200, None
+    tol, iters, margin = 1e-6, 200, DEFAULT_COLLISION_MARGIN  # null in base.ik: no margin
     if isinstance(ik, Mapping):
         unknown = set(ik) - {"fingers", "tolerance", "max_iterations", "collision_margin"}
         if unknown:
