@@ -16,7 +16,8 @@ contacts:
   - {finger: f0, model: pcwf, mu: 0.6}
   - {finger: f1, model: pcwf, mu: 0.6}
   - {finger: f2, model: pcwf, mu: 0.6}
-ik: {tolerance: 1.0e-7, max_iterations: 100}
+# collision_margin: null: the plain contact IK (the default 1 mm margin: docs/hand_documents.md)
+ik: {tolerance: 1.0e-7, max_iterations: 100, collision_margin: null}
 gravity: [0, 0, -9.81]
 external_wrench: [0, 0, 0, 0, 0, 0.002]
 effort_limits: {f0_j1: 0.8}

@@ -100,7 +100,14 @@ def test_collision_options_are_checked(tmp_path) -> None:
     spec = parse_sweep_spec(doc, ROOT / "examples")
     assert spec.ik.collision_margin == 0.002 and spec.analyses.collisions and spec.analyses.self_collision
     assert spec.to_payload()["contact_ik"]["collision_margin"] == 0.002
-    doc["base"] = dict(base, ik=True)  # no margin unless asked for
-    assert parse_sweep_spec(doc, ROOT / "examples").ik.collision_margin is None
+    doc["base"] = dict(base, ik=True)  # 1 mm unless told otherwise
+    from handgrasp.hand.contact_ik import RECOMMENDED_COLLISION_MARGIN
+    from handgrasp.sweep.spec import DEFAULT_COLLISION_MARGIN
+
+    assert DEFAULT_COLLISION_MARGIN == RECOMMENDED_COLLISION_MARGIN == 1e-3
+    spec = parse_sweep_spec(doc, ROOT / "examples")
+    assert spec.ik.collision_margin == 1e-3 and spec.to_payload()["contact_ik"]["collision_margin"] == 1e-3
+    doc["base"] = dict(base, ik={"tolerance": 1e-6})
+    assert parse_sweep_spec(doc, ROOT / "examples").ik.collision_margin == 1e-3
     doc["base"] = dict(base, ik={"collision_margin": None})
     assert "collision_margin" not in parse_sweep_spec(doc, ROOT / "examples").to_payload()["contact_ik"]

@@ -27,7 +27,8 @@ With a ``collision_margin`` (:func:`solve_contact_ik`), every other link of the 
 distance from the object: each step is then the least-squares step above subject to
 ``d_l + grad d_l . dq >= margin`` for the links near the object (a QP solved with ProxSuite,
 the constraints softened by weighted slacks), and a link that keeps a finger from reaching
-is named in :attr:`ContactIKResult.blocking`.
+is named in :attr:`ContactIKResult.blocking`. Before it gives up, each failing finger is
+re-seeded alone from a coarse grid over its joints (``restarts``, see :func:`solve_contact_ik`).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ class ContactIKResult:
     iterations: steps taken; initial_gaps: finger -> gap at the start [m]; collision_margin:
     the clearance kept from the object by the other links [m] (None: not checked); blocking:
     link -> distance to the object [m] of the links inside the margin, or, when a finger did
-    not reach, held at it (the links in the way).
+    not reach, held at it (the links in the way); restarts: the per-finger re-seeds tried.
     """
 
     posture: HandPosture
@@ -464,6 +465,12 @@ def _restart_fingers(
         best = status(values)
         if best[0] == 0:
             continue
+        free = values.copy()  # out of reach without the margin: no seed can help
+        free[idx] = start[idx]
+        free, e_free, _, it = _descend(_PostureGaps(hand, obj, group), free, idx, lower, upper, *args[:4], 10, 0.05)
+        total_iterations += it
+        if float(np.max(np.abs(e_free))) > tolerance:
+            continue
         best_values = values[idx].copy()
         rng = np.random.default_rng(hand.fingers.index(group[0]))
         seeds: list[object] = []
@@ -527,7 +534,21 @@ def solve_contact_ik(
     ``<collision>``, see :mod:`handgrasp.hand.collisions`) keeps at least this distance from
     the object, as one-sided constraints of each step (a QP, ProxSuite; the stall rule does not
     apply); a link that cannot is reported in ``blocking``. Only the joints that move the
-    chosen fingers change. Fingers that cannot reach are reported, not raised.
+    chosen fingers change. Fingers that cannot reach are reported, not raised. The default
+    here is no margin; hand documents and sweeps use :data:`RECOMMENDED_COLLISION_MARGIN`
+    (1 mm) unless they say null.
+
+    restarts (with a margin): that IK is local and often stops with a finger short of the
+    object, a link held at the margin. Fingers move independent joints, so each group of
+    fingers sharing joints (usually one finger) that fails (out of contact, or one of its links
+    inside the margin) is re-seeded alone, the other fingers kept at their values: first the
+    finger's contact IK without the margin is run from ``posture`` (when even it cannot reach,
+    nothing is tried); then, in order, the best ``restarts`` points (fewest failures, then
+    smallest merit) of a grid over the group's joints (limits included, about
+    ``GRID_EVALUATIONS`` = 300 postures) seed the collision-aware IK of that group, until one
+    keeps the margin with every tip in contact. The best try is kept (fewest failures, then
+    smallest merit; the local result when no try beats it). Deterministic (no random numbers);
+    ``ContactIKResult.restarts`` counts the tries; 0 turns restarts off.
     """
     fingers = tuple(hand.fingers if fingers is None else fingers)
     if not fingers:
