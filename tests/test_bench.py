@@ -8,14 +8,13 @@ import json
 import numpy as np
 import pytest
 
+from handgrasp.bench.report import format_report, write_outputs
 from handgrasp.bench.runner import (
     MARGIN_METHODS,
     MAXDET_METHODS,
     BenchConfig,
-    format_report,
     make_problems,
     run_bench,
-    write_outputs,
 )
 from handgrasp.cli import main as cli_main
 

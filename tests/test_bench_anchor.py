@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from handgrasp.bench import anchor
-from handgrasp.bench.runner import ANCHOR_METHODS, BenchConfig, _anchor_report, _bench_anchor_set, make_problems
+from handgrasp.bench.report import _anchor_report
+from handgrasp.bench.runner import ANCHOR_METHODS, BenchConfig, _bench_anchor_set, make_problems
 from handgrasp.core.problems import ExistenceProblem, ForceClosureProblem
 from handgrasp.files.examples import example_grasp_path
 from handgrasp.files.grasp_file import load_grasp_file

@@ -80,4 +80,4 @@ def test_page_blocks_run(page: Path) -> None:
 def test_docs_do_not_point_outside_the_repository() -> None:
     for page in [*PAGES, ROOT / "handgrasp" / "__init__.py"]:
         text = page.read_text(encoding="utf-8")
-        assert "../shared" not in text and "DESIGN.md" not in text, page
+        assert not re.search(r"\.\./shared|DESIGN\.md", text), page
