@@ -1,6 +1,7 @@
 """Compiled kernels (numba) of the barrier centering (``barrier.newton_center``), one problem
-per loop iteration, problems in parallel; the same iteration as the NumPy code, with the
-constants of ``constants.py``. Importing needs numba; ``AVAILABLE`` says whether it loaded.
+per loop iteration, problems in parallel, and of a single problem's whole phase-I path
+(``margins.maximize_margin``); the same iterations as the NumPy code, with the constants of
+``constants.py``. Importing needs numba; ``AVAILABLE`` says whether it loaded.
 """
 
 from __future__ import annotations
@@ -13,10 +14,15 @@ from .constants import (
     ARMIJO,
     ARMIJO_SLACK,
     BARRIER_STEP_FRACTION,
+    CENTERING_SLACK,
     DAMPING_THRESHOLD,
+    GAP_FALLBACK,
     HESSIAN_REGULARIZATION,
     LINE_SEARCH_STEPS,
+    LOOSE_NEWTON_TOL,
+    NEWTON_TOL,
     STALL_DECREMENT,
+    UNBOUNDED_LIMIT,
     VALUE_PRECISION,
 )
 from .linalg_kernels import cho_solve, cone_alpha, factor
@@ -246,3 +252,149 @@ if AVAILABLE:
                 )
                 steps[b] = st
                 converged[b] = ok
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _einsum_dot(a, x, n):
+        """``sum_i a[i] x[i]`` rounded as NumPy's ``einsum`` sums a contiguous inner product on
+        this build (two lanes, blocks of four pairs taken last to first, then the lanes added),
+        so that the compiled path takes the very predictor steps of the NumPy loop."""
+        acc0 = 0.0
+        acc1 = 0.0
+        i = 0
+        while n - i >= 8:
+            for ch in range(3, -1, -1):
+                k = i + 2 * ch
+                acc0 = a[k] * x[k] + acc0
+                acc1 = a[k + 1] * x[k + 1] + acc1
+            i += 8
+        while i < n:
+            acc0 = a[i] * x[i] + acc0
+            if i + 1 < n:
+                acc1 = a[i + 1] * x[i + 1] + acc1
+            i += 2
+        return acc0 + acc1
+
+    @njit(cache=True, error_model="numpy")
+    def _max_step_numpy_order(s0, Sv, u0, Uv, q, r0, Rv, v, dv):
+        """``Barrier.max_step`` of one problem with the roundings of the NumPy code (``einsum``
+        sums, then ``cones.arrow_step``; a NaN propagates like ``np.min``)."""
+        npc = s0.shape[0]
+        p = v.shape[0]
+        best = np.inf
+        nan = False
+        u = np.empty(3)
+        du = np.empty(3)
+        for j in range(npc):
+            s = s0[j] + _einsum_dot(Sv[j], v, p)
+            ds = _einsum_dot(Sv[j], dv, p)
+            for a in range(3):
+                u[a] = u0[j, a] + _einsum_dot(Uv[j, a], v, p)
+                du[a] = _einsum_dot(Uv[j, a], dv, p)
+            positive = -s / ds if ds < 0.0 else np.inf
+            if q[j] == 1.0:
+                alpha = positive
+            else:
+                a2 = ds * ds - (du[0] * du[0] + du[1] * du[1] + du[2] * du[2])
+                b2 = 2.0 * (s * ds - (u[0] * du[0] + u[1] * du[1] + u[2] * du[2]))
+                c2 = s * s - (u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+                d2 = b2 * b2 - 4.0 * a2 * c2
+                disc = math.sqrt(d2) if d2 > 0.0 else (0.0 if d2 == d2 else np.nan)  # sqrt(np.maximum(d2, 0))
+                qroot = -0.5 * (b2 + math.copysign(disc, b2))
+                r1 = c2 / qroot if qroot != 0.0 else np.inf
+                r2 = qroot / a2 if a2 != 0.0 else np.inf
+                if not r1 > 0.0:
+                    r1 = np.inf
+                if not r2 > 0.0:
+                    r2 = np.inf
+                alpha = r1 if r1 < r2 else r2
+                if not alpha < positive:  # np.minimum: a NaN wins
+                    alpha = positive if (positive < alpha or positive != positive) else alpha
+            if alpha != alpha:
+                nan = True
+            elif alpha < best:
+                best = alpha
+        for e in range(r0.shape[0]):
+            r = r0[e] - _einsum_dot(Rv[e], v, p)
+            dr = -_einsum_dot(Rv[e], dv, p)
+            if dr < 0.0:
+                x = -r / dr
+                if x != x:
+                    nan = True
+                elif x < best:
+                    best = x
+        return np.nan if nan else best
+
+    @njit(cache=True, error_model="numpy")
+    def maximize_margin_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter):
+        """``margins.maximize_margin`` for one problem: path following on ``tau`` of
+        ``min -tau t + B(v)`` from the strictly feasible ``v`` (updated in place), with the
+        centering of ``newton_center_one`` (full steps) and the predictor step of
+        ``_max_step_numpy_order``.
+        Returns (tau, iterations, converged, unbounded)."""
+        p = v.shape[0]
+        c = np.zeros(p)
+        c[p - 1] = -1.0
+        tau = 1.0
+        iterations = 0
+        converged = False
+        unbounded = False
+        tau_out = 0.0
+        have_prev = False
+        v_prev = np.empty(p)
+        step = np.empty(p)
+        v_good = v.copy()  # the last well-centered point and its tau
+        tau_good = 0.0
+        for _ in range(max_outer):
+            last = nu / tau <= gap_tol * CENTERING_SLACK
+            tol = NEWTON_TOL if last else LOOSE_NEWTON_TOL
+            steps, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, tol, max_iter, True)
+            iterations += steps
+            tau_out = tau
+            if ok:
+                for i in range(p):
+                    v_good[i] = v[i]
+                tau_good = tau
+            # centering can fail at the largest tau (the precision of f); a point centered at a
+            # gap below GAP_FALLBACK is then the answer
+            stalled = (not ok) and tau_good > 0.0 and nu / max(tau_good, 1e-300) <= GAP_FALLBACK
+            if stalled:
+                for i in range(p):
+                    v[i] = v_good[i]
+                tau_out = tau_good
+                ok = True
+            # np.abs(v).max(initial=0.0) > UNBOUNDED_LIMIT (a NaN makes the max NaN: not big)
+            vmax = 0.0
+            nan = False
+            for i in range(p):
+                a = abs(v[i])
+                if a != a:
+                    nan = True
+                elif a > vmax:
+                    vmax = a
+            big = (not nan) and vmax > UNBOUNDED_LIMIT
+            if big:
+                unbounded = True
+            finished = nu / tau <= gap_tol or big or stalled
+            if stop_when_positive and v[p - 1] > 0.0:
+                finished = True
+            if finished:
+                converged = ok
+                break
+            if have_prev:
+                # predictor: x(mu tau) ~ x + (x - x_prev) / mu
+                for i in range(p):
+                    step[i] = (v[i] - v_prev[i]) / mu
+                alpha = 0.9 * _max_step_numpy_order(s0, Sv, u0, Uv, q, r0, Rv, v, step)
+                if not np.isfinite(alpha):
+                    alpha = 1.0 if alpha > 0.0 else 0.0  # np.minimum(1, inf) = 1; NaN, -inf: 0
+                elif alpha > 1.0:
+                    alpha = 1.0
+                for i in range(p):
+                    v_prev[i] = v[i]
+                    v[i] = v[i] + alpha * step[i]
+            else:
+                for i in range(p):
+                    v_prev[i] = v[i]
+                have_prev = True
+            tau *= mu
+        return tau_out, iterations, converged, unbounded

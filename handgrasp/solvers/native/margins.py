@@ -53,8 +53,67 @@ def maximize_margin(
     kernel: str = "numpy",
     max_iter: int = 100,
 ) -> MarginRun:
-    """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem."""
+    """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem.
+
+    kernel ``numba`` and a single problem: the whole path compiled
+    (``barrier_kernels.maximize_margin_one``, the same iteration); else the loop below, with the
+    centering of ``kernel``.
+    """
     v = initial_margin_point(bar, p)
+    B = v.shape[0]
+    if kernel == "numba" and B == 1 and COMPILED_PATH:
+        return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter)
+    return _maximize_margin_loop(bar, v, stop_when_positive, gap_tol, mu, max_outer, kernel, max_iter)
+
+
+#: Whether :func:`maximize_margin` runs a single problem's path compiled with ``kernel="numba"``
+#: (a switch for tests and benchmarks of the loop it replaces).
+COMPILED_PATH = True
+
+
+def _maximize_margin_compiled(
+    bar: Barrier, v: np.ndarray, stop_when_positive: bool, gap_tol: float, mu: float, max_outer: int, max_iter: int
+) -> MarginRun:
+    from . import barrier_kernels as _kernels
+
+    v = np.ascontiguousarray(v, dtype=float)
+    tau, iterations, converged, unbounded = _kernels.maximize_margin_one(
+        bar.s0[0],
+        bar.Sv[0],
+        bar.u0[0],
+        bar.Uv[0],
+        bar.q,
+        bar.r0[0],
+        bar.Rv[0],
+        bar.c0[0],
+        v[0],
+        float(bar.degree),
+        bool(stop_when_positive),
+        float(gap_tol),
+        float(mu),
+        int(max_outer),
+        int(max_iter),
+    )
+    return MarginRun(
+        v,
+        v[:, -1].copy(),
+        np.array([tau]),
+        np.array([iterations], dtype=int),
+        np.array([converged], dtype=bool),
+        np.array([unbounded], dtype=bool),
+    )
+
+
+def _maximize_margin_loop(
+    bar: Barrier,
+    v: np.ndarray,
+    stop_when_positive: bool,
+    gap_tol: float,
+    mu: float,
+    max_outer: int,
+    kernel: str,
+    max_iter: int,
+) -> MarginRun:
     B = v.shape[0]
     c = np.zeros_like(v)
     c[:, -1] = -1.0

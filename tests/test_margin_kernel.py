@@ -1,0 +1,153 @@
+"""The compiled phase-I path of a single problem (``barrier_kernels.maximize_margin_one``) and
+the NumPy loop of ``margins.maximize_margin`` (with the same compiled centering) give the same
+runs, bit for bit: closure, existence (with a box and with joint-effort bounds, also stopping at the first
+positive margin as the optimization does) and capacity margins."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handgrasp import Bounds
+from handgrasp.core.problems import ExistenceProblem
+from handgrasp.solvers.native import NativeSolver
+from handgrasp.solvers.native import margins as _margins
+from handgrasp.solvers.native.barrier import build_barrier
+from handgrasp.solvers.native.constants import PULL
+from handgrasp.solvers.native.maxdet import scale_of
+from tests.problems import random_grasp, random_interior_force
+
+pytest.importorskip("numba")
+
+MODELS = (("pcwf",), ("sfce",), ("sfcl",), ("pcwf", "sfce", "sfcl"))
+
+
+def bounds_for(rng, g, kind):
+    if kind == "none":
+        return Bounds()
+    if kind == "box":
+        return Bounds(-4.0, 4.0)
+    n = 2 * g.k
+    return Bounds(
+        -6.0, 6.0, rng.normal(size=(g.m, n)) * 0.05, rng.normal(size=n) * 0.02, -np.full(n, 0.3), np.full(n, 0.3)
+    )
+
+
+def barriers(seed):
+    """(name, barrier, p, stop_when_positive) of closure, existence and capacity margins."""
+    rng = np.random.default_rng(seed)
+    k = 2 + seed % 11
+    g = random_grasp(rng, k, MODELS[seed % 4])
+    out = []
+    x0, N, _ = _margins.closure_basis(g)
+    bar = build_barrier([g], x0[None], N[None], np.zeros((1, 0, g.m)), np.zeros((1, 0)), margin=True)
+    out.append(("closure", bar, N.shape[1], False))
+    opts = NativeSolver()
+    for kind in ("none", "box", "effort"):
+        bounds = bounds_for(rng, g, kind)
+        F = g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
+        if seed % 3 == 0:
+            F = F * 50.0  # beyond the bounds: negative margins
+        if not g.in_range(F):
+            continue
+        prob = ExistenceProblem(g, bounds, F)
+        run, scales, X0, Nn, A, b = _margins.existence_phase1(opts, [prob])
+        out.append((f"existence {kind}", run.bar, Nn.shape[2], False))
+        out.append((f"existence {kind} stop", run.bar, Nn.shape[2], True))
+        # the capacity's phase I (solver._capacity_group)
+        d = np.zeros(6)
+        d[seed % 6] = 1.0
+        if g.in_range(d):
+            A1, b1 = prob.inequalities[:2]
+            Xb, Xd = g.particular_force(F), g.particular_force(d)
+            sc = scale_of(Xb, Xd, b1)
+            Nc = np.concatenate([g.null_space, (Xd / sc)[:, None]], axis=1)
+            bar1 = build_barrier(
+                [g], (Xb / sc)[None], Nc[None], A1.reshape(1, -1, g.m), (b1 / sc).reshape(1, -1), margin=True, pull=PULL
+            )
+            out.append((f"capacity {kind}", bar1, Nc.shape[1], True))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(36))
+def test_compiled_path_equals_the_loop(seed):
+    for name, bar, p, stop in barriers(seed):
+        a = _margins.maximize_margin(bar, p, stop_when_positive=stop, kernel="numba")
+        v0 = _margins.initial_margin_point(bar, p)
+        b = _margins._maximize_margin_loop(bar, v0, stop, _margins.GAP_TOL, 10.0, 60, "numba", 100)
+        assert a.iterations.tolist() == b.iterations.tolist(), name
+        assert a.converged.tolist() == b.converged.tolist(), name
+        assert a.unbounded.tolist() == b.unbounded.tolist(), name
+        assert a.tau.tolist() == b.tau.tolist(), name
+        # bit for bit: the predictor step is rounded as NumPy rounds it (``_max_step_numpy_order``);
+        # near the precision floor of the last centerings the path is chaotic (a last-bit change
+        # of one step length moves iteration counts by 100 on the stress set "boundary")
+        assert np.array_equal(a.v, b.v) and np.array_equal(a.t, b.t), name
+
+
+@pytest.mark.parametrize("seed", range(0, 36, 3))
+def test_solver_answers_with_and_without_the_compiled_path(seed, monkeypatch):
+    """Closure, existence (its certificates' phase I too: seed % 3 == 0 asks for too much) and
+    capacity through the solver, the compiled path switched on and off."""
+    from handgrasp.core.problems import CapacityProblem, ForceClosureProblem
+
+    rng = np.random.default_rng(100 + seed)
+    g = random_grasp(rng, 2 + seed % 11, MODELS[seed % 4])
+    problems = [ForceClosureProblem(g)]
+    for kind in ("none", "box", "effort"):
+        bounds = bounds_for(rng, g, kind)
+        F = 50.0 * g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
+        problems.append(ExistenceProblem(g, bounds, F))
+        problems.append(ExistenceProblem(g, bounds, F / 50.0))
+        problems.append(CapacityProblem(g, bounds, direction=np.eye(6)[seed % 6]))
+    solver = NativeSolver(kernel="numba")
+    solve = {
+        ForceClosureProblem: solver.force_closure,
+        ExistenceProblem: solver.existence,
+        CapacityProblem: solver.capacity,
+    }
+    runs = []
+    for compiled in (True, False):
+        monkeypatch.setattr(_margins, "COMPILED_PATH", compiled)
+        runs.append([solve[type(p)](p) for p in problems])
+    for a, b in zip(*runs):
+        assert a.status == b.status
+        assert a.iterations == b.iterations
+        for name in ("margin", "capacity"):
+            if hasattr(b, name):
+                x, y = getattr(a, name), getattr(b, name)
+                same = x == y or (np.isnan(x) and np.isnan(y))
+                assert same, (type(b).__name__, name, x, y)
+
+
+def test_predictor_step_is_rounded_as_numpy_rounds_it():
+    from handgrasp.solvers.native import barrier_kernels as _kernels
+
+    rng = np.random.default_rng(5)
+    for seed in range(0, 36, 5):
+        for name, bar, p, _stop in barriers(seed):
+            for scale in (1e-3, 1.0, 1e3):
+                v = _margins.initial_margin_point(bar, p) + 0.01 * rng.normal(size=(1, p + 1))
+                dv = scale * rng.normal(size=v.shape)
+                a = bar.max_step(v, dv)[0]
+                b = _kernels._max_step_numpy_order(
+                    bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], v[0], dv[0]
+                )
+                assert a == b or (np.isnan(a) and np.isnan(b)), name
+
+
+def test_compiled_path_is_used_for_one_problem_only():
+    rng = np.random.default_rng(0)
+    g = random_grasp(rng, 4)
+    x0, N, _ = _margins.closure_basis(g)
+    bar = build_barrier(
+        [g, g], np.stack([x0, x0]), np.stack([N, N]), np.zeros((2, 0, g.m)), np.zeros((2, 0)), margin=True
+    )
+    both = _margins.maximize_margin(bar, N.shape[1], kernel="numba")  # a batch: the loop
+    one = _margins.maximize_margin(
+        build_barrier([g], x0[None], N[None], np.zeros((1, 0, g.m)), np.zeros((1, 0)), margin=True),
+        N.shape[1],
+        kernel="numba",
+    )
+    assert both.iterations.tolist() == [one.iterations[0]] * 2
+    assert np.abs(both.t - one.t[0]).max() <= 1e-12
