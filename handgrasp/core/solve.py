@@ -20,10 +20,28 @@ from .problems import (
 )
 from .results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
 
+#: The default native backend of the one-call functions, built once (keyed by whether the numba
+#: kernels are available, which decides its ``kernel``). ``NativeSolver`` keeps only its options:
+#: sharing it between calls changes nothing.
+_DEFAULT_NATIVE: dict[bool, Solver] = {}
+
+
+def _backend(solver: str | Solver, options: dict[str, Any]) -> Solver:
+    """``get_solver(solver, **options)``; without options the native backend is built once."""
+    if isinstance(solver, str) and solver == "native" and not options:
+        from ..solvers.native.maxdet import compiled_available
+
+        key = compiled_available()
+        backend = _DEFAULT_NATIVE.get(key)
+        if backend is None:
+            backend = _DEFAULT_NATIVE[key] = get_solver("native")
+        return backend
+    return get_solver(solver, **options)
+
 
 def check_force_closure(grasp: Grasp, solver: str | Solver = "auto", **options: Any) -> ForceClosureResult:
     """Does the grasp resist every object wrench? Margin ``t*`` and the internal force."""
-    return get_solver(solver, **options).force_closure(ForceClosureProblem(grasp))
+    return _backend(solver, options).force_closure(ForceClosureProblem(grasp))
 
 
 def check_existence(
@@ -35,7 +53,7 @@ def check_existence(
 ) -> ExistenceResult:
     """Can the contacts apply ``wrench`` [N, N m] within the cones and bounds?"""
     problem = ExistenceProblem(grasp, bounds or NO_BOUNDS, np.asarray(wrench, dtype=float))
-    return get_solver(solver, **options).existence(problem)
+    return _backend(solver, options).existence(problem)
 
 
 def optimize_forces(
@@ -49,7 +67,7 @@ def optimize_forces(
 ) -> OptimizationResult:
     """The optimal contact wrench: ``min w^T x - ln det P(x)`` s.t. ``G x = F`` and the bounds."""
     problem = OptimizationProblem(grasp, bounds or NO_BOUNDS, np.asarray(wrench, dtype=float), weights, objective)
-    return get_solver(solver, **options).optimization(problem)
+    return _backend(solver, options).optimization(problem)
 
 
 def wrench_capacity(
@@ -67,4 +85,4 @@ def wrench_capacity(
         np.asarray(direction, dtype=float),
         np.zeros(6) if base_wrench is None else np.asarray(base_wrench, dtype=float),
     )
-    return get_solver(solver, **options).capacity(problem)
+    return _backend(solver, options).capacity(problem)
