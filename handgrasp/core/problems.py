@@ -137,7 +137,19 @@ class Bounds:
         """The bounds as ``A x <= b`` with a label per row; infinite rows are dropped.
 
         Rows: ``x_upper[l]``, then ``x_lower[l]``, then per joint ``tau_upper[j]``, ``tau_lower[j]``.
+        Built once per ``m`` (the bounds are immutable): ``A`` and ``b`` are read-only and shared,
+        the labels a fresh list.
         """
+        cache = self.__dict__.setdefault("_inequalities", {})
+        cached = cache.get(m)
+        if cached is None:
+            A, b, labels = self._build_inequalities(m)
+            A.setflags(write=False)
+            b.setflags(write=False)
+            cached = cache[m] = (A, b, tuple(labels))
+        return cached[0], cached[1], list(cached[2])
+
+    def _build_inequalities(self, m: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
         blocks: list[np.ndarray] = []
         rhs: list[np.ndarray] = []
         labels: list[str] = []
