@@ -52,14 +52,15 @@ def maximize_margin(
     max_outer: int = 60,
     kernel: str = "numpy",
     max_iter: int = 100,
+    start: np.ndarray | None = None,
 ) -> MarginRun:
     """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem.
 
     kernel ``numba`` and a single problem: the whole path compiled
     (``barrier_kernels.maximize_margin_one``, the same iteration); else the loop below, with the
-    centering of ``kernel``.
+    centering of ``kernel``. start: ``initial_margin_point(bar, p)`` when already known (copied).
     """
-    v = initial_margin_point(bar, p)
+    v = initial_margin_point(bar, p) if start is None else start.copy()
     B = v.shape[0]
     if kernel == "numba" and B == 1 and COMPILED_PATH:
         return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter)

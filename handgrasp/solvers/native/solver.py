@@ -56,7 +56,7 @@ from . import certificates
 from . import maxdet as _maxdet
 from .barrier import build_barrier, newton_center
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
-from .margins import closure_basis, closure_dim, existence_phase1, maximize_margin
+from .margins import closure_basis, closure_dim, existence_phase1, initial_margin_point, maximize_margin
 from .maxdet import scale_of
 
 if TYPE_CHECKING:
@@ -156,17 +156,14 @@ class NativeSolver:
     def _force_closure_group(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
         start = time.perf_counter()
         grasps = [p.grasp for p in problems]
-        m = grasps[0].m
-        bases = [closure_basis(g) for g in grasps]
-        X0a = np.array([basis[0] for basis in bases])
-        Na = np.array([basis[1] for basis in bases])
-        feasible_norm = [basis[2] for basis in bases]
-        p = Na.shape[2]
         B = len(problems)
-        A = np.zeros((B, 0, m))
-        b = np.zeros((B, 0))
-        bar = build_barrier(grasps, X0a, Na, A, b, margin=True)
-        run = maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter)
+        if B == 1:
+            X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
+        else:
+            X0a, Na, feasible_norm, bar = _closure_arrays(grasps)
+            v0 = None
+        p = Na.shape[2]
+        run = maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter, start=v0)
         elapsed = (time.perf_counter() - start) / B
         out = []
         for i, (prob, g) in enumerate(zip(problems, grasps)):
@@ -591,6 +588,32 @@ def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
             return np.inf
         value -= float(np.sum((cones.q - 2) * np.log(s) + np.log(delta)))
     return value
+
+
+def _closure_arrays(grasps):
+    """``X0`` (B, m), ``N`` (B, m, p), normalization flags and the phase I barrier of force closure."""
+    m = grasps[0].m
+    bases = [closure_basis(g) for g in grasps]
+    X0a = np.array([basis[0] for basis in bases])
+    Na = np.array([basis[1] for basis in bases])
+    feasible_norm = [basis[2] for basis in bases]
+    B = len(grasps)
+    A = np.zeros((B, 0, m))
+    b = np.zeros((B, 0))
+    bar = build_barrier(grasps, X0a, Na, A, b, margin=True)
+    return X0a, Na, feasible_norm, bar
+
+
+def closure_setup(grasp):
+    """:func:`_closure_arrays` of one grasp and phase I's starting point (cached on the grasp: it
+    depends on the grasp alone; nothing downstream writes into these arrays)."""
+    cached = grasp.__dict__.get("_closure_setup")
+    if cached is None:
+        X0a, Na, feasible_norm, bar = _closure_arrays([grasp])
+        v0 = initial_margin_point(bar, Na.shape[2])
+        cached = (X0a, Na, feasible_norm, bar, v0)
+        grasp.__dict__["_closure_setup"] = cached  # a Grasp is immutable: safe to memoize
+    return cached
 
 
 def grouped(problems, solve_group, key):
