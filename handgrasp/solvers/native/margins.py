@@ -201,6 +201,8 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
 
     opts: the solver options (``gap_tol``, ``kernel``, ``max_iter``).
     """
+    if len(problems) == 1:
+        return _existence_phase1_one(opts, problems[0], stop_when_positive)
     grasps = [p.grasp for p in problems]
     ineq = [p.inequalities for p in problems]
     X0 = np.array([g.particular_force(p.wrench) for g, p in zip(grasps, problems)])
@@ -220,3 +222,80 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
     )
     run.bar = bar  # type: ignore[attr-defined]
     return run, scales, X0, N, A, b
+
+
+def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: bool):
+    """:func:`existence_phase1` of one problem: the same arrays by the same operations, with what
+    depends on the grasp alone (``N``, the cone maps, ``c0``) or on the grasp and the bound rows
+    ``A`` (``Rv``) built once and cached on the (immutable) grasp."""
+    g = problem.grasp
+    A0, b0, _ = problem.inequalities
+    fixed = _existence_fixed(g)
+    C, D, q, N, Sv, Uv, c0 = fixed
+    A, Rv = _existence_rows(g, fixed, A0)
+    X0 = np.array([g.particular_force(problem.wrench)])
+    scales = np.array([scale_of(X0[0], b0)])
+    X0 = X0 / scales[:, None]
+    b = np.array([b0]).reshape(1, -1) / scales[:, None]
+    t_cap = 1.0 / scales
+    s0 = np.einsum("bjm,bm->bj", C, X0)
+    u0 = np.einsum("bjam,bm->bja", D, X0)
+    r0 = b - np.einsum("bkm,bm->bk", A, X0)
+    r0 = np.concatenate([r0, t_cap[:, None]], axis=1)
+    bar = Barrier(s0, Sv, u0, Uv, q, r0, Rv, c0, PULL)
+    run = maximize_margin(
+        bar,
+        N.shape[2],
+        stop_when_positive=stop_when_positive,
+        gap_tol=opts.gap_tol,
+        kernel=opts.kernel,
+        max_iter=opts.max_iter,
+    )
+    run.bar = bar  # type: ignore[attr-defined]
+    return run, scales, X0, N, A, b
+
+
+def _existence_fixed(g: Grasp):
+    """The grasp-only pieces of the existence barrier (as ``build_barrier`` makes them, margin
+    column included): ``C, D, q, N, Sv, Uv, c0`` for a batch of one."""
+    cached = g.__dict__.get("_existence_fixed")
+    if cached is None:
+        C = np.stack([g.cones.C])
+        D = np.stack([g.cones.D])
+        q = g.cones.q.astype(float)
+        N = np.array([g.null_space])
+        Sv = np.einsum("bjm,bmp->bjp", C, N)
+        Uv = np.einsum("bjam,bmp->bjap", D, N)
+        Sv = np.concatenate([Sv, -np.ones(Sv.shape[:2] + (1,))], axis=2)
+        Uv = np.concatenate([Uv, np.zeros(Uv.shape[:3] + (1,))], axis=3)
+        c0 = PULL * Sv.sum(axis=1)
+        cached = (C, D, q, N, Sv, Uv, c0)
+        g.__dict__["_existence_fixed"] = cached  # a Grasp is immutable: safe to memoize
+    return cached
+
+
+#: Bound layouts whose ``Rv`` is kept per grasp (the oldest are dropped beyond this).
+_ROW_CACHE_SIZE = 8
+
+
+def _existence_rows(g: Grasp, fixed, A0: np.ndarray):
+    """``A`` (1, nl, m) and ``Rv`` (margin column and the ``t <= t_cap`` row included) for the
+    bound rows ``A0``, cached on the grasp per ``A0`` object (read-only, shared by the problems
+    of one ``Bounds``); other ``A0`` arrays are built afresh."""
+    cache = g.__dict__.setdefault("_existence_rows", {})
+    entry = cache.get(id(A0))
+    if entry is not None and entry[0] is A0:
+        return entry[1], entry[2]
+    N = fixed[3]
+    A = np.array([A0]).reshape(1, -1, g.m)
+    Rv = np.einsum("bkm,bmp->bkp", A, N)
+    Rv = np.concatenate([Rv, np.ones(Rv.shape[:2] + (1,))], axis=2)
+    p1 = Rv.shape[2]
+    row = np.zeros((1, 1, p1))
+    row[:, 0, -1] = 1.0
+    Rv = np.concatenate([Rv, row], axis=1)
+    if not A0.flags.writeable:  # only arrays that cannot change under the cache
+        if len(cache) >= _ROW_CACHE_SIZE:
+            cache.pop(next(iter(cache)))
+        cache[id(A0)] = (A0, A, Rv)
+    return A, Rv
