@@ -228,14 +228,14 @@ class Grasp:
     def range_residual(self, wrench: np.ndarray) -> float:
         """The relative row-balanced part of ``F`` outside range(G): ``|W r| / |W F|`` (0 for ``F = 0``)."""
         F = np.asarray(wrench, dtype=float)
-        W = self.row_weights
+        W = self.row_weights / self.row_weights.max()  # the same ratio; no overflow for tiny grasps
         size = float(np.linalg.norm(W * F))
         return float(np.linalg.norm(W * self.wrench_residual(F))) / max(size, 1e-300)
 
     def in_range(self, wrench: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
         """Is ``F`` in range(G)? The verdict of every backend: ``range_residual(F) <= rtol``."""
         F = np.asarray(wrench, dtype=float)
-        W = self.row_weights
+        W = self.row_weights / self.row_weights.max()  # the same verdict; no overflow for tiny grasps
         size = float(np.linalg.norm(W * F))
         return float(np.linalg.norm(W * self.wrench_residual(F))) <= rtol * max(size, 1e-300)
 
@@ -270,6 +270,7 @@ def wrenches_in_range(
 ) -> np.ndarray:
     """``Grasp.in_range`` for a batch of grasps at once: G (B, 6, m), pseudo_inverse (B, m, 6),
     row_weights (B, 6), F (B, 6); the same test and tolerance."""
+    row_weights = row_weights / row_weights.max(axis=1, keepdims=True)  # as in_range: no overflow
     residual = row_weights * (F - np.einsum("bkm,bm->bk", G, np.einsum("bmk,bk->bm", pseudo_inverse, F)))
     size = np.linalg.norm(row_weights * F, axis=1)
     return np.linalg.norm(residual, axis=1) <= rtol * np.maximum(size, 1e-300)
