@@ -274,11 +274,10 @@ def _clearance_step(
     return dq
 
 
-def _merit(e: np.ndarray, clearances: Clearances | None, margin: float | None) -> float:
-    value = float(np.sum(e**2))
-    if clearances is not None and margin is not None:
-        value += CLEARANCE_WEIGHT * float(np.sum(np.maximum(margin - clearances.distances, 0.0) ** 2))
-    return value
+def _merit(e: np.ndarray, clearances: Clearances, margin: float) -> float:
+    """The collision-aware IK's merit: squared gaps plus weighted squared margin violations [m^2]."""
+    violation = np.maximum(margin - clearances.distances, 0.0)
+    return float(np.sum(e**2)) + CLEARANCE_WEIGHT * float(np.sum(violation**2))
 
 
 def _descend_with_clearance(
@@ -456,7 +455,7 @@ def _restart_fingers(
         links = _moved_links(hand, idx)
         args = (tolerance, max_iterations, damping, max_step, margin)
 
-        def status(v: np.ndarray) -> tuple[int, float]:
+        def status(v: np.ndarray, group: tuple[str, ...] = group, links: frozenset[str] = links) -> tuple[int, float]:
             p = hand.at(v, check_limits=False)
             e, _ = _gaps_and_gradients(p, obj, group, with_gradients=False)
             cl = collisions.object_clearances(p, obj, exclude_fingers=fingers, within=margin + CLEARANCE_ACTIVATION)
