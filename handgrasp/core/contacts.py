@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -65,6 +66,18 @@ def _positive(name: str, value: object) -> float:
     return number
 
 
+def friction_parameters(model: str, mu: object, mu_t: object, where: str = "") -> tuple[float, float | None]:
+    """``(mu, mu_t)`` of a contact of ``model`` as floats, checked: ``mu > 0``; ``mu_t > 0``,
+    required for soft fingers and optional (None) for ``pcwf``. ``where`` prefixes the field
+    names of the errors (e.g. ``contacts[2].``)."""
+    mu_ = _positive(f"{where}mu", mu)
+    if mu_t is None:
+        if model != "pcwf":
+            raise InvalidInputError(f"{where}mu_t", None, f"is required for model {model}")
+        return mu_, None
+    return mu_, _positive(f"{where}mu_t", mu_t)
+
+
 @dataclass(frozen=True, eq=False)
 class Contact:
     """One contact on the object.
@@ -94,14 +107,7 @@ class Contact:
         normal = normal / length
         if not isinstance(self.model, str) or self.model not in MODEL_DIMS:
             raise InvalidInputError("model", self.model, f"unknown contact model; choose one of {sorted(MODEL_DIMS)}")
-        mu = _positive("mu", self.mu)
-        mu_t: float | None
-        if self.model == "pcwf":
-            mu_t = None if self.mu_t is None else _positive("mu_t", self.mu_t)
-        else:
-            if self.mu_t is None:
-                raise InvalidInputError("mu_t", None, f"is required for model {self.model}")
-            mu_t = _positive("mu_t", self.mu_t)
+        mu, mu_t = friction_parameters(self.model, self.mu, self.mu_t)
         if self.t1 is None:
             t1 = canonical_tangent(normal)
             given_t1 = None
@@ -112,8 +118,7 @@ class Contact:
             if norm_t1 < 1e-9 * max(1.0, float(np.linalg.norm(given_t1))):
                 raise InvalidInputError("t1", self.t1, "must not be parallel to the normal")
             t1 = t1 / norm_t1
-        t2 = np.cross(normal, t1)
-        frame = np.column_stack([t1, t2, normal])
+        frame = np.stack([t1, cross(normal, t1), normal], axis=-1)
         for array in (position, normal, frame) + ((given_t1,) if given_t1 is not None else ()):
             array.setflags(write=False)
         object.__setattr__(self, "position", position)
@@ -206,6 +211,13 @@ def contact_frames(normals: np.ndarray, t1: np.ndarray | None = None) -> tuple[n
                 raise InvalidInputError(f"contacts[{w[-1]}].t1", t1[w].tolist(), "must not be parallel to the normal")
     t = t / length[..., None]
     return n, np.stack([t, cross(n, t), n], axis=-1)
+
+
+@functools.lru_cache(maxsize=256)
+def layout_of(models: tuple[str, ...]) -> ContactLayout:
+    """The :class:`ContactLayout` of a tuple of models, built once per distinct tuple (shared:
+    do not modify it)."""
+    return ContactLayout(models)
 
 
 class ContactLayout:

@@ -9,7 +9,7 @@ from functools import cached_property
 import numpy as np
 
 from .cones import ConeStructure, stack_cone_pieces
-from .contacts import Contact, ContactLayout, contact_frames
+from .contacts import Contact, ContactLayout, contact_frames, friction_parameters, layout_of
 from .exceptions import InvalidInputError
 from .vectors import cross
 
@@ -40,7 +40,7 @@ def grasp_maps(positions: np.ndarray, frames: np.ndarray, layout: ContactLayout)
 
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
     """``G (6 x m)``: per contact ``[t1; p x t1], [t2; p x t2], [n; p x n]`` (+ ``[0; n]``)."""
-    layout = ContactLayout([c.model for c in contacts])
+    layout = layout_of(tuple(c.model for c in contacts))
     return grasp_maps(np.array([c.position for c in contacts]), np.array([c.frame for c in contacts]), layout)
 
 
@@ -100,7 +100,7 @@ class Grasp:
         for name, a in (("position", P), ("normal", N)):
             if a.shape != (k, 3) or not np.all(np.isfinite(a)):
                 raise InvalidInputError(f"contacts.{name}", a.tolist(), f"must be {k} rows of 3 finite numbers")
-        layout = ContactLayout(models)
+        layout = layout_of(tuple(models))
         mus = [mu] * k if np.ndim(mu) == 0 else list(mu)  # type: ignore[arg-type]
         mu_ts = [mu_t] * k if mu_t is None or np.ndim(mu_t) == 0 else list(mu_t)  # type: ignore[arg-type]
         tangents = [None] * k if t1 is None else list(t1)
@@ -111,8 +111,7 @@ class Grasp:
         for i in range(k):  # the parameters, as the constructor checks them
             if lengths[i] < 1e-12:
                 raise InvalidInputError(f"contacts[{i}].normal", N[i].tolist(), "must be non-zero")
-            probe = Contact(np.zeros(3), np.array([0.0, 0.0, 1.0]), models[i], mus[i], mu_ts[i])
-            mus[i], mu_ts[i] = probe.mu, probe.mu_t
+            mus[i], mu_ts[i] = friction_parameters(models[i], mus[i], mu_ts[i], f"contacts[{i}].")
             if tangents[i] is not None:
                 T[i] = tangents[i]
                 if not np.all(np.isfinite(T[i])):
@@ -120,8 +119,7 @@ class Grasp:
         n, F = contact_frames(N, T)
         given = [None if t is None else T[i].copy() for i, t in enumerate(tangents)]
         contacts = layout.contacts(P, n, F, mus, mu_ts, given)
-        P_ = np.array([c.position for c in contacts])
-        return cls.trusted(contacts, grasp_maps(P_, F, layout))
+        return cls.trusted(contacts, grasp_maps(P, F, layout))
 
     def with_friction(self, mu: float) -> Grasp:
         """The same grasp with friction coefficient ``mu`` at every contact (``G`` shared)."""

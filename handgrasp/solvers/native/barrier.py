@@ -46,6 +46,13 @@ class Barrier:
         """Barrier degree ``nu``: size of P plus the number of linear rows."""
         return float(self.q.sum() + self.r0.shape[1])
 
+    def take(self, rows: np.ndarray) -> Barrier:
+        """The barrier of the problems ``rows`` of the batch (copies)."""
+        return Barrier(
+            self.s0[rows], self.Sv[rows], self.u0[rows], self.Uv[rows], self.q,
+            self.r0[rows], self.Rv[rows], self.c0[rows], self.pull,
+        )
+
     def pieces(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self.s0 + np.einsum("bjp,bp->bj", self.Sv, v)
         u = self.u0 + np.einsum("bjap,bp->bja", self.Uv, v)

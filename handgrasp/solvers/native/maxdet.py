@@ -71,7 +71,21 @@ class GraspShape:
         return len(self.models)
 
 
+def _memo(grasp: Grasp, key: str, make):
+    """``make(grasp)``, computed once per (immutable) grasp and kept on it."""
+    value = grasp.__dict__.get(key)
+    if value is None:
+        value = make(grasp)
+        grasp.__dict__[key] = value  # a Grasp is immutable: safe to memoize
+    return value
+
+
 def grasp_shape(grasp: Grasp) -> GraspShape:
+    """The :class:`GraspShape` of ``grasp`` (kept on the grasp)."""
+    return _memo(grasp, "_maxdet_shape", _grasp_shape)
+
+
+def _grasp_shape(grasp: Grasp) -> GraspShape:
     pc, q = [], []
     pad = np.ones((grasp.k, 4), dtype=bool)
     index = []
@@ -85,7 +99,12 @@ def grasp_shape(grasp: Grasp) -> GraspShape:
 
 
 def piece_maps(grasp: Grasp) -> np.ndarray:
-    """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components."""
+    """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components (kept
+    on the grasp: read-only)."""
+    return _memo(grasp, "_maxdet_piece_maps", _piece_maps)
+
+
+def _piece_maps(grasp: Grasp) -> np.ndarray:
     out = []
     for c in grasp.contacts:
         for piece in arrow_pieces(c):
@@ -93,16 +112,26 @@ def piece_maps(grasp: Grasp) -> np.ndarray:
             L[0, : c.dim] = piece.c
             L[1 : 1 + piece.D.shape[0], : c.dim] = piece.D
             out.append(L)
-    return np.array(out)
+    return _readonly(np.array(out))
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 def reduced_equality(grasp: Grasp) -> np.ndarray:
-    """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F``."""
+    """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F`` (kept on the
+    grasp: read-only)."""
+    return _memo(grasp, "_maxdet_reduced_equality", _reduced_equality)
+
+
+def _reduced_equality(grasp: Grasp) -> np.ndarray:
     U = grasp._svd[0][:, : grasp.rank]
     Gr = U.T @ (grasp.row_weights[:, None] * grasp.G)
     out = np.zeros((grasp.rank, 4 * grasp.k))
     out[:, grasp_shape_index(grasp)] = Gr
-    return out
+    return _readonly(out)
 
 
 def grasp_shape_index(grasp: Grasp) -> np.ndarray:
@@ -156,9 +185,30 @@ def bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
     return BoundLayout(n, hi_rows, index[col[hi_rows]], lo_rows, index[col[lo_rows]], general, Ag)
 
 
+#: Bound layouts kept per read-only row array ``A`` (the oldest dropped beyond this).
+_LAYOUT_CACHE_SIZE = 32
+_layouts: dict[tuple[int, bytes, int], tuple[np.ndarray, BoundLayout]] = {}
+
+
+def cached_bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
+    """:func:`bound_layout`, kept per read-only ``A`` object (the rows of one ``Bounds``,
+    shared by every grasp of that shape and layout); other arrays are sorted afresh."""
+    if not isinstance(A, np.ndarray) or A.flags.writeable:
+        return bound_layout(A, index, n)
+    key = (id(A), index.tobytes(), n)
+    entry = _layouts.get(key)
+    if entry is not None and entry[0] is A:
+        return entry[1]
+    layout = bound_layout(A, index, n)
+    if len(_layouts) >= _LAYOUT_CACHE_SIZE:
+        _layouts.pop(next(iter(_layouts)))
+    _layouts[key] = (A, layout)
+    return layout
+
+
 def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):
     """Rows ``A x <= b`` as a box ``lo <= x <= hi`` (padded layout) and the general rest."""
-    return bound_layout(A, index, n).split(np.asarray(b, dtype=float))
+    return cached_bound_layout(A, index, n).split(np.asarray(b, dtype=float))
 
 
 @dataclass(eq=False)

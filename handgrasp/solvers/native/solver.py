@@ -451,28 +451,22 @@ class NativeSolver:
             )
             interior = run.t > 0
             bar = build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
+            # phase II: max s by the same path following as phase I (tau c.v with c = -e_s),
+            # from phase I's strictly feasible point, on the problems with an interior
             v = run.v[:, :p].copy()
-            c = np.zeros_like(v)
-            c[:, -1] = -1.0
             iterations = run.iterations.copy()
             converged = np.zeros(len(sub), dtype=bool)
             unbounded = np.zeros(len(sub), dtype=bool)
-            tau = 1.0
-            active = interior.copy()
-            nu = bar.degree
-            for _ in range(60):
-                v, steps, ok = newton_center(
-                    bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter, kernel=self.kernel
+            rows = np.flatnonzero(interior)
+            if rows.size:
+                inner = bar if rows.size == len(sub) else bar.take(rows)
+                path = maximize_margin(
+                    inner, p - 1, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter, start=v[rows]
                 )
-                iterations += steps
-                big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
-                unbounded |= active & big
-                finished = active & ((nu / tau <= self.gap_tol * max(1.0, 0.0)) | big)
-                converged[finished] = ok[finished]
-                active &= ~finished
-                if not np.any(active):
-                    break
-                tau *= 10.0
+                v[rows] = path.v
+                iterations[rows] += path.iterations
+                converged[rows] = path.converged
+                unbounded[rows] = path.unbounded
             elapsed = (time.perf_counter() - start) / B
             for j, i in enumerate(idx):
                 prob = sub[j]
