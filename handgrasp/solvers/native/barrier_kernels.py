@@ -121,8 +121,11 @@ if AVAILABLE:
         HL = np.empty((4, p))
         H = np.empty((4, 4))
         g4 = np.empty(4)
+        u = np.empty(3)
         steps = 0
         converged = False
+        f0 = np.nan
+        have_f0 = False  # the value at v is known: the last accepted trial's
         for _ in range(max_iter):
             # derivatives
             for i in range(p):
@@ -135,7 +138,6 @@ if AVAILABLE:
                     s += Sv[j, i] * v[i]
                     Lj[0, i] = Sv[j, i]
                 uu = 0.0
-                u = np.empty(3)
                 for a in range(3):
                     t = u0[j, a]
                     for i in range(p):
@@ -199,7 +201,8 @@ if AVAILABLE:
             lam2 = 0.0
             for i in range(p):
                 lam2 -= grad[i] * dv[i]
-            f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
+            if not have_f0:
+                f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
             if not ok or not np.isfinite(lam2) or lam2 / 2.0 <= max(tol, VALUE_PRECISION * abs(f0)):
                 converged = ok and np.isfinite(lam2)
                 if converged and _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv) > 1.0:
@@ -225,6 +228,8 @@ if AVAILABLE:
                 break
             for i in range(p):
                 v[i] = trial[i]
+            f0 = f1
+            have_f0 = True
         return steps, converged
 
     @njit(cache=True, error_model="numpy")

@@ -24,8 +24,7 @@ def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
     """``v = (0, t0)`` with ``t0`` one unit below every slack: strictly feasible."""
     B = bar.s0.shape[0]
     v = np.zeros((B, p + 1))
-    zero = np.zeros_like(v)
-    s, u, r = bar.pieces(zero)
+    s, u, r = bar.s0, bar.u0, bar.r0  # the pieces at v = 0
     slack = np.min(arrow_margin(s, u), axis=1)
     if r.shape[1]:
         slack = np.minimum(slack, np.min(r, axis=1))

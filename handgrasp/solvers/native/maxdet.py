@@ -100,7 +100,7 @@ def _grasp_shape(grasp: Grasp) -> GraspShape:
 
 def piece_maps(grasp: Grasp) -> np.ndarray:
     """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components (kept
-    on the grasp: read-only)."""
+    on the grasp: do not write into it)."""
     return _memo(grasp, "_maxdet_piece_maps", _piece_maps)
 
 
@@ -112,17 +112,12 @@ def _piece_maps(grasp: Grasp) -> np.ndarray:
             L[0, : c.dim] = piece.c
             L[1 : 1 + piece.D.shape[0], : c.dim] = piece.D
             out.append(L)
-    return _readonly(np.array(out))
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
+    return np.array(out)  # kept on the grasp: never written (writeable for the numba kernels' types)
 
 
 def reduced_equality(grasp: Grasp) -> np.ndarray:
     """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F`` (kept on the
-    grasp: read-only)."""
+    grasp: do not write into it)."""
     return _memo(grasp, "_maxdet_reduced_equality", _reduced_equality)
 
 
@@ -131,7 +126,7 @@ def _reduced_equality(grasp: Grasp) -> np.ndarray:
     Gr = U.T @ (grasp.row_weights[:, None] * grasp.G)
     out = np.zeros((grasp.rank, 4 * grasp.k))
     out[:, grasp_shape_index(grasp)] = Gr
-    return _readonly(out)
+    return out
 
 
 def grasp_shape_index(grasp: Grasp) -> np.ndarray:
@@ -555,8 +550,9 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def scale_of(*arrays: np.ndarray) -> float:
     """The largest finite magnitude among ``arrays`` (1 if none): the unit of the scaled problem."""
-    values = [np.max(np.abs(a[np.isfinite(a)])) for a in arrays if a.size and np.any(np.isfinite(a))]
-    scale = max(values, default=0.0)
+    sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays]))
+    sizes = sizes[sizes < np.inf]  # NaN and infinities left out
+    scale = float(sizes.max()) if sizes.size else 0.0
     return scale if scale > 0 else 1.0
 
 
@@ -601,6 +597,47 @@ def strictly_inside(batch: MaxdetBatch, x: np.ndarray, rtol: float = INSIDE_RTOL
     margin = arrow_margin(s, y[..., 1:], batch.shape.q)
     size = np.abs(x).max(axis=1, initial=0.0)
     return np.all(np.isfinite(x), axis=1) & (margin.min(axis=1) > rtol * np.maximum(size, 1e-300))
+
+
+def solve_one(problem, record_history: bool = False, warm_start=None):
+    """:func:`solve_problems` of one problem on the compiled kernel: the same scaled arrays by
+    the same operations, without the batch's bookkeeping (the single question's path).
+    Returns ``(x, iterations, history)`` or None where the method did not converge."""
+    from . import kernels as _kernels
+
+    g = problem.grasp
+    shape = grasp_shape(g)
+    n = 4 * shape.k
+    A, b, _ = problem.inequalities
+    lo, hi, Ag, bg = split_bounds(A, b, shape.index, n)
+    scale = scale_of(g.particular_force(problem.wrench), b)
+    w = np.zeros(n)
+    w[shape.index] = problem.weight_vector * scale
+    x = np.zeros(n)
+    mode = COLD
+    if warm_start is not None:
+        xi = np.asarray(warm_start, dtype=float).reshape(-1)
+        if xi.shape == (shape.index.size,):
+            x[shape.index] = xi / scale
+            mode = WARM_X
+    ng = bg.shape[0]
+    r = shape.rank
+    # cold and warm-x starts set every slack, dual and multiplier (kernels.start_one)
+    nu, s_g, z_g = np.empty(r), np.empty(ng), np.empty(ng)
+    s_hi, z_hi, s_lo, z_lo = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    hist = np.empty((MAX_ITERATIONS + 1, n) if record_history else (1, 1))
+    it, code, _ = _kernels.maxdet_one(
+        piece_maps(g), shape.q, shape.piece_contact, shape.pad.reshape(-1), w, reduced_equality(g),
+        reduced_wrench(g, problem.wrench) / scale, lo / scale, hi / scale, Ag, bg / scale,
+        x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g,
+        mode, WARM_FLOOR, MAX_ITERATIONS, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE, hist, record_history,
+    )  # fmt: skip
+    if code != CONVERGED:
+        return None
+    history = None
+    if record_history:
+        history = hist[:it, shape.index][:, g.normal_index] * scale
+    return x[shape.index] * scale, int(it), history
 
 
 def solve_problems(problems, kernel: str, record_history: bool = False, warm_start=None):

@@ -278,7 +278,10 @@ class NativeSolver:
         rest = [i for i in range(B) if i not in set(todo)]
         if todo:
             warm = None if warm_start is None else [warm_start[i] for i in todo]
-            fast = _maxdet.solve_problems([problems[i] for i in todo], self.kernel, record_history, warm)
+            if len(todo) == 1 and self.kernel == "numba":  # the single question's lean path
+                fast = [_maxdet.solve_one(problems[todo[0]], record_history, None if warm is None else warm[0])]
+            else:
+                fast = _maxdet.solve_problems([problems[i] for i in todo], self.kernel, record_history, warm)
             elapsed = (time.perf_counter() - start) / B
             for i, out in zip(todo, fast):
                 if out is None:
@@ -286,10 +289,11 @@ class NativeSolver:
                     continue
                 x, iterations, history = out
                 prob = problems[i]
-                value = objective_value(prob, x)
-                if not acceptable_maxdet(prob, x, value):  # never report a point we cannot vouch for
+                checked = checked_maxdet_objective(prob, x)
+                if checked is None:  # never report a point we cannot vouch for
                     rest.append(i)
                     continue
+                value = checked
                 results[i] = OptimizationResult(
                     status=OPTIMAL,
                     solver=self.name,
@@ -553,34 +557,45 @@ class NativeSolver:
         )
 
 
-def acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float) -> bool:
-    """A MAXDET answer is kept only if finite, strictly inside the cones, in equilibrium and
-    within the bounds (tolerances relative to the force scale)."""
-    if not (np.isfinite(value) and np.all(np.isfinite(x))):
-        return False
+def _cone_terms(problem: OptimizationProblem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every arrow piece of ``x`` at once: its ``s`` and ``u``."""
+    cones = problem.grasp.cones
+    return cones.C @ x, np.einsum("jam,m->ja", cones.D, x)
+
+
+def _log_barrier(problem: OptimizationProblem, s: np.ndarray, u: np.ndarray) -> float:
+    """``sum_j (q_j - 2) ln s_j + ln(s_j^2 - |u_j|^2)`` (``-inf`` outside the open cones)."""
+    delta = s * s - np.einsum("ja,ja->j", u, u)
+    if np.any(s <= 0) or np.any(delta <= 0):
+        return -np.inf
+    return float(np.sum((problem.grasp.cones.q - 2) * np.log(s) + np.log(delta)))
+
+
+def checked_maxdet_objective(problem: OptimizationProblem, x: np.ndarray) -> float | None:
+    """``objective_value(problem, x)``, or None where the answer cannot be vouched for: not
+    finite, not strictly inside the cones, not in equilibrium or outside the bounds (tolerances
+    relative to the force scale)."""
+    if not np.all(np.isfinite(x)):
+        return None
+    s, u = _cone_terms(problem, x)
+    value = float(problem.weight_vector @ x) - _log_barrier(problem, s, u)
+    if not np.isfinite(value) or np.any(arrow_margin(s, u) <= 0):
+        return None
     g = problem.grasp
     scale = max(float(np.abs(x).max()), float(np.abs(problem.wrench).max()), 1e-300)
-    cones = g.cones
-    inside = arrow_margin(cones.C @ x, np.einsum("jam,m->ja", cones.D, x))
-    if np.any(inside <= 0):
-        return False
     if np.linalg.norm(g.G @ x - problem.wrench) > 1e-8 * scale * max(1.0, g.length_scale):
-        return False
+        return None
     A, b, _ = problem.inequalities
-    return not A.size or bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max()))))
+    if A.size and not bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max())))):
+        return None
+    return value
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
     """``w^T x - ln det P(x)`` (maxdet) or ``w^T x`` (linear), from the closed forms."""
     value = float(problem.weight_vector @ x)
     if problem.objective == "maxdet":
-        cones = problem.grasp.cones  # every arrow piece at once: (q - 2) ln s + ln(s^2 - |u|^2)
-        s = cones.C @ x
-        u = np.einsum("jam,m->ja", cones.D, x)
-        delta = s * s - np.einsum("ja,ja->j", u, u)
-        if np.any(s <= 0) or np.any(delta <= 0):
-            return np.inf
-        value -= float(np.sum((cones.q - 2) * np.log(s) + np.log(delta)))
+        value -= _log_barrier(problem, *_cone_terms(problem, x))
     return value
 
 
