@@ -23,7 +23,9 @@ def test_iteration_limits_are_reported_not_hidden():
     g = equator_triangle()
     fc = solver.force_closure(ForceClosureProblem(g))
     assert fc.status == "max_iterations"
-    ex = solver.existence(ExistenceProblem(g, Bounds(-10, 10), np.array([0, 0, 1.0, 0, 0, 0])))
+    # a margin below its cap of 1 (0.667): one Newton step per centering cannot reach it
+    # (a margin at the cap is proven by any point with every slack above it, however centered)
+    ex = solver.existence(ExistenceProblem(g, Bounds(-10, 10), np.array([0, 0, 12.0, 0, 0, 0])))
     assert ex.status == "max_iterations"
     a = analyze(load_grasp_file(EXAMPLE), solver)
     assert not a.answered

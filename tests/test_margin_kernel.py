@@ -41,7 +41,7 @@ def barriers(seed):
     out = []
     x0, N, _ = _margins.closure_basis(g)
     bar = build_barrier([g], x0[None], N[None], np.zeros((1, 0, g.m)), np.zeros((1, 0)), margin=True)
-    out.append(("closure", bar, N.shape[1], False))
+    out.append(("closure", bar, N.shape[1], False, False))
     opts = NativeSolver()
     for kind in ("none", "box", "effort"):
         bounds = bounds_for(rng, g, kind)
@@ -52,8 +52,8 @@ def barriers(seed):
             continue
         prob = ExistenceProblem(g, bounds, F)
         run, scales, X0, Nn, A, b = _margins.existence_phase1(opts, [prob])
-        out.append((f"existence {kind}", run.bar, Nn.shape[2], False))
-        out.append((f"existence {kind} stop", run.bar, Nn.shape[2], True))
+        out.append((f"existence {kind}", run.bar, Nn.shape[2], False, True))  # capped: the t <= 1 row
+        out.append((f"existence {kind} stop", run.bar, Nn.shape[2], True, True))
         # the capacity's phase I (solver._capacity_group)
         d = np.zeros(6)
         d[seed % 6] = 1.0
@@ -65,16 +65,16 @@ def barriers(seed):
             bar1 = build_barrier(
                 [g], (Xb / sc)[None], Nc[None], A1.reshape(1, -1, g.m), (b1 / sc).reshape(1, -1), margin=True, pull=PULL
             )
-            out.append((f"capacity {kind}", bar1, Nc.shape[1], True))
+            out.append((f"capacity {kind}", bar1, Nc.shape[1], True, False))
     return out
 
 
 @pytest.mark.parametrize("seed", range(36))
 def test_compiled_path_equals_the_loop(seed):
-    for name, bar, p, stop in barriers(seed):
-        a = _margins.maximize_margin(bar, p, stop_when_positive=stop, kernel="numba")
+    for name, bar, p, stop, capped in barriers(seed):
+        a = _margins.maximize_margin(bar, p, stop_when_positive=stop, kernel="numba", capped=capped)
         v0 = _margins.initial_margin_point(bar, p)
-        b = _margins._maximize_margin_loop(bar, v0, stop, _margins.GAP_TOL, 10.0, 60, "numba", 100)
+        b = _margins._maximize_margin_loop(bar, v0, stop, _margins.GAP_TOL, 10.0, 60, "numba", 100, capped)
         assert a.iterations.tolist() == b.iterations.tolist(), name
         assert a.converged.tolist() == b.converged.tolist(), name
         assert a.unbounded.tolist() == b.unbounded.tolist(), name
@@ -125,7 +125,7 @@ def test_predictor_step_is_rounded_as_numpy_rounds_it():
 
     rng = np.random.default_rng(5)
     for seed in range(0, 36, 5):
-        for name, bar, p, _stop in barriers(seed):
+        for name, bar, p, _stop, _capped in barriers(seed):
             for scale in (1e-3, 1.0, 1e3):
                 v = _margins.initial_margin_point(bar, p) + 0.01 * rng.normal(size=(1, p + 1))
                 dv = scale * rng.normal(size=v.shape)

@@ -244,3 +244,24 @@ def test_maxdet_never_reports_a_point_outside_the_cones():
     )
     assert statuses == ["optimal", "optimal"]
     assert objectives == pytest.approx([reference.objective] * 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_margin_at_its_cap_is_proven_by_the_force_returned(seed):
+    """Existence stops once a point has every slack at or above the cap of 1: its force must
+    then hold ``P(x) >= 1 I`` and every bound slack ``>= 1`` (eigenvalues by LAPACK, rows by
+    hand), and cvxpy (Clarabel) must find the same margin of 1."""
+    from handgrasp import get_solver
+
+    rng = np.random.default_rng(40 + seed)
+    g = random_grasp(rng, 3 + seed % 4, (("pcwf", "sfce", "sfcl")[seed % 3],))
+    F = g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(40.0, 80.0))
+    bounds = Bounds(-600.0, 600.0)
+    r = NativeSolver().existence(ExistenceProblem(g, bounds, F))
+    reference = get_solver("cvxpy").existence(ExistenceProblem(g, bounds, F))
+    assert reference.margin == pytest.approx(1.0, abs=1e-7)
+    assert r.status == "optimal" and r.margin == pytest.approx(1.0, abs=1e-12)
+    x = r.force
+    assert np.allclose(g.G @ x, F, atol=1e-9 * max(1.0, np.abs(F).max()))
+    assert np.linalg.eigvalsh(lmi_matrix(g.contacts, x)).min() >= 1.0 - 1e-9
+    assert (600.0 - np.abs(x)).min() >= 1.0 - 1e-9

@@ -330,11 +330,31 @@ if AVAILABLE:
         return np.nan if nan else best
 
     @njit(cache=True, error_model="numpy")
-    def maximize_margin_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter):
+    def _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+        """``margins.reaches_cap`` of one problem, with the roundings of the NumPy code."""
+        p = v.shape[0]
+        nl = r0.shape[0]
+        own = np.inf
+        for j in range(s0.shape[0]):
+            s = s0[j] + _einsum_dot(Sv[j], v, p)
+            uu = 0.0
+            for a in range(3):
+                u = u0[j, a] + _einsum_dot(Uv[j, a], v, p)
+                uu += u * u
+            own = min(own, s - math.sqrt(uu))
+        for e in range(nl - 1):
+            own = min(own, r0[e] - _einsum_dot(Rv[e], v, p))
+        return own + v[p - 1] >= r0[nl - 1]
+
+    @njit(cache=True, error_model="numpy")
+    def maximize_margin_one(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped
+    ):
         """``margins.maximize_margin`` for one problem: path following on ``tau`` of
         ``min -tau t + B(v)`` from the strictly feasible ``v`` (updated in place), with the
         centering of ``newton_center_one`` (full steps) and the predictor step of
-        ``_max_step_numpy_order``.
+        ``_max_step_numpy_order``; ``capped``: stop at a centered point that proves ``t* = cap``
+        (``_reaches_cap``).
         Returns (tau, iterations, converged, unbounded)."""
         p = v.shape[0]
         c = np.zeros(p)
@@ -382,6 +402,10 @@ if AVAILABLE:
             finished = nu / tau <= gap_tol or big or stalled
             if stop_when_positive and v[p - 1] > 0.0:
                 finished = True
+            if capped and not finished and _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+                v[p - 1] = r0[r0.shape[0] - 1]  # a point with every slack >= cap: t* = cap, proven
+                converged = True
+                break
             if finished:
                 converged = ok
                 break

@@ -32,6 +32,7 @@ def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
     return v
 
 
+
 @dataclass
 class MarginRun:
     v: np.ndarray
@@ -52,18 +53,32 @@ def maximize_margin(
     kernel: str = "numpy",
     max_iter: int = 100,
     start: np.ndarray | None = None,
+    capped: bool = False,
 ) -> MarginRun:
     """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem.
 
     kernel ``numba`` and a single problem: the whole path compiled
     (``barrier_kernels.maximize_margin_one``, the same iteration); else the loop below, with the
     centering of ``kernel``. start: ``initial_margin_point(bar, p)`` when already known (copied).
+    capped: the last linear row is the cap ``t <= r0[-1]`` (existence); a centered point whose
+    own margin (every other slack plus ``t``) reaches the cap proves ``t* = cap``, and the run
+    stops there with ``t`` set to the cap.
     """
     v = initial_margin_point(bar, p) if start is None else start.copy()
     B = v.shape[0]
     if kernel == "numba" and B == 1 and COMPILED_PATH:
-        return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter)
-    return _maximize_margin_loop(bar, v, stop_when_positive, gap_tol, mu, max_outer, kernel, max_iter)
+        return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped)
+    return _maximize_margin_loop(bar, v, stop_when_positive, gap_tol, mu, max_outer, kernel, max_iter, capped)
+
+
+def reaches_cap(bar: Barrier, v: np.ndarray) -> np.ndarray:
+    """Per problem: does the point ``v`` have every slack but the cap row's at least the cap
+    ``r0[-1]`` once its ``t`` is added back (``P(x) >= cap I`` and every bound slack ``>= cap``)?"""
+    s, u, r = bar.pieces(v)
+    own = np.min(arrow_margin(s, u), axis=1)
+    if r.shape[1] > 1:
+        own = np.minimum(own, np.min(r[:, :-1], axis=1))
+    return own + v[:, -1] >= bar.r0[:, -1]
 
 
 #: Whether :func:`maximize_margin` runs a single problem's path compiled with ``kernel="numba"``
@@ -72,7 +87,14 @@ COMPILED_PATH = True
 
 
 def _maximize_margin_compiled(
-    bar: Barrier, v: np.ndarray, stop_when_positive: bool, gap_tol: float, mu: float, max_outer: int, max_iter: int
+    bar: Barrier,
+    v: np.ndarray,
+    stop_when_positive: bool,
+    gap_tol: float,
+    mu: float,
+    max_outer: int,
+    max_iter: int,
+    capped: bool,
 ) -> MarginRun:
     from . import barrier_kernels as _kernels
 
@@ -93,6 +115,7 @@ def _maximize_margin_compiled(
         float(mu),
         int(max_outer),
         int(max_iter),
+        bool(capped),
     )
     return MarginRun(
         v,
@@ -113,6 +136,7 @@ def _maximize_margin_loop(
     max_outer: int,
     kernel: str,
     max_iter: int,
+    capped: bool,
 ) -> MarginRun:
     B = v.shape[0]
     c = np.zeros_like(v)
@@ -153,6 +177,11 @@ def _maximize_margin_loop(
         if stop_when_positive:
             finished |= active & (t > 0)
         converged[finished] = ok[finished]
+        if capped:  # a point with every slack >= cap proves t* = cap (centered or not)
+            at_cap = active & ~finished & reaches_cap(bar, v)
+            v[at_cap, -1] = bar.r0[at_cap, -1]
+            converged[at_cap] = True
+            finished |= at_cap
         active &= ~finished
         if not np.any(active):
             break
@@ -218,6 +247,7 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
         max_iter=opts.max_iter,
+        capped=True,
     )
     run.bar = bar  # type: ignore[attr-defined]
     return run, scales, X0, N, A, b
@@ -249,6 +279,7 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
         max_iter=opts.max_iter,
+        capped=True,
     )
     run.bar = bar  # type: ignore[attr-defined]
     return run, scales, X0, N, A, b
