@@ -427,3 +427,36 @@ if AVAILABLE:
                 have_prev = True
             tau *= mu
         return tau_out, iterations, converged, unbounded
+
+    @njit(cache=True, error_model="numpy")
+    def maximize_margin_serial(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+        tau, iterations, converged, unbounded,
+    ):  # fmt: skip
+        """``maximize_margin_one`` on every problem of a batch, one after the other (``v`` and the
+        outputs per problem updated in place)."""
+        for b in range(v.shape[0]):
+            t, it, ok, unb = maximize_margin_one(
+                s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], nu,
+                stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+            )  # fmt: skip
+            tau[b] = t
+            iterations[b] = it
+            converged[b] = ok
+            unbounded[b] = unb
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def maximize_margin_batch(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+        tau, iterations, converged, unbounded,
+    ):  # fmt: skip
+        """``maximize_margin_serial``, the problems in parallel."""
+        for b in prange(v.shape[0]):
+            t, it, ok, unb = maximize_margin_one(
+                s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], nu,
+                stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+            )  # fmt: skip
+            tau[b] = t
+            iterations[b] = it
+            converged[b] = ok
+            unbounded[b] = unb

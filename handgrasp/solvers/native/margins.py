@@ -16,7 +16,16 @@ from ...core.cones import arrow_margin
 from ...core.grasp import Grasp
 from ...core.problems import ExistenceProblem
 from .barrier import Barrier, build_barrier, newton_center
-from .constants import CENTERING_SLACK, GAP_FALLBACK, GAP_TOL, LOOSE_NEWTON_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
+from .constants import (
+    CENTERING_SLACK,
+    GAP_FALLBACK,
+    GAP_TOL,
+    LOOSE_NEWTON_TOL,
+    NEWTON_TOL,
+    PARALLEL_MIN,
+    PULL,
+    UNBOUNDED_LIMIT,
+)
 from .maxdet import scale_of
 
 
@@ -65,8 +74,7 @@ def maximize_margin(
     stops there with ``t`` set to the cap.
     """
     v = initial_margin_point(bar, p) if start is None else start.copy()
-    B = v.shape[0]
-    if kernel == "numba" and B == 1 and COMPILED_PATH:
+    if kernel == "numba" and COMPILED_PATH:
         return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped)
     return _maximize_margin_loop(bar, v, stop_when_positive, gap_tol, mu, max_outer, kernel, max_iter, capped)
 
@@ -96,35 +104,34 @@ def _maximize_margin_compiled(
     max_iter: int,
     capped: bool,
 ) -> MarginRun:
+    """Every problem's whole path compiled (``barrier_kernels.maximize_margin_one``): the same
+    answer for a problem alone or in a batch, bit for bit; many problems run in parallel."""
     from . import barrier_kernels as _kernels
 
     v = np.ascontiguousarray(v, dtype=float)
-    tau, iterations, converged, unbounded = _kernels.maximize_margin_one(
-        bar.s0[0],
-        bar.Sv[0],
-        bar.u0[0],
-        bar.Uv[0],
-        bar.q,
-        bar.r0[0],
-        bar.Rv[0],
-        bar.c0[0],
-        v[0],
-        float(bar.degree),
-        bool(stop_when_positive),
-        float(gap_tol),
-        float(mu),
-        int(max_outer),
-        int(max_iter),
-        bool(capped),
-    )
-    return MarginRun(
-        v,
-        v[:, -1].copy(),
-        np.array([tau]),
-        np.array([iterations], dtype=int),
-        np.array([converged], dtype=bool),
-        np.array([unbounded], dtype=bool),
-    )
+    B = v.shape[0]
+    options = (float(bar.degree), bool(stop_when_positive), float(gap_tol), float(mu), int(max_outer), int(max_iter))
+    if B == 1:
+        tau, iterations, converged, unbounded = _kernels.maximize_margin_one(
+            bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0],
+            *options, bool(capped),
+        )  # fmt: skip
+        return MarginRun(
+            v,
+            v[:, -1].copy(),
+            np.array([tau]),
+            np.array([iterations], dtype=int),
+            np.array([converged], dtype=bool),
+            np.array([unbounded], dtype=bool),
+        )
+    taus = np.zeros(B)
+    its = np.zeros(B, dtype=np.int64)
+    conv = np.zeros(B, dtype=np.bool_)
+    unb = np.zeros(B, dtype=np.bool_)
+    run = _kernels.maximize_margin_batch if B >= PARALLEL_MIN else _kernels.maximize_margin_serial
+    arrays = [np.ascontiguousarray(a) for a in (bar.s0, bar.Sv, bar.u0, bar.Uv, bar.q, bar.r0, bar.Rv, bar.c0)]
+    run(*arrays, v, *options, bool(capped), taus, its, conv, unb)
+    return MarginRun(v, v[:, -1].copy(), taus, its.astype(int), conv, unb)
 
 
 def _maximize_margin_loop(
@@ -247,7 +254,7 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
         max_iter=opts.max_iter,
-        capped=True,
+        capped=not stop_when_positive,
     )
     run.bar = bar  # type: ignore[attr-defined]
     return run, scales, X0, N, A, b
@@ -279,7 +286,7 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
         max_iter=opts.max_iter,
-        capped=True,
+        capped=not stop_when_positive,
     )
     run.bar = bar  # type: ignore[attr-defined]
     return run, scales, X0, N, A, b
