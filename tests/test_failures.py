@@ -79,3 +79,13 @@ def test_off_range_certificates_verify_at_any_length_scale(solver):
     r = get_solver(solver).existence(ExistenceProblem(g, Bounds(-5, 5), F))
     assert not r.feasible
     assert r.certificate is not None and r.verify_certificate()
+
+
+def test_a_subnormal_wrench_is_answered_without_overflow():
+    """A wrench of 2.2e-309 N m (found by the CLI fuzzer): the scaled problem's unit must not be
+    subnormal (1 / scale overflows); the answer is that of a zero wrench: feasible."""
+    from handgrasp import Contact, Grasp, check_existence
+
+    g = Grasp((Contact([0.0, 0, 0], [1.0, 0, 0], "sfce", mu=1.0, mu_t=0.5),))
+    r = check_existence(g, [0, 0, 0, 2.225073858507203e-309, 0, 0])  # warnings are errors here
+    assert r.feasible and abs(r.margin) < 1e-9

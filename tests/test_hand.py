@@ -378,3 +378,21 @@ def test_contact_ik_allegro_sphere(name: str) -> None:
         assert abs(gap) < 1e-4
     v = result.posture.values
     assert np.all(v >= hand.lower_limits) and np.all(v <= hand.upper_limits)
+
+
+def test_the_urdf_outline_reads_what_yourdfpy_reads(three: Hand, allegro_right: Hand) -> None:
+    """The light reader of the fingertip spheres (no yourdfpy at start-up) against yourdfpy's
+    parse of the same files: every link's first sphere collision and the joints' parent links."""
+    for hand in (three, allegro_right):
+        urdf = hand.urdf  # yourdfpy, read on first use
+        assert hand.outline.links == tuple(link.name for link in urdf.robot.links)
+        assert hand.outline.parents == {j.parent for j in urdf.robot.joints}
+        for link in urdf.robot.links:
+            spheres = [c for c in link.collisions if c.geometry is not None and c.geometry.sphere is not None]
+            found = hand.outline.sphere(link.name)
+            if not spheres:
+                assert found is None
+                continue
+            origin = np.eye(4) if spheres[0].origin is None else np.asarray(spheres[0].origin)
+            assert found is not None and found[0] == spheres[0].geometry.sphere.radius
+            np.testing.assert_array_equal(found[1], origin[:3, 3])

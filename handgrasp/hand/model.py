@@ -179,17 +179,57 @@ def _resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
     return str(p if p.is_absolute() else urdf_dir / p)
 
 
-def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
-    """Parse and validate a URDF with yourdfpy (no meshes loaded); errors name the file."""
-    import yourdfpy
+@dataclass(frozen=True)
+class UrdfOutline:
+    """What a hand needs from its URDF text besides Pinocchio's model, read without yourdfpy
+    (whose import takes seconds): each link's first sphere collision geometry (radius [m],
+    centre in the link frame [m]), the links in file order and the links that are a joint's
+    parent."""
+
+    links: tuple[str, ...]
+    parents: frozenset[str]
+    spheres: Mapping[str, tuple[float, np.ndarray]]
+
+    def sphere(self, link: str) -> tuple[float, np.ndarray] | None:
+        """``(radius, centre)`` of the link's first sphere collision geometry, or None."""
+        found = self.spheres.get(link)
+        return None if found is None else (found[0], found[1].copy())
+
+
+def read_urdf_outline(path: Path, field_name: str) -> UrdfOutline:
+    """The :class:`UrdfOutline` of a URDF file; errors name the file (missing, not XML)."""
     from lxml import etree
 
     if not path.is_file():
         raise InvalidInputError(field_name, str(path), "URDF file not found")
     try:
-        etree.parse(str(path), etree.XMLParser(remove_blank_text=True))
+        root = etree.parse(str(path), etree.XMLParser(remove_blank_text=True)).getroot()
     except etree.XMLSyntaxError as err:
         raise InvalidInputError(field_name, str(path), f"URDF is not valid XML: {err}") from err
+    links, spheres = [], {}
+    for link in root.iterfind("link"):
+        name = link.get("name")
+        links.append(name)
+        for col in link.iterfind("collision"):
+            sphere = col.find("geometry/sphere")
+            if sphere is None:
+                continue
+            origin = col.find("origin")
+            xyz = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
+            try:
+                radius, center = float(sphere.get("radius")), np.array(xyz.split(), dtype=float).reshape(3)
+            except (TypeError, ValueError) as err:
+                raise InvalidInputError(field_name, str(path), f"link {name!r}: a sphere needs a radius and an xyz") from err
+            spheres[name] = (radius, center)
+            break
+    parents = frozenset(p.get("link") for p in root.iterfind("joint/parent"))
+    return UrdfOutline(tuple(links), parents, MappingProxyType(spheres))
+
+
+def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
+    """Parse and validate a URDF with yourdfpy (no meshes loaded); errors name the file."""
+    import yourdfpy
+
     try:
         urdf = yourdfpy.URDF.load(
             str(path),
@@ -203,19 +243,6 @@ def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any
         errors = "; ".join(str(e) for e in urdf._errors) or "invalid"
         raise InvalidInputError(field_name, str(path), f"URDF is not valid: {errors}")
     return urdf
-
-
-def _sphere_on_link(urdf: Any, link: str) -> tuple[float, np.ndarray] | None:
-    """The (radius, centre in the link frame) of the link's first sphere collision geometry."""
-    link_obj = urdf.link_map.get(link)
-    if link_obj is None:
-        return None
-    for col in link_obj.collisions:
-        sphere = col.geometry.sphere if col.geometry is not None else None
-        if sphere is not None:
-            origin = np.eye(4) if col.origin is None else np.asarray(col.origin)
-            return float(sphere.radius), origin[:3, 3].copy()
-    return None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -315,10 +342,12 @@ class Hand:
         path = Path(urdf).expanduser()
         self.urdf_path = path.resolve() if path.exists() else path
         self.package_dirs = tuple(Path(p).expanduser().resolve() for p in package_dirs)
-        self._urdf = _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
+        self.outline = read_urdf_outline(self.urdf_path, "hand.urdf")
         try:
             model = pin.buildModelFromUrdf(str(self.urdf_path))
         except (ValueError, RuntimeError) as err:
+            # urdfdom prints its reason instead of raising it: yourdfpy's validation names it
+            _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
             raise InvalidInputError("hand.urdf", str(self.urdf_path), f"Pinocchio cannot build it: {err}") from err
         self.model: pin.Model = model
         self.name = name or model.name
@@ -421,7 +450,7 @@ class Hand:
                 raise InvalidInputError(
                     f"{where}.frame", frame, f"unknown frame; frames of this hand: {', '.join(self.frame_names)}"
                 )
-            found = _sphere_on_link(self._urdf, frame)
+            found = self.outline.sphere(frame)
             if radius is None:
                 if found is None:
                     raise InvalidInputError(
@@ -441,13 +470,12 @@ class Hand:
         return out
 
     def _detect_fingertips(self) -> dict[str, str]:
-        parents = {j.parent for j in self._urdf.robot.joints}
-        tips = {}
-        for link in self._urdf.robot.links:
-            if link.name not in parents and _sphere_on_link(self._urdf, link.name) is not None:
-                if self.model.existFrame(link.name):
-                    tips[link.name] = link.name
-        return tips
+        outline = self.outline
+        return {
+            link: link
+            for link in outline.links
+            if link not in outline.parents and link in outline.spheres and self.model.existFrame(link)
+        }
 
     # -- derived ------------------------------------------------------------------------------
 
@@ -467,10 +495,10 @@ class Hand:
     def fingers(self) -> tuple[str, ...]:
         return tuple(self.fingertips)
 
-    @property
+    @cached_property
     def urdf(self) -> Any:
-        """The yourdfpy model (no meshes loaded); :meth:`trimesh_scene` loads them."""
-        return self._urdf
+        """The yourdfpy model (no meshes loaded; read on first use); :meth:`trimesh_scene` loads them."""
+        return _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
 
     def fingertip(self, finger: str, field_name: str = "finger") -> Fingertip:
         """The fingertip called ``finger`` (a finger name or its tip frame's name)."""
@@ -572,7 +600,7 @@ class Hand:
         import yourdfpy
 
         urdf = yourdfpy.URDF(
-            robot=self._urdf.robot,
+            robot=self.urdf.robot,
             build_scene_graph=not collision,
             build_collision_scene_graph=collision,
             load_meshes=not collision,

@@ -549,11 +549,16 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def scale_of(*arrays: np.ndarray) -> float:
-    """The largest finite magnitude among ``arrays`` (1 if none): the unit of the scaled problem."""
+    """The largest finite magnitude among ``arrays`` (1 if none, or if it is subnormal): the unit
+    of the scaled problem."""
     sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays]))
     sizes = sizes[sizes < np.inf]  # NaN and infinities left out
     scale = float(sizes.max()) if sizes.size else 0.0
-    return scale if scale > 0 else 1.0
+    # a subnormal scale (a wrench of 1e-309 N) would overflow 1 / scale: such forces are 0 here
+    return scale if scale >= _SMALLEST_NORMAL else 1.0
+
+
+_SMALLEST_NORMAL = float(np.finfo(float).tiny)
 
 
 def build_batch(problems, scales: np.ndarray, splits=None) -> MaxdetBatch:
