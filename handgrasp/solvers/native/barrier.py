@@ -18,7 +18,7 @@ import numpy as np
 
 from ...core.cones import arrow_step
 from ...core.grasp import Grasp
-from .constants import NEWTON_TOL, PARALLEL_MIN
+from .constants import NEWTON_TOL, run_in_parallel
 
 
 @dataclass
@@ -145,7 +145,7 @@ def newton_center(
         steps = np.zeros(B, dtype=np.int64)
         converged = np.zeros(B, dtype=np.bool_)
         v = np.ascontiguousarray(v, dtype=float)
-        run = _kernels.newton_center_batch if B >= PARALLEL_MIN else _kernels.newton_center_serial
+        run = _kernels.newton_center_batch if run_in_parallel(B) else _kernels.newton_center_serial
         run(
             bar.s0,
             bar.Sv,

@@ -88,3 +88,14 @@ SHIFT_TRIES = 8
 #: Below this many problems the batch kernels run serially: waking worker threads costs more
 #: than it saves (and on a loaded machine a woken thread may wait a whole time slice).
 PARALLEL_MIN = 64
+
+
+def run_in_parallel(batch_size: int) -> bool:
+    """Whether a batch of ``batch_size`` problems runs on numba's parallel kernels: from
+    ``PARALLEL_MIN`` problems, and only with more than one numba thread (a sweep's worker has
+    one: loading the parallel kernels costs it half a second for nothing)."""
+    if batch_size < PARALLEL_MIN:
+        return False
+    from numba import config
+
+    return int(config.NUMBA_NUM_THREADS) > 1

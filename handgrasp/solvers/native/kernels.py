@@ -21,7 +21,6 @@ from .constants import (
     INSIDE_RTOL,
     MAX_ITER,
     NUMERICAL,
-    PARALLEL_MIN,  # noqa: F401  (re-exported: the callers choose serial or parallel by it)
     SLACK_FLOOR,
 )
 from .linalg_kernels import backward, cho_solve, cone_alpha, factor, forward, step_ratio

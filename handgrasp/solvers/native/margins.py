@@ -22,9 +22,9 @@ from .constants import (
     GAP_TOL,
     LOOSE_NEWTON_TOL,
     NEWTON_TOL,
-    PARALLEL_MIN,
     PULL,
     UNBOUNDED_LIMIT,
+    run_in_parallel,
 )
 from .maxdet import scale_of
 
@@ -128,7 +128,7 @@ def _maximize_margin_compiled(
     its = np.zeros(B, dtype=np.int64)
     conv = np.zeros(B, dtype=np.bool_)
     unb = np.zeros(B, dtype=np.bool_)
-    run = _kernels.maximize_margin_batch if B >= PARALLEL_MIN else _kernels.maximize_margin_serial
+    run = _kernels.maximize_margin_batch if run_in_parallel(B) else _kernels.maximize_margin_serial
     arrays = [np.ascontiguousarray(a) for a in (bar.s0, bar.Sv, bar.u0, bar.Uv, bar.q, bar.r0, bar.Rv, bar.c0)]
     run(*arrays, v, *options, bool(capped), taus, its, conv, unb)
     return MarginRun(v, v[:, -1].copy(), taus, its.astype(int), conv, unb)

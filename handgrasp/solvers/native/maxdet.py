@@ -52,6 +52,7 @@ from .constants import (
     WARM_FLOOR,
     WARM_STATE,
     WARM_X,
+    run_in_parallel,
 )
 
 
@@ -753,7 +754,7 @@ def solve(
     iterations = np.zeros(B, dtype=np.int64)
     codes = np.zeros(B, dtype=np.int64)
     objectives = np.zeros(B)
-    run = _kernels.maxdet_batch if B >= _kernels.PARALLEL_MIN else _kernels.maxdet_serial
+    run = _kernels.maxdet_batch if run_in_parallel(B) else _kernels.maxdet_serial
     run(
         batch.L, sh.q, sh.piece_contact, pad, batch.w, batch.Gr, batch.Fr, batch.lo, batch.hi,
         batch.Ag, batch.bg, st.x, st.nu, st.s_hi, st.z_hi, st.s_lo, st.z_lo, st.s_g, st.z_g,
