@@ -72,7 +72,7 @@ def barriers(seed):
 @pytest.mark.parametrize("seed", range(36))
 def test_compiled_path_equals_the_loop(seed):
     for name, bar, p, stop, capped in barriers(seed):
-        a = _margins.maximize_margin(bar, p, stop_when_positive=stop, kernel="numba", capped=capped)
+        a = _margins.maximize_margin(bar, p, stop_when_positive=stop, kernel="numba", capped=capped, primal_dual=False)
         v0 = _margins.initial_margin_point(bar, p)
         b = _margins._maximize_margin_loop(bar, v0, stop, _margins.GAP_TOL, 10.0, 60, "numba", 100, capped)
         assert a.iterations.tolist() == b.iterations.tolist(), name
@@ -151,3 +151,25 @@ def test_compiled_path_is_used_for_one_problem_only():
     )
     assert both.iterations.tolist() == [one.iterations[0]] * 2
     assert np.abs(both.t - one.t[0]).max() <= 1e-12
+
+
+@pytest.mark.parametrize("seed", range(0, 36, 2))
+def test_the_primal_dual_method_finds_the_paths_margins(seed):
+    """The primal-dual method (``pd_kernels``) and the path following are two methods for the
+    same margin: their ``t*`` agree to 1e-9 (in scaled units) wherever the primal-dual method
+    answers, and it answers most problems (the path takes the rest)."""
+    answered = total = 0
+    for name, bar, p, _stop, capped in barriers(seed):
+        path = _margins.maximize_margin(bar, p, kernel="numba", capped=capped, primal_dual=False)
+        v0 = _margins.initial_margin_point(bar, p)
+        pd, accepted = _margins._maximize_margin_primal_dual(bar, v0, _margins.GAP_TOL, capped, False, 100)
+        if path.unbounded[0]:  # the capacity's phase I without bounds: the method diverges, as it should
+            assert not accepted[0], name
+            continue
+        if not (capped and path.t[0] < 0):  # a "no" of existence is the path's (its certificate)
+            total += 1
+        if accepted[0]:
+            answered += 1
+            assert pd.t[0] == pytest.approx(path.t[0], abs=1e-9), name
+            assert pd.converged[0] and path.converged[0], name
+    assert answered >= total - 1

@@ -66,6 +66,8 @@ MU_TOL = 1e-12
 MAX_ITERATIONS = 80
 #: Fraction of the step to the boundary that is taken.
 STEP_FRACTION = 0.99
+#: The primal-dual margin method (``pd_kernels``) gives up below this step length.
+PD_MIN_STEP = 1e-12
 #: Scaled magnitude past which a run is declared diverging (unbounded or infeasible).
 DIVERGENCE = 1e9
 #: Start modes: on the cones' axes; from a given ``x``; from a whole previous state.

@@ -7,6 +7,7 @@ central path also yields the dual certificate of a "no" (``certificates.py``).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -63,6 +64,7 @@ def maximize_margin(
     max_iter: int = 100,
     start: np.ndarray | None = None,
     capped: bool = False,
+    primal_dual: bool | None = None,
 ) -> MarginRun:
     """Phase I: ``max t`` by path following ``min -tau t + B(v)``; ``tau`` per problem.
 
@@ -71,12 +73,117 @@ def maximize_margin(
     centering of ``kernel``. start: ``initial_margin_point(bar, p)`` when already known (copied).
     capped: the last linear row is the cap ``t <= r0[-1]`` (existence); a centered point whose
     own margin (every other slack plus ``t``) reaches the cap proves ``t* = cap``, and the run
-    stops there with ``t`` set to the cap.
+    stops there with ``t`` set to the cap. primal_dual (with ``numba``; None: unless
+    ``stop_when_positive``): the primal-dual method first (:data:`PRIMAL_DUAL`), to the optimum,
+    the path where it does not converge (or, for ``capped`` or ``stop_when_positive``, where its
+    ``t`` is negative); the path alone when False.
     """
     v = initial_margin_point(bar, p) if start is None else start.copy()
+    if primal_dual is None:
+        primal_dual = not stop_when_positive
+    if kernel == "numba" and PRIMAL_DUAL and primal_dual:
+        run, accepted = _maximize_margin_primal_dual(bar, v, gap_tol, capped, stop_when_positive, max_iter)
+        rest = np.flatnonzero(~accepted)
+        if rest.size:  # what the primal-dual method did not answer, the path answers
+            other = maximize_margin(
+                bar.take(rest), p, stop_when_positive=stop_when_positive, gap_tol=gap_tol, mu=mu,
+                max_outer=max_outer, kernel=kernel, max_iter=max_iter, start=v[rest], capped=capped,
+                primal_dual=False,
+            )  # fmt: skip
+            for name in ("v", "t", "tau", "iterations", "converged", "unbounded"):
+                getattr(run, name)[rest] = getattr(other, name)
+        return run
     if kernel == "numba" and COMPILED_PATH:
         return _maximize_margin_compiled(bar, v, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped)
     return _maximize_margin_loop(bar, v, stop_when_positive, gap_tol, mu, max_outer, kernel, max_iter, capped)
+
+
+#: Whether :func:`maximize_margin` asks the primal-dual method first (``pd_kernels``, numba):
+#: its answers where it converges, the path's elsewhere (a switch for tests and benchmarks).
+PRIMAL_DUAL = True
+#: Iterations of the primal-dual method before the path takes over.
+PRIMAL_DUAL_MAX_ITER = 50
+
+
+@functools.lru_cache(maxsize=64)
+def _conic_layout(q_bytes: bytes, nl: int):
+    """Where the pieces and rows of a barrier go in the conic form (per block sizes, rows)."""
+    q = np.frombuffer(q_bytes, dtype=float).astype(np.int64)
+    npc = q.size
+    dim = np.concatenate([q, np.ones(nl, dtype=np.int64)])
+    off = np.concatenate([[0], np.cumsum(dim)[:-1]]).astype(np.int64)
+    pieces, comps = np.nonzero(np.arange(3)[None, :] < (q - 1)[:, None])
+    return dim, off, off[:npc], pieces, comps, off[pieces] + 1 + comps, off[npc:], int(dim.sum())
+
+
+#: ``G`` of single-problem barriers, kept per (``Sv``, ``Uv``, ``Rv``) object: those arrays are
+#: built once per grasp (and bound rows) and never written (the oldest dropped beyond this).
+_G_CACHE_SIZE = 64
+_g_cache: dict[tuple[int, int, int], tuple] = {}
+
+
+def conic_form(bar: Barrier) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The margin problems of ``bar`` as conic programs ``h - G v in K`` (``pd_kernels``):
+    each arrow piece of size ``q`` a second-order cone of dimension ``q`` (``(s, u_1..u_{q-1})``;
+    a 1 x 1 piece the half-line ``s >= 0``), then one half-line per linear row. Returns
+    ``G (B, m, p)``, ``h (B, m)`` and the cones' offsets and dimensions."""
+    dim, off, rows_s, pieces, comps, rows_u, rows_l, m = _conic_layout(
+        np.ascontiguousarray(bar.q, dtype=float).tobytes(), bar.r0.shape[1]
+    )
+    B, _, p = bar.Sv.shape
+    key = (id(bar.Sv), id(bar.Uv), id(bar.Rv))
+    entry = _g_cache.get(key)
+    if entry is not None and entry[0] is bar.Sv and entry[1] is bar.Uv and entry[2] is bar.Rv:
+        G = entry[3]
+    else:
+        G = np.empty((B, m, p))
+        G[:, rows_s] = -bar.Sv
+        G[:, rows_u] = -bar.Uv[:, pieces, comps]
+        G[:, rows_l] = bar.Rv
+        if B == 1:
+            if len(_g_cache) >= _G_CACHE_SIZE:
+                _g_cache.pop(next(iter(_g_cache)))
+            _g_cache[key] = (bar.Sv, bar.Uv, bar.Rv, G)
+    h = np.empty((B, m))
+    h[:, rows_s] = bar.s0
+    h[:, rows_u] = bar.u0[:, pieces, comps]
+    h[:, rows_l] = bar.r0
+    return G, h, off, dim
+
+
+def _maximize_margin_primal_dual(
+    bar: Barrier, v: np.ndarray, gap_tol: float, capped: bool, positive: bool, max_iter: int
+):
+    """Every problem by the primal-dual method from ``v`` (strictly feasible). Returns the run
+    and which problems it answered: converged, and for ``capped`` existence ``t >= 0``, for
+    ``positive`` ``t > 0`` (a "no" needs the path's central points for its certificate). A point
+    whose own margin reaches the cap proves ``t* = cap`` (:func:`reaches_cap`): ``t`` is set to it.
+    At most ``min(PRIMAL_DUAL_MAX_ITER, max_iter)`` iterations (a solver limited to a few
+    steps is limited here too)."""
+    from . import pd_kernels as _pd
+
+    G, h, off, dim = conic_form(bar)
+    B, m, p = G.shape
+    c = np.zeros(p)
+    c[-1] = -1.0
+    v = np.array(v, dtype=float)  # a copy: where the method fails, the path starts from the given v
+    s, z = np.empty((B, m)), np.empty((B, m))
+    codes = np.zeros(B, dtype=np.int64)
+    its = np.zeros(B, dtype=np.int64)
+    run = _pd.solve_conic_batch if run_in_parallel(B) else _pd.solve_conic_serial
+    limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
+    run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, codes, its)
+    accepted = codes == _pd.CONVERGED
+    if positive:
+        accepted &= v[:, -1] > 0
+    if capped:
+        accepted &= v[:, -1] >= 0
+        at_cap = accepted & reaches_cap(bar, v)
+        v[at_cap, -1] = bar.r0[at_cap, -1]
+    out = MarginRun(
+        v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool)
+    )
+    return out, accepted
 
 
 def reaches_cap(bar: Barrier, v: np.ndarray) -> np.ndarray:

@@ -451,7 +451,13 @@ class NativeSolver:
             p = N.shape[2]
             bar1 = build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
             run = maximize_margin(
-                bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter
+                bar1,
+                p,
+                stop_when_positive=True,
+                gap_tol=self.gap_tol,
+                kernel=self.kernel,
+                max_iter=self.max_iter,
+                primal_dual=True,  # its optimum is as good a strictly feasible start as any
             )
             interior = run.t > 0
             bar = build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
