@@ -330,7 +330,7 @@ if AVAILABLE:
         return np.nan if nan else best
 
     @njit(cache=True, error_model="numpy")
-    def _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+    def reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v):
         """``margins.reaches_cap`` of one problem, with the roundings of the NumPy code."""
         p = v.shape[0]
         nl = r0.shape[0]
@@ -354,7 +354,7 @@ if AVAILABLE:
         ``min -tau t + B(v)`` from the strictly feasible ``v`` (updated in place), with the
         centering of ``newton_center_one`` (full steps) and the predictor step of
         ``_max_step_numpy_order``; ``capped``: stop at a centered point that proves ``t* = cap``
-        (``_reaches_cap``).
+        (``reaches_cap_one``).
         Returns (tau, iterations, converged, unbounded)."""
         p = v.shape[0]
         c = np.zeros(p)
@@ -402,7 +402,7 @@ if AVAILABLE:
             finished = nu / tau <= gap_tol or big or stalled
             if stop_when_positive and v[p - 1] > 0.0:
                 finished = True
-            if capped and not finished and _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+            if capped and not finished and reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v):
                 v[p - 1] = r0[r0.shape[0] - 1]  # a point with every slack >= cap: t* = cap, proven
                 converged = True
                 break

@@ -178,7 +178,14 @@ def _maximize_margin_primal_dual(
         accepted &= v[:, -1] > 0
     if capped:
         accepted &= v[:, -1] >= 0
-        at_cap = accepted & reaches_cap(bar, v)
+        if B == 1:  # the compiled twin (the same roundings) spares the single question NumPy's calls
+            from . import barrier_kernels as _kernels
+
+            at_cap = accepted & _kernels.reaches_cap_one(
+                bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.r0[0], bar.Rv[0], v[0]
+            )
+        else:
+            at_cap = accepted & reaches_cap(bar, v)
         v[at_cap, -1] = bar.r0[at_cap, -1]
     out = MarginRun(
         v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool)
