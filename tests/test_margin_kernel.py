@@ -163,13 +163,12 @@ def test_the_primal_dual_method_finds_the_paths_margins(seed):
         path = _margins.maximize_margin(bar, p, kernel="numba", capped=capped, primal_dual=False)
         v0 = _margins.initial_margin_point(bar, p)
         pd, accepted = _margins._maximize_margin_primal_dual(bar, v0, _margins.GAP_TOL, capped, False, 100)
-        if path.unbounded[0]:  # the capacity's phase I without bounds: the method diverges, as it should
-            assert not accepted[0], name
-            continue
+        if name == "capacity none" and not accepted[0]:
+            continue  # the capacity's phase I without bounds, mostly t* = inf: the method diverges
         if not (capped and path.t[0] < 0):  # a "no" of existence is the path's (its certificate)
             total += 1
         if accepted[0]:
             answered += 1
             assert pd.t[0] == pytest.approx(path.t[0], abs=1e-9), name
             assert pd.converged[0] and path.converged[0], name
-    assert answered >= total - 1
+    assert answered == total

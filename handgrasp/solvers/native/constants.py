@@ -68,6 +68,15 @@ MAX_ITERATIONS = 80
 STEP_FRACTION = 0.99
 #: The primal-dual margin method (``pd_kernels``) gives up below this step length.
 PD_MIN_STEP = 1e-12
+#: Iterative refinement steps of each primal-dual Newton solve.
+PD_REFINEMENT_STEPS = 2
+#: A primal-dual run that stalls keeps its best iterate when its gap and residuals are within
+#: this factor of their tolerances.
+PD_ACCEPT_FACTOR = 10.0
+#: Relative residuals of a converged primal-dual run (ECOS's feastol).
+PD_FEASIBILITY_TOL = 1e-9
+#: ... and it ends after this many iterations without a better iterate.
+PD_STALL = 3
 #: Scaled magnitude past which a run is declared diverging (unbounded or infeasible).
 DIVERGENCE = 1e9
 #: Start modes: on the cones' axes; from a given ``x``; from a whole previous state.

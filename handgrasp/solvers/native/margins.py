@@ -172,12 +172,9 @@ def _maximize_margin_primal_dual(
     its = np.zeros(B, dtype=np.int64)
     run = _pd.solve_conic_batch if run_in_parallel(B) else _pd.solve_conic_serial
     limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
-    run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, codes, its)
+    run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, bool(capped), codes, its)
     accepted = codes == _pd.CONVERGED
-    if positive:
-        accepted &= v[:, -1] > 0
-    if capped:
-        accepted &= v[:, -1] >= 0
+    if capped:  # first the cap: a point that reaches it proves t* = cap, however low its own t
         if B == 1:  # the compiled twin (the same roundings) spares the single question NumPy's calls
             from . import barrier_kernels as _kernels
 
@@ -187,6 +184,9 @@ def _maximize_margin_primal_dual(
         else:
             at_cap = accepted & reaches_cap(bar, v)
         v[at_cap, -1] = bar.r0[at_cap, -1]
+        accepted &= v[:, -1] >= 0
+    if positive:
+        accepted &= v[:, -1] > 0
     out = MarginRun(
         v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool)
     )

@@ -20,7 +20,8 @@ import math
 
 import numpy as np
 
-from .constants import PD_MIN_STEP, STEP_FRACTION
+from .constants import PD_ACCEPT_FACTOR, PD_FEASIBILITY_TOL, PD_MIN_STEP, PD_STALL, STEP_FRACTION
+from .constants import PD_REFINEMENT_STEPS as REFINEMENT_STEPS
 from .linalg_kernels import AVAILABLE
 
 #: Outcome codes of :func:`solve_conic`.
@@ -167,9 +168,38 @@ if AVAILABLE:
                 out[o + k] = x[o] * y[o + k] + y[o] * x[o + k]
 
     @njit(cache=True, error_model="numpy")
-    def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence):
+    def _reaches_cap(G, h, off, dim, n, v):
+        """For a margin program whose last cone is the cap row ``t <= cap`` (``t = v[-1]``):
+        does ``v``'s point have every other slack, ``t`` added back, at least the cap? Then
+        ``t* = cap`` is proven."""
+        m, p = G.shape
+        t = v[p - 1]
+        own = np.inf
+        for i in range(n):
+            o, d = off[i], dim[i]
+            y0 = h[o]
+            for k in range(p):
+                y0 -= G[o, k] * v[k]
+            if i == n - 1:
+                cap = y0 + t
+                continue
+            nn = 0.0
+            for j in range(1, d):
+                y = h[o + j]
+                for k in range(p):
+                    y -= G[o + j, k] * v[k]
+                nn += y * y
+            own = min(own, y0 + t - math.sqrt(nn))
+        return own >= cap
+
+    @njit(cache=True, error_model="numpy")
+    def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped):
         """The primal-dual method from ``v`` (updated in place; ``s``, ``z`` receive the final
-        slacks and duals). Returns (code, iterations)."""
+        slacks and duals) until the gap is below ``tol`` relative to ``max(1, |c.v|)`` and the
+        residuals below ``PD_FEASIBILITY_TOL`` relative to the data; a run that stops improving
+        for ``PD_STALL`` iterations ends with its best iterate (``_best``). Returns (code,
+        iterations). ``capped``: the last cone is the cap row of a margin ``t = v[-1]``; a point
+        that reaches the cap (``_reaches_cap``) ends the run too."""
         m, p = G.shape
         n = off.shape[0]
         eta = np.empty(n)
@@ -187,6 +217,7 @@ if AVAILABLE:
         rhs = np.empty(m)
         wr = np.empty(m)
         dx = np.empty(p)
+        corr = np.empty(p)
         dz = np.empty(m)
         ds = np.empty(m)
         dsa = np.empty(m)
@@ -213,6 +244,9 @@ if AVAILABLE:
         for k in range(p):
             cn = max(cn, abs(c[k]))
         nu = float(n)
+        best = np.inf
+        best_it = 0
+        best_v, best_s, best_z = v.copy(), s.copy(), z.copy()
         for it in range(max_iter + 1):
             # residuals: rx = G^T z + c, rs = G v + s - h; the gap s.z
             for k in range(p):
@@ -236,16 +270,29 @@ if AVAILABLE:
             for k in range(p):
                 vmax = max(vmax, abs(v[k]))
             if not (np.isfinite(gap) and np.isfinite(res_x) and np.isfinite(res_s)):
-                return NUMERICAL, it
+                return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             if vmax > divergence:
                 return DIVERGED, it
-            if res_x <= tol * (1.0 + cn) and res_s <= tol * (1.0 + hn) and gap <= tol:
+            # converged: the gap below tol (relative to the objective, as ECOS's reltol) and both
+            # residuals below PD_FEASIBILITY_TOL (relative to the data); merit <= 1
+            merit = max(
+                gap / (tol * max(1.0, abs(pcost(c, v, p)))),
+                res_x / (PD_FEASIBILITY_TOL * (1.0 + cn)),
+                res_s / (PD_FEASIBILITY_TOL * (1.0 + hn)),
+            )
+            if merit <= 1.0 or (capped and _reaches_cap(G, h, off, dim, n, v)):
                 return CONVERGED, it
-            if it == max_iter:
-                break
+            if merit < best:
+                best = merit
+                best_it = it
+                best_v[:] = v
+                best_s[:] = s
+                best_z[:] = z
+            if it == max_iter or it - best_it >= PD_STALL:
+                return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, it)
             mu = gap / nu
             if not _scaling(s, z, off, dim, n, eta, w):
-                return NUMERICAL, it
+                return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             _apply(z, lam, off, dim, n, eta, w, False)  # lam = W z = W^-1 s
             # H = (W^-1 G)^T (W^-1 G)
             for k in range(p):
@@ -279,14 +326,29 @@ if AVAILABLE:
                     for r in range(m):
                         rhs[r] = -lam2[r] + sigma * mu * e[r] - rhs[r]
                 _jordan_solve(lam, rhs, d, off, dim, n)
-                # H dx = -rx - M^T (W^-1 rs + d)
+                # H dx = -rx - M^T (W^-1 rs + d), with iterative refinement: near the end the
+                # scaling spans many decades and one solve of the normal equations loses the
+                # dual residual; the refinement takes the residual from M itself
                 for k in range(p):
-                    t = -rx[k]
+                    dx[k] = 0.0
+                for _refine in range(1 + REFINEMENT_STEPS):
+                    # dz = W^-1 (M dx + W^-1 rs + d), as the update will use it
                     for r in range(m):
-                        t -= M[r, k] * (wr[r] + d[r])
-                    dx[k] = t
-                cho_solve(Lc, p, dx)
-                # dz = W^-1 (M dx + W^-1 rs + d); ds = -G dx - rs
+                        t = wr[r] + d[r]
+                        for k in range(p):
+                            t += M[r, k] * dx[k]
+                        tmp[r] = t
+                    _apply(tmp, dz, off, dim, n, eta, w, True)
+                    # the residual of G^T dz = -rx, from G itself, corrects dx
+                    for k in range(p):
+                        t = -rx[k]
+                        for r in range(m):
+                            t -= G[r, k] * dz[r]
+                        corr[k] = t
+                    cho_solve(Lc, p, corr)
+                    for k in range(p):
+                        dx[k] += corr[k]
+                # ds = -G dx - rs; dz for the final dx
                 for r in range(m):
                     t = wr[r] + d[r]
                     for k in range(p):
@@ -310,27 +372,46 @@ if AVAILABLE:
                         dza[r] = dz[r]
             alpha = min(1.0, STEP_FRACTION * alpha)
             if not alpha > PD_MIN_STEP:
-                return NUMERICAL, it
+                return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             for k in range(p):
                 v[k] += alpha * dx[k]
             for r in range(m):
                 s[r] += alpha * ds[r]
                 z[r] += alpha * dz[r]
-        return MAX_ITER, max_iter
+        return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, max_iter)
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def pcost(c, v, p):
+        t = 0.0
+        for k in range(p):
+            t += c[k] * v[k]
+        return t
 
     @njit(cache=True, error_model="numpy")
-    def solve_conic_serial(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, codes, iterations):
+    def _best(v, s, z, best_v, best_s, best_z, best, tol, code, it):
+        """The end of a run that did not converge: its best iterate when that one's merit is
+        within ``PD_ACCEPT_FACTOR`` of the tolerances (near the optimum the scaling spans so many
+        decades that the last steps can lose the dual residual), else the failure ``code``."""
+        if best <= PD_ACCEPT_FACTOR:
+            v[:] = best_v
+            s[:] = best_s
+            z[:] = best_z
+            return CONVERGED, it
+        return code, it
+
+    @njit(cache=True, error_model="numpy")
+    def solve_conic_serial(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
         """:func:`solve_conic` on every problem of a batch (``G (B, m, p)``, ``h (B, m)``,
         ``v (B, p)``, ...), one after the other."""
         for b in range(v.shape[0]):
-            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence)
+            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, capped)
             codes[b] = code
             iterations[b] = it
 
     @njit(cache=True, error_model="numpy", parallel=True)
-    def solve_conic_batch(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, codes, iterations):
+    def solve_conic_batch(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
         """:func:`solve_conic_serial`, the problems in parallel."""
         for b in prange(v.shape[0]):
-            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence)
+            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, capped)
             codes[b] = code
             iterations[b] = it
