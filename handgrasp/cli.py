@@ -39,6 +39,11 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="print one JSON object (docs/json_output.md)")
     a.add_argument("--solver", default="auto", choices=list(BACKENDS))
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
+    a.add_argument(
+        "--gradients",
+        action="store_true",
+        help="hand grasps: the answers' derivatives per joint [per rad] (docs/gradients.md)",
+    )
     d = sub.add_parser("demo", help="analyze the paper's example grasps and print the results")
     d.add_argument("--solver", default="auto", choices=list(BACKENDS))
     for module_name in COMMAND_MODULES:
@@ -96,12 +101,31 @@ def _analyze(args: argparse.Namespace) -> int:
     from .core.analyze import analyze, format_table
     from .files.grasp_file import load_grasp_file
 
-    spec = load_grasp_file(args.file)
+    gradients = None
+    if args.gradients:
+        import dataclasses
+
+        from .files.hand_document import load_hand_grasp
+        from .gradients import posture_gradients
+
+        hand_grasp, document = load_hand_grasp(args.file)
+        description = str(document.get("description", ""))
+        spec = dataclasses.replace(hand_grasp.to_spec(), source=str(args.file), description=description)
+        gradients = posture_gradients(hand_grasp, args.solver)
+    else:
+        spec = load_grasp_file(args.file)
     result = analyze(spec, args.solver, payload=True)  # hand grasps: the payload along gravity too
     if args.json:
-        print(json.dumps(result.to_json(matrices=args.matrices)))
+        out = result.to_json(matrices=args.matrices)
+        if gradients is not None:
+            out["gradients"] = gradients.to_json()
+        print(json.dumps(out))
     else:
         print(format_table(result))
+        if gradients is not None:
+            from .gradients.answers import format_gradients
+
+            print(format_gradients(gradients))
     return 0 if result.answered else EXIT_UNANSWERED
 
 

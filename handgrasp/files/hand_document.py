@@ -208,3 +208,40 @@ def hand_grasp_from_document(doc: Mapping[str, Any], base_dir: Path) -> HandGras
         tolerance=tolerance,
         field_name=contacts_key,
     )
+
+
+def load_hand_grasp(path: str | Path) -> tuple[HandGrasp, dict[str, Any]]:
+    """The :class:`~handgrasp.hand.hand_grasp.HandGrasp` of a hand grasp file and the file's
+    document; a plain grasp file (no ``hand`` key) raises :class:`InvalidInputError`."""
+    from .grasp_file import read_document
+
+    path = Path(path)
+    document = read_document(path)
+    if "hand" not in document:
+        raise InvalidInputError("hand", None, "is required: posture derivatives need a hand grasp document")
+    return hand_grasp_from_document(document, path.parent), document
+
+
+def document_at_posture(document: Mapping[str, Any], posture: Mapping[str, float]) -> dict[str, Any]:
+    """A copy of a hand grasp document with another posture (joint name -> value) and ``ik:
+    false``: the same grasp, taken at that posture as it is."""
+    out = dict(document)
+    out["posture"] = {str(j): float(v) for j, v in posture.items()}
+    out["ik"] = False
+    return out
+
+
+def write_document(document: Mapping[str, Any], path: str | Path) -> Path:
+    """Write a document as YAML (``.yaml``/``.yml``) or JSON (any other suffix); numbers are
+    written in full (``repr``) so that reading it back gives the same posture."""
+    import json
+
+    path = Path(path)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        import yaml
+
+        text = yaml.safe_dump(dict(document), sort_keys=False, default_flow_style=None, width=100)
+    else:
+        text = json.dumps(dict(document), indent=2) + "\n"
+    path.write_text(text, encoding="utf-8")
+    return path

@@ -239,3 +239,18 @@ def objective_gradient(hand_grasp: HandGrasp, solver: str | Solver = "auto", **o
 def force_gradient(hand_grasp: HandGrasp, solver: str | Solver = "auto", **options: Any) -> ForceGradient:
     """The MAXDET optimal forces ``x*`` and ``dx*/dq`` ``(n, m)``."""
     return _objective(hand_grasp, *_one(hand_grasp, solver, options))[1]
+
+
+def format_gradients(gradients: PostureGradients, top: int = 4) -> str:
+    """The derivatives as lines of text: per answer its value, the joints with the largest
+    derivatives, or the reason it has none."""
+    lines = ["  derivatives per joint [per rad]:"]
+    for name in ANSWERS:
+        a = gradients.answer(name)
+        if a.gradient is None:
+            lines.append(f"    {name:22s} -- {a.reason}")
+            continue
+        order = np.argsort(-np.abs(a.gradient))[:top]
+        cells = ", ".join(f"{a.joints[j]} {a.gradient[j]:+.4g}" for j in order)
+        lines.append(f"    {name:22s} {a.value:.6g}; largest: {cells}")
+    return "\n".join(lines)
