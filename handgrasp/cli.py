@@ -108,8 +108,9 @@ def _analyze(args: argparse.Namespace) -> int:
         from .files.hand_document import load_hand_grasp
         from .gradients import posture_gradients
 
-        hand_grasp, document = load_hand_grasp(args.file)
-        description = str(document.get("description", ""))
+        read = load_hand_grasp(args.file)
+        hand_grasp = read.grasp
+        description = str(read.document.get("description", ""))
         spec = dataclasses.replace(hand_grasp.to_spec(), source=str(args.file), description=description)
         gradients = posture_gradients(hand_grasp, args.solver)
     else:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +19,15 @@ from ..core.exceptions import InvalidInputError
 from ..core.spec import GraspSpec
 from ..core.validate import is_number, require_numbers
 from ..hand.contact_ik import RECOMMENDED_COLLISION_MARGIN, solve_contact_ik
-from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, HandGrasp, as_finger_contact, grasp_at_posture
-from ..hand.model import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, load_hand
-from ..hand.objects import object_from_dict
+from ..hand.hand_grasp import (
+    DEFAULT_CONTACT_TOLERANCE,
+    FingerContact,
+    HandGrasp,
+    as_finger_contact,
+    grasp_at_posture,
+)
+from ..hand.model import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, HandPosture, load_hand
+from ..hand.objects import GraspObject, object_from_dict
 
 #: Keys of a hand grasp document (``handgrasp.hand.hand_grasp``; the sweep specs vary its fields).
 HAND_DOCUMENT_KEYS = (
@@ -113,7 +120,57 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
 
 def hand_grasp_from_document(doc: Mapping[str, Any], base_dir: Path) -> HandGrasp:
     """The :class:`~handgrasp.hand.hand_grasp.HandGrasp` of a hand grasp document (the dict of a
-    YAML/JSON file), after the contact IK when the document asks for it.
+    YAML/JSON file), after the contact IK when the document asks for it:
+    ``read_hand_document(doc, base_dir).grasp``."""
+    return read_hand_document(doc, base_dir).grasp
+
+
+@dataclass(frozen=True, eq=False)
+class DocumentGrasps:
+    """A hand grasp document read once: ``grasp``, its grasp at its posture (after the contact
+    IK it asks for), and :meth:`at`, the grasp at any other posture built the same way.
+
+    document: the document; hand, object, finger_contacts: what it names; ik: the contact IK's
+    options (``solve_contact_ik`` keywords; None: ``ik: false``); contacts_key: ``contacts`` or
+    ``fingers``; tolerance: the contact tolerance [m].
+    """
+
+    document: dict[str, Any]
+    hand: Hand
+    object: GraspObject
+    finger_contacts: tuple[FingerContact, ...]
+    ik: dict[str, Any] | None
+    contacts_key: str
+    tolerance: float
+    grasp: HandGrasp
+
+    def at(self, posture: object, check_limits: bool = True) -> HandGrasp:
+        """The document's grasp at ``posture`` (a mapping by joint name, values in model
+        order or a :class:`~handgrasp.hand.model.HandPosture`), no IK: what the document with that
+        posture and ``ik: false`` gives."""
+        if not isinstance(posture, HandPosture):
+            posture = self.hand.at(posture, check_limits)
+        return _grasp_at(self.document, posture, self.object, self.finger_contacts, self.tolerance, self.contacts_key)
+
+
+def _grasp_at(doc, posture, obj, finger_contacts, tolerance, contacts_key) -> HandGrasp:
+    return grasp_at_posture(
+        posture,
+        obj,
+        finger_contacts,
+        gravity=doc.get("gravity", DEFAULT_GRAVITY),
+        wrench=doc.get("wrench"),
+        external_wrench=doc.get("external_wrench"),
+        effort_limits=doc.get("effort_limits"),
+        force_bounds=doc.get("force_bounds"),
+        weights=doc.get("weights"),
+        tolerance=tolerance,
+        field_name=contacts_key,
+    )
+
+
+def read_hand_document(doc: Mapping[str, Any], base_dir: Path) -> DocumentGrasps:
+    """A hand grasp document (the dict of a YAML/JSON file) read into :class:`DocumentGrasps`.
 
     Keys: ``hand`` (known name, a .urdf path, or ``{urdf, package_dirs, fingertips:
     {finger: {frame, radius}}, position_limits}``), ``posture`` (joint name -> value, or a
@@ -168,6 +225,7 @@ def hand_grasp_from_document(doc: Mapping[str, Any], base_dir: Path) -> HandGras
     tolerance = _number("contact_tolerance", doc.get("contact_tolerance", DEFAULT_CONTACT_TOLERANCE))
 
     ik = doc.get("ik", False)
+    ik_options = None
     if ik not in (False, None):
         options: dict[str, Any] = {"collision_margin": RECOMMENDED_COLLISION_MARGIN}
         if ik is True:
@@ -194,32 +252,22 @@ def hand_grasp_from_document(doc: Mapping[str, Any], base_dir: Path) -> HandGras
         if not result.success:
             raise InvalidInputError("ik", ik, result.message())
         posture = result.posture
+        ik_options = dict(options, fingers=list(fingers))
 
-    return grasp_at_posture(
-        posture,
-        obj,
-        finger_contacts,
-        gravity=doc.get("gravity", DEFAULT_GRAVITY),
-        wrench=doc.get("wrench"),
-        external_wrench=doc.get("external_wrench"),
-        effort_limits=doc.get("effort_limits"),
-        force_bounds=doc.get("force_bounds"),
-        weights=doc.get("weights"),
-        tolerance=tolerance,
-        field_name=contacts_key,
-    )
+    grasp = _grasp_at(doc, posture, obj, finger_contacts, tolerance, contacts_key)
+    return DocumentGrasps(dict(doc), hand, obj, tuple(finger_contacts), ik_options, contacts_key, tolerance, grasp)
 
 
-def load_hand_grasp(path: str | Path) -> tuple[HandGrasp, dict[str, Any]]:
-    """The :class:`~handgrasp.hand.hand_grasp.HandGrasp` of a hand grasp file and the file's
-    document; a plain grasp file (no ``hand`` key) raises :class:`InvalidInputError`."""
+def load_hand_grasp(path: str | Path) -> DocumentGrasps:
+    """A hand grasp file read into :class:`DocumentGrasps`; a plain grasp file (no ``hand``
+    key) raises :class:`InvalidInputError`."""
     from .grasp_file import read_document
 
     path = Path(path)
     document = read_document(path)
     if "hand" not in document:
         raise InvalidInputError("hand", None, "is required: posture derivatives need a hand grasp document")
-    return hand_grasp_from_document(document, path.parent), document
+    return read_hand_document(document, path.parent)
 
 
 def document_at_posture(document: Mapping[str, Any], posture: Mapping[str, float]) -> dict[str, Any]:
