@@ -293,3 +293,35 @@ def write_document(document: Mapping[str, Any], path: str | Path) -> Path:
         text = json.dumps(dict(document), indent=2) + "\n"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def rebase_paths(document: Mapping[str, Any], source_dir: Path, target_dir: Path) -> dict[str, Any]:
+    """A copy of a hand grasp document whose relative file paths (a ``.urdf`` hand, ``hand.urdf``,
+    ``hand.package_dirs``, ``object.file``), taken from ``source_dir``, name the same files from
+    ``target_dir``: for writing the document into another folder."""
+    import os
+
+    def move(value: object) -> object:
+        path = Path(str(value)).expanduser()
+        if path.is_absolute():
+            return str(value)
+        return os.path.relpath((Path(source_dir) / path).resolve(), Path(target_dir).resolve())
+
+    out = dict(document)
+    hand = out.get("hand")
+    if isinstance(hand, str) and hand not in KNOWN_HANDS and hand.lower().endswith(".urdf"):
+        out["hand"] = move(hand)
+    elif isinstance(hand, Mapping):
+        hand = dict(hand)
+        if "urdf" in hand:
+            hand["urdf"] = move(hand["urdf"])
+            dirs = hand.get("package_dirs")
+            if isinstance(dirs, Sequence) and not isinstance(dirs, str):
+                hand["package_dirs"] = [move(d) for d in dirs]
+            elif dirs is None:  # the default, the document's folder, named explicitly
+                hand["package_dirs"] = [move(".")]
+        out["hand"] = hand
+    obj = out.get("object")
+    if isinstance(obj, Mapping) and "file" in obj:
+        out["object"] = dict(obj, file=move(obj["file"]))
+    return out
