@@ -19,9 +19,9 @@ rechecks it, ``verify_certificate()`` checks a "no").
 
 Units are SI; contact wrenches ``x = (x1, x2, x3[, x4])`` are in each contact's frame
 ``[t1 t2 n]`` with ``n`` the inward normal. Files: ``load_grasp_file`` (plain grasps and hand
-grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench``.
+grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench | improve``.
 Documentation: the ``docs/`` folder of the repository (concepts.md, python_api.md,
-grasp_files.md, hand_documents.md, json_output.md, solvers.md, sweeps.md, bench.md).
+grasp_files.md, hand_documents.md, json_output.md, gradients.md, solvers.md, sweeps.md, bench.md).
 """
 
 from .core.cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
@@ -72,6 +72,10 @@ _LAZY = {
     "spec_from_hand_document": "handgrasp.files.hand_document",
     "hand_from_document": "handgrasp.files.hand_document",
     "load_grasp_file": "handgrasp.files.grasp_file",
+    "load_hand_grasp": "handgrasp.files.hand_document",
+    "posture_gradients": "handgrasp.gradients.answers",
+    "margin_gradient": "handgrasp.gradients.answers",
+    "improve_grasp": "handgrasp.gradients.improve",
 }
 
 
