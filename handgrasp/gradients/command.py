@@ -38,6 +38,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--solver", default="auto", choices=list(BACKENDS))
     p.add_argument("--max-iterations", type=int, default=200, metavar="N", help="steps at most (default 200)")
     p.add_argument(
+        "--max-evaluations",
+        type=int,
+        metavar="N",
+        help="evaluations at most (trial postures and derivatives; default: no limit)",
+    )
+    p.add_argument(
         "--collision-margin",
         type=float,
         metavar="M",
@@ -66,9 +72,10 @@ def run(args: argparse.Namespace) -> int:
             if why is not None:
                 print(f"handgrasp: error: {flag} {path}: cannot write: {why}", file=sys.stderr)
                 return EXIT_INPUT
-    if args.max_iterations < 0:
-        print(f"handgrasp: error: --max-iterations must be >= 0, got {args.max_iterations}", file=sys.stderr)
-        return EXIT_INPUT
+    for flag, value in (("--max-iterations", args.max_iterations), ("--max-evaluations", args.max_evaluations)):
+        if value is not None and value < 0:
+            print(f"handgrasp: error: {flag} must be >= 0, got {value}", file=sys.stderr)
+            return EXIT_INPUT
     from ..files.hand_document import document_at_posture, load_hand_grasp, rebase_paths, write_document
     from .improve import improve_grasp
 
@@ -80,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         solver=args.solver,
         collision_margin=_margin(args, read.ik),
         max_iterations=args.max_iterations,
+        max_evaluations=args.max_evaluations,
     )
     source, out = Path(args.file), Path(args.out)
     document = rebase_paths(read.document, source.parent, out.parent if str(out.parent) else Path("."))

@@ -12,8 +12,8 @@ derivative), when a step no longer helps after ``halvings`` halvings, or after
 ``max_iterations``.
 
 Scores: ``force_closure_margin`` and ``payload`` are raised, ``objective`` (MAXDET's
-``w.x - ln det P``, smaller is better) is lowered. Evaluations: each answer solved at a trial
-posture counts one, each derivative one.
+``w.x - ln det P``, smaller is better) is lowered. Evaluations: each trial posture (its
+contact IK and, when that succeeds, the answer there) counts one, each derivative one.
 """
 
 from __future__ import annotations
@@ -32,10 +32,15 @@ from ..hand.contact_ik import RECOMMENDED_COLLISION_MARGIN, solve_contact_ik
 from ..hand.hand_grasp import HandGrasp
 from ..hand.model import HandPosture
 from ..solvers import Solver, get_solver
-from .answers import posture_gradients
+from .answers import margin_gradient, objective_gradient, payload_gradient
 
 #: The answers ``improve`` can climb, and the sign that makes "larger is better".
 OBJECTIVES = {"force_closure_margin": 1.0, "payload": 1.0, "objective": -1.0}
+_GRADIENTS = {
+    "force_closure_margin": margin_gradient,
+    "payload": payload_gradient,
+    "objective": objective_gradient,
+}
 #: First and largest joint step [rad] (the largest change of a joint in one iteration).
 FIRST_STEP = 0.05
 MAX_STEP = 0.2
@@ -58,7 +63,7 @@ class ImproveResult:
     """The outcome of :func:`improve_grasp`.
 
     objective: the answer climbed; before, after: its value at the start and at the end;
-    initial, final: the grasps; evaluations: answers solved plus derivatives taken [count];
+    initial, final: the grasps; evaluations: trial postures plus derivatives taken [count];
     iterations: steps kept; stop: why the climb ended; history: the kept steps.
     """
 
@@ -139,6 +144,7 @@ def improve_grasp(
     stationarity: float = 1e-6,
     halvings: int = 8,
     ik_tolerance: float = 1e-7,
+    max_evaluations: int | None = None,
     **options: Any,
 ) -> ImproveResult:
     """Climb ``objective`` (:data:`OBJECTIVES`) from ``start``; ``at(posture)`` builds the grasp at
@@ -147,7 +153,8 @@ def improve_grasp(
     collision_margin [m]: kept by every other link from the object through the re-projection
     (None: not looked at); stationarity: stop when the projected derivative is below this
     times the derivative (both max-norms); halvings: step halvings tried before stopping;
-    ik_tolerance: the re-projection's gap tolerance [m].
+    ik_tolerance: the re-projection's gap tolerance [m]; max_evaluations: stop when this many
+    evaluations are spent (None: no limit).
     """
     if objective not in OBJECTIVES:
         raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
@@ -165,14 +172,16 @@ def improve_grasp(
     history: list[ImproveStep] = []
     step = FIRST_STEP
     stop = f"{max_iterations} iterations"
-    iteration = 0
-    for iteration in range(1, max_iterations + 1):  # noqa: B007
-        grads = posture_gradients(current, backend)
+    budget = np.inf if max_evaluations is None else max_evaluations
+    differentiate = _GRADIENTS[objective]
+    for iteration in range(1, max_iterations + 1):
+        if evaluations >= budget:
+            stop = f"{max_evaluations} evaluations"
+            break
+        answer = differentiate(current, backend)
         evaluations += 1
-        answer = grads.answer(objective)
         if answer.gradient is None:
             stop = f"not differentiable here: {answer.reason}"
-            iteration -= 1
             break
         g = sign * answer.gradient
         q = current.posture.values
@@ -193,11 +202,12 @@ def improve_grasp(
             free &= ~pushing
         if np.abs(d).max() <= stationarity * np.abs(g).max():
             stop = "stationary: the projected derivative vanishes"
-            iteration -= 1
             break
         direction = d / np.abs(d).max()
         accepted = False
         for _ in range(halvings + 1):
+            if evaluations >= budget:
+                break
             trial = np.clip(q + step * direction, lower, upper)
             ik = solve_contact_ik(
                 hand,
@@ -208,6 +218,7 @@ def improve_grasp(
                 collision_margin=collision_margin,
                 restarts=0,
             )
+            evaluations += 1
             if ik.success:
                 try:
                     candidate = at(ik.posture)
@@ -215,7 +226,6 @@ def improve_grasp(
                     candidate = None
                 if candidate is not None:
                     value = answer_value(candidate, objective, backend)
-                    evaluations += 1
                     if sign * (value - score) > 0 and _pairs(candidate) <= pairs:
                         accepted = True
                         break
@@ -223,8 +233,7 @@ def improve_grasp(
             if step < MIN_STEP:
                 break
         if not accepted:
-            stop = "no step helps any more"
-            iteration -= 1
+            stop = f"{max_evaluations} evaluations" if evaluations >= budget else "no step helps any more"
             break
         current, score, pairs = candidate, value, _pairs(candidate)
         history.append(ImproveStep(iteration, score, float(step), evaluations))
