@@ -158,3 +158,31 @@ def test_no_wrench_no_existence_gradient():
     assert grads.existence_margin.gradient is None and grads.existence_margin.reason == "no wrench given"
     assert grads.objective.gradient is None and grads.force.gradient is None
     assert grads.force_closure_margin.differentiable
+
+
+def test_numerical_surface_derivatives_match_the_sphere_closed_form():
+    """Shapes other than spheres take central differences of their surface query: on a sphere
+    (a subclass, so the closed form is not used) they must agree with the closed form."""
+    from handgrasp.gradients.matrix_derivatives import surface_derivatives
+    from handgrasp.hand.objects import Pose, Sphere
+
+    class Ball(Sphere):
+        pass
+
+    pose = Pose(np.array([0.01, -0.02, 0.05]))
+    centre = np.array([0.05, 0.01, 0.09])
+    exact = surface_derivatives(Sphere(0.03, pose=pose), centre)
+    numeric = surface_derivatives(Ball(0.03, pose=pose), centre)
+    for a, b in zip(exact, numeric):
+        np.testing.assert_allclose(b, a, atol=1e-7 * np.abs(a).max())
+
+
+def test_importing_the_package_leaves_pinocchio_for_later():
+    import subprocess
+    import sys
+
+    code = "import sys, handgrasp.gradients, handgrasp.gradients.command; print('pinocchio' in sys.modules)"
+    assert (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+        == "False"
+    )

@@ -4,7 +4,7 @@ The answers are those of ``handgrasp analyze``: the force-closure margin ``t*``,
 margin, the payload capacity [kg], the MAXDET optimal value and the optimal contact forces
 ``x*``. Each is differentiated at the posture of a :class:`~handgrasp.hand.hand_grasp.HandGrasp`
 with the object fixed and the contacts recomputed as ``grasp_at_posture`` computes them
-(:mod:`~handgrasp.gradients.grasp_derivatives`), by the sensitivity of the convex programs
+(:mod:`~handgrasp.gradients.matrix_derivatives`), by the sensitivity of the convex programs
 (:mod:`~handgrasp.gradients.sensitivity`). An answer that is not differentiable there (or not
 asked: no wrench, no gravity) carries a reason instead of numbers.
 """
@@ -20,7 +20,7 @@ from ..core.problems import Bounds, CapacityProblem, ExistenceProblem, ForceClos
 from ..core.results import OPTIMAL
 from ..hand.hand_grasp import HandGrasp
 from ..solvers import Solver, get_solver
-from .grasp_derivatives import GraspDerivatives, grasp_derivatives
+from .matrix_derivatives import GraspDerivatives, grasp_derivatives
 from .sensitivity import (
     DataDerivatives,
     Sensitivity,
