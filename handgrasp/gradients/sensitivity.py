@@ -39,8 +39,9 @@ ACTIVE_RTOL = 1e-6
 DEGENERATE_RTOL = 1e-9
 #: KKT residual (relative) at which Newton's polish stops.
 POLISH_RTOL = 1e-13
-#: Condition number above which the KKT matrix counts as singular.
+#: Condition number (after equilibration) above which the KKT matrix counts as singular.
 SINGULAR_COND = 1e12
+SINGULAR_REASON = "the optimality system is singular: the multipliers or the optimal point are not unique"
 #: Largest difference (relative) between the polished value and the backend's.
 AGREEMENT_RTOL = 1e-6
 
@@ -251,7 +252,7 @@ def _polish(prog: _Program, act: _Active, v: np.ndarray):
         try:
             step = np.linalg.solve(K, -np.concatenate([r1, r2]))
         except np.linalg.LinAlgError:
-            return v, mu, None, False
+            return v, mu, K, False
         dv, dmu = step[:nv], step[nv:]
         alpha = 1.0
         if not prog.maximize:  # MAXDET: stay inside the cones
@@ -270,6 +271,17 @@ def _polish(prog: _Program, act: _Active, v: np.ndarray):
         )
         ok = res <= 1e3 * POLISH_RTOL
     return v, mu, K, ok
+
+
+def _equilibrated_condition(K: np.ndarray, sweeps: int = 10) -> float:
+    """The condition number of ``S K S`` with ``S`` the diagonal that brings every row's largest
+    entry to about 1 (Ruiz's equilibration): the units of the rows (forces, torsions, ``1/|u|``
+    curvatures) do not make a regular system look singular."""
+    scale = np.ones(K.shape[0])
+    for _ in range(sweeps):
+        big = np.abs(scale[:, None] * K * scale[None, :]).max(axis=1)
+        scale = scale / np.sqrt(np.where(big > 0, big, 1.0))
+    return float(np.linalg.cond(scale[:, None] * K * scale[None, :]))
 
 
 def _slacks(prog: _Program, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -308,6 +320,8 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
     for _ in range(6):
         v, mu, K, ok = _polish(prog, act, v0)
         if not ok or K is None:
+            if K is not None and not _equilibrated_condition(K) <= SINGULAR_COND:
+                return _fail(value0, SINGULAR_REASON)
             return _fail(value0, "the optimality conditions could not be solved at the active constraints")
         n_eq = prog.E.shape[0]
         nl, nc = len(act.lin), len(act.cones)
@@ -338,9 +352,9 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
     value = float(v[-1]) if prog.maximize else float(_objective(prog, v)[0])
     if abs(value - value0) > AGREEMENT_RTOL * max(1.0, abs(value0)):
         return _fail(value0, f"the polished optimum ({value:.12g}) differs from the backend's ({value0:.12g})")
-    cond = np.linalg.cond(K)
+    cond = _equilibrated_condition(K)
     if not np.isfinite(cond) or cond > SINGULAR_COND:
-        return _fail(value, "the optimality system is singular: the multipliers or the optimal point are not unique")
+        return _fail(value, SINGULAR_REASON)
     c, Jc, dc, curv, units = _constraints(prog, act, v)
     n_eq, nl, nc = prog.E.shape[0], len(act.lin), len(act.cones)
     for _, _, norm in units:
