@@ -261,6 +261,26 @@ def report(results: dict, budget: int, seconds: float, out: Path, figure_names: 
         "contact IK without collision margin: its links overlap at the start, neither method may add an overlap).",
         "",
     ]
+    lines += [f"## Summary ({budget} evaluations per method and grasp)", ""]
+    lines += [
+        "| hand | answer | grasps | improve: median gain | "
+        + " | ".join(f"sweep +-{d}: median gain | improve better" for d in DELTAS)
+        + " |"
+    ]
+    lines += ["|---|---|---:|---:|" + "---:|---:|" * len(DELTAS)]
+    for hand, per in results.items():
+        for objective in OBJECTIVES:
+            rows = per[objective]
+            if not rows:
+                continue
+            imp = np.array([_gain(r["improve"][-1], r["start"]) for r in rows])
+            cells = [hand, objective, str(len(rows)), f"{np.nanmedian(imp):+.1%}"]
+            for d in DELTAS:
+                sw = np.array([_gain(r["sweeps"][str(d)][-1], r["start"]) for r in rows])
+                wins = int(np.sum(np.nan_to_num(imp, nan=-np.inf) > np.nan_to_num(sw, nan=-np.inf)))
+                cells += [f"{np.nanmedian(sw):+.1%}", f"{wins} of {len(rows)}"]
+            lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
     for hand, per in results.items():
         for objective in OBJECTIVES:
             rows = per[objective]
