@@ -18,11 +18,23 @@ from handgrasp.hand.hand_grasp import grasp_at_posture
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 ALLEGRO, THREE = "allegro_sphere.yaml", "three_finger_sphere.yaml"
 STEP = 1e-5
+#: Other objects for the three-finger hand, where its sphere is (named in the overrides).
+OBJECTS = {
+    "box": {"type": "box", "size": [0.05, 0.05, 0.05], "position": [0.005, 0.002, 0.10], "mass": 0.05},
+    "cylinder": {
+        "type": "cylinder",
+        "radius": 0.03,
+        "height": 0.08,
+        "position": [0.005, 0.002, 0.10],
+        "orientation": {"rpy": [1.5707963, 0, 0]},
+        "mass": 0.05,
+    },
+}
 
 
 def _document(name: str, model: str, overrides: tuple = ()) -> dict:
     doc = read_document(EXAMPLES / name)
-    doc.update(dict(overrides))
+    doc.update({k: OBJECTS[v] if k == "object" else v for k, v in overrides})
     for c in doc["contacts"]:
         c["model"] = model
         if model == "pcwf":
@@ -81,9 +93,17 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / np.abs(b).max())
 
 
-@pytest.mark.parametrize("name, model", [(ALLEGRO, "sfce"), (THREE, "pcwf")])
-def test_matrix_derivatives_match_central_differences(name, model):
-    doc, hg = _case(name, model)
+@pytest.mark.parametrize(
+    "name, model, overrides",
+    [
+        (ALLEGRO, "sfce", ()),
+        (THREE, "pcwf", ()),
+        (THREE, "sfce", (("object", "box"),)),
+        (THREE, "pcwf", (("object", "cylinder"),)),
+    ],
+)
+def test_matrix_derivatives_match_central_differences(name, model, overrides):
+    doc, hg = _case(name, model, overrides)
     d = grasp_derivatives(hg)
     q0 = hg.posture.values
     h = 1e-6
@@ -106,6 +126,8 @@ CASES = [
     (THREE, "sfce", ()),
     (THREE, "sfcl", ()),
     (THREE, "pcwf", (("force_bounds", (-1.5, 1.5)),)),  # the box limits the payload
+    (THREE, "sfce", (("object", "box"),)),  # contacts on faces
+    (THREE, "pcwf", (("object", "cylinder"),)),  # on the side of a lying cylinder
 ]
 
 
@@ -186,3 +208,34 @@ def test_importing_the_package_leaves_pinocchio_for_later():
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
         == "False"
     )
+
+
+@pytest.mark.parametrize(
+    "shape, centre",
+    [
+        ("box", [0.041, 0.01, -0.005]),  # off a face
+        ("box", [0.04, 0.035, 0.002]),  # off an edge
+        ("box", [0.04, 0.036, 0.03]),  # off a corner
+        ("cylinder", [0.04, 0.012, 0.01]),  # off the side
+        ("cylinder", [0.01, 0.005, 0.06]),  # off a cap
+        ("cylinder", [0.035, 0.01, 0.06]),  # off the rim
+    ],
+)
+def test_box_and_cylinder_surface_derivatives_match_central_differences(shape, centre):
+    from handgrasp.gradients.matrix_derivatives import SURFACE_STEP, surface_derivatives
+    from handgrasp.hand.objects import Box, Cylinder, Pose
+
+    pose = Pose.from_rpy([0.01, 0.02, -0.01], [0.3, -0.2, 0.5])
+    obj = Box(np.array([0.06, 0.05, 0.04]), pose=pose) if shape == "box" else Cylinder(0.03, 0.1, pose=pose)
+    c = pose.transform_point(np.array(centre))
+    assert obj.closest_surface(c).distance > 0
+    dp, dn = surface_derivatives(obj, c)
+    h = SURFACE_STEP
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = h
+        plus, minus = obj.closest_surface(c + e), obj.closest_surface(c - e)
+        np.testing.assert_allclose(dp[:, a], (plus.point - minus.point) / (2 * h), atol=1e-7)
+        np.testing.assert_allclose(
+            dn[:, a], (plus.normal - minus.normal) / (2 * h), atol=1e-5 * max(1, np.abs(dn).max())
+        )

@@ -8,9 +8,10 @@ the frame turns with the normal; both are differentiated here exactly:
 
 - ``dc/dq``: the translational Jacobian of the sphere's centre (Pinocchio, LOCAL_WORLD_ALIGNED);
 - the surface map ``c -> (p, n_out)``: in closed form for a sphere
-  (``n_out = (c - o) / |c - o|``, ``p = o + R n_out``); for the other shapes by central
-  differences of the object's own surface query (step :data:`SURFACE_STEP`), the one place
-  where a derivative is numerical;
+  (``n_out = (c - o) / |c - o|``, ``p = o + R n_out``), a box or a cylinder (the centre outside:
+  ``p`` the clipped point, ``n_out = (c - p) / |c - p|``); for meshes by central differences of
+  the object's own surface query (step :data:`SURFACE_STEP`), the one place where a derivative
+  is numerical;
 - ``dJ/dq``: the time variation of the tip frame's Jacobian along each joint
   (``computeJointJacobiansTimeVariation`` with ``v = e_k``), shifted to the moving contact point;
 - ``dg/dq``: ``computeGeneralizedGravityDerivatives``.
@@ -25,7 +26,7 @@ import pinocchio as pin
 
 from ..core.vectors import skew
 from ..hand.hand_grasp import HandGrasp
-from ..hand.objects import GraspObject, Sphere
+from ..hand.objects import Box, Cylinder, GraspObject, Sphere
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -41,7 +42,7 @@ class GraspDerivatives:
     grasp_map: ``(n, 6, m)``, row ``k`` is ``dG/dq_k``; jacobian: ``(n, m, n)``, ``dJ/dq_k``;
     gravity_torques: ``(n, n)``, ``dg/dq_k`` [N m/rad]; points: ``(n, k, 3)`` the contact points'
     motion [m/rad]; normals: ``(n, k, 3)`` the inward normals' [1/rad]; exact_surface: False when
-    the object's surface map was differentiated numerically (not a sphere).
+    the object's surface map was differentiated numerically (a mesh).
     """
 
     grasp_map: np.ndarray
@@ -52,15 +53,50 @@ class GraspDerivatives:
     exact_surface: bool
 
 
+def _outside_local(obj: GraspObject, p: np.ndarray) -> np.ndarray | None:
+    """``dq/dp`` (object frame) of the nearest surface point ``q`` of a box or cylinder to a
+    point ``p`` outside it (None inside, or on a cylinder's axis): the clipped-point formulas
+    of their surface queries, differentiated."""
+    if type(obj) is Box:
+        h = obj.size / 2
+        if not np.any(np.abs(p) > h):
+            return None
+        return np.diag((np.abs(p) < h).astype(float))
+    if type(obj) is Cylinder:
+        rho = float(np.hypot(p[0], p[1]))
+        hz = obj.height / 2
+        if rho <= 1e-12 or not (rho > obj.radius or abs(p[2]) > hz):
+            return None
+        dq = np.zeros((3, 3))
+        if rho > obj.radius:  # q_xy = R u, u = p_xy / rho
+            u = p[:2] / rho
+            dq[:2, :2] = obj.radius * (np.eye(2) - np.outer(u, u)) / rho
+        else:
+            dq[:2, :2] = np.eye(2)
+        dq[2, 2] = 1.0 if abs(p[2]) < hz else 0.0
+        return dq
+    return None
+
+
 def surface_derivatives(obj: GraspObject, center: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(dp/dc, dn_out/dc)`` (3 x 3 each) of the object's surface point nearest ``center`` [m]
-    and of its outward normal: closed form for a :class:`Sphere`, central differences else."""
+    and of its outward normal: closed forms for a :class:`Sphere`, and for a :class:`Box` or
+    :class:`Cylinder` with ``center`` outside (``n = (c - p) / |c - p|``); central differences
+    of the surface query else (meshes)."""
+    center = np.asarray(center, dtype=float)
     if type(obj) is Sphere:
-        d = np.asarray(center, dtype=float) - obj.pose.position
+        d = center - obj.pose.position
         r = float(np.linalg.norm(d))
         n = d / r
         dn = (np.eye(3) - np.outer(n, n)) / r
         return obj.radius * dn, dn
+    R = obj.pose.rotation
+    local = _outside_local(obj, R.T @ (center - obj.pose.position))
+    if local is not None:
+        s = obj.closest_surface(center)
+        dp = R @ local @ R.T
+        n = s.normal
+        return dp, (np.eye(3) - np.outer(n, n)) @ (np.eye(3) - dp) / float(s.distance)
     dp = np.empty((3, 3))
     dn = np.empty((3, 3))
     for a in range(3):
@@ -151,4 +187,4 @@ def grasp_derivatives(hand_grasp: HandGrasp) -> GraspDerivatives:
     gmodel.gravity = pin.Motion(np.asarray(hand_grasp.gravity, dtype=float), np.zeros(3))
     dg_dq = pin.computeGeneralizedGravityDerivatives(gmodel, gmodel.createData(), q)  # (n, nv): d g / d v
     dg = np.array(dg_dq).T.copy()
-    return GraspDerivatives(dG, dJ, dg, dP, dN, type(obj) is Sphere)
+    return GraspDerivatives(dG, dJ, dg, dP, dN, type(obj) in (Sphere, Box, Cylinder))
