@@ -41,7 +41,9 @@ class AnswerGradient:
     answer: one of :data:`ANSWERS`; value: the answer at the posture (margin [N], payload [kg],
     objective); joints: the joint names (model order); gradient: ``(n,)`` the derivative per
     joint [the answer's unit per rad, or per m for a prismatic joint], None when not
-    differentiable; reason: why not ('' when it is).
+    differentiable; reason: why not ('' when it is); estimate: where the optimality system is
+    singular, a candidate direction (the Lagrangian's derivative with least-squares multipliers at
+    the backend's point; not a derivative), else None.
     """
 
     answer: str
@@ -49,6 +51,7 @@ class AnswerGradient:
     joints: tuple[str, ...]
     gradient: np.ndarray | None
     reason: str = ""
+    estimate: np.ndarray | None = None
 
     @property
     def differentiable(self) -> bool:
@@ -128,7 +131,8 @@ def bound_derivatives(bounds: Bounds, m: int, derivatives: GraspDerivatives) -> 
 def _gradient(name: str, joints: tuple[str, ...], value: float, s: Sensitivity | str) -> AnswerGradient:
     if isinstance(s, str):
         return AnswerGradient(name, value, joints, None, s)
-    return AnswerGradient(name, s.value if s.gradient is not None else value, joints, s.gradient, s.reason)
+    value = s.value if s.gradient is not None else value
+    return AnswerGradient(name, value, joints, s.gradient, s.reason, s.estimate)
 
 
 def _closure(hg: HandGrasp, backend: Solver, data: DataDerivatives, joints: tuple[str, ...]) -> AnswerGradient:

@@ -3,7 +3,9 @@
 From the document's posture, each iteration takes the answer's derivative per joint
 (:func:`~handgrasp.gradients.answers.posture_gradients`), projects it onto the tangent space of
 the contact constraints (the fingertip gaps' gradients, and the clearances of links at the
-collision margin, held), with the joints at a limit that it pushes further frozen, steps along
+collision margin, held), with the joints at a limit that it pushes further frozen (where the
+optimality system is singular, the multipliers' least-squares candidate stands in for the
+derivative, :attr:`~handgrasp.gradients.answers.AnswerGradient.estimate`), steps along
 it, and re-projects onto the object with the contact IK (``solve_contact_ik`` with the
 collision margin, no restarts). A step is kept when the answer grew and no pair of links (or
 a link and the object) overlaps that did not at the posture before; else it is halved. The
@@ -180,10 +182,11 @@ def improve_grasp(
             break
         answer = differentiate(current, backend)
         evaluations += 1
-        if answer.gradient is None:
+        derivative = answer.gradient if answer.gradient is not None else answer.estimate
+        if derivative is None:
             stop = f"not differentiable here: {answer.reason}"
             break
-        g = sign * answer.gradient
+        g = sign * derivative
         q = current.posture.values
         rows = [_gap_rows(current.posture, current)]
         if collision_margin is not None:

@@ -64,7 +64,11 @@ class Sensitivity:
     value: the polished optimal value; gradient: ``(n,)`` its derivative per parameter, or None;
     force: the polished optimal contact wrench ``x`` (or None); force_gradient: ``(n, m)``
     ``dx*/dtheta`` (None when ``x*`` is not differentiable, also when the value is);
-    reason: why the value is not differentiable ('' when it is); force_reason: the same for ``x*``.
+    reason: why the value is not differentiable ('' when it is); force_reason: the same for ``x*``;
+    estimate: where the value has no derivative because the optimality system is singular or
+    could not be solved, the Lagrangian's derivative at the backend's point with least-squares
+    multipliers (one candidate among the one-sided derivatives: a direction to try, not a
+    derivative), else None.
     """
 
     value: float
@@ -73,10 +77,23 @@ class Sensitivity:
     force_gradient: np.ndarray | None
     reason: str = ""
     force_reason: str = ""
+    estimate: np.ndarray | None = None
 
 
-def _fail(value: float, reason: str) -> Sensitivity:
-    return Sensitivity(value, None, None, None, reason, reason)
+def _fail(value: float, reason: str, estimate: np.ndarray | None = None) -> Sensitivity:
+    return Sensitivity(value, None, None, None, reason, reason, estimate)
+
+
+def _estimate(prog: _Program, act: _Active, v: np.ndarray) -> np.ndarray | None:
+    """``-mu . dc/dtheta`` (sign of the answer) with the least-squares multipliers of the
+    stationarity ``grad f = Jc^T mu`` at ``v``; None when they do not satisfy it."""
+    c, Jc, dc, _, _ = _constraints(prog, act, v)
+    _, grad, _ = _objective(prog, v)
+    mu = np.linalg.lstsq(Jc.T, grad, rcond=None)[0]
+    if np.abs(Jc.T @ mu - grad).max(initial=0.0) > 1e-6 * max(1.0, float(np.abs(grad).max())):
+        return None
+    dV = -(dc @ mu)
+    return -dV if prog.maximize else dV
 
 
 @dataclass
@@ -320,9 +337,10 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
     for _ in range(6):
         v, mu, K, ok = _polish(prog, act, v0)
         if not ok or K is None:
+            estimate = _estimate(prog, act, v0)
             if K is not None and not _equilibrated_condition(K) <= SINGULAR_COND:
-                return _fail(value0, SINGULAR_REASON)
-            return _fail(value0, "the optimality conditions could not be solved at the active constraints")
+                return _fail(value0, SINGULAR_REASON, estimate)
+            return _fail(value0, "the optimality conditions could not be solved at the active constraints", estimate)
         n_eq = prog.E.shape[0]
         nl, nc = len(act.lin), len(act.cones)
         mu_lin, mu_cone = mu[n_eq : n_eq + nl], mu[n_eq + nl : n_eq + nl + nc]
@@ -354,7 +372,7 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
         return _fail(value0, f"the polished optimum ({value:.12g}) differs from the backend's ({value0:.12g})")
     cond = _equilibrated_condition(K)
     if not np.isfinite(cond) or cond > SINGULAR_COND:
-        return _fail(value, SINGULAR_REASON)
+        return _fail(value, SINGULAR_REASON, _estimate(prog, act, v))
     c, Jc, dc, curv, units = _constraints(prog, act, v)
     n_eq, nl, nc = prog.E.shape[0], len(act.lin), len(act.cones)
     for _, _, norm in units:
