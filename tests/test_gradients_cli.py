@@ -32,25 +32,41 @@ def _score(out: dict, name: str) -> float:
     return out["optimization"]["objective"]
 
 
-def test_cli_gradients_match_central_differences_through_the_cli(tmp_path, capsys):
-    source = EXAMPLES / "three_finger_sphere.yaml"
+@pytest.mark.parametrize(
+    "example, names",
+    [
+        ("three_finger_sphere.yaml", ["force_closure_margin", "existence_margin", "payload", "objective"]),
+        ("allegro_sphere.yaml", ["force_closure_margin", "payload", "objective"]),  # existence: capped at 1
+    ],
+)
+def test_cli_gradients_match_central_differences_through_the_cli(tmp_path, capsys, example, names):
+    source = EXAMPLES / example
     doc = read_document(source)
     posture = hand_grasp_from_document(doc, EXAMPLES).posture.as_dict()
     at = write_document(document_at_posture(doc, posture), tmp_path / "at.yaml")
     out = _analyze(capsys, at, "--gradients")
     grads = out["gradients"]
-    names = ["force_closure_margin", "existence_margin", "payload", "objective"]
     assert all(grads[n] is not None for n in names), grads["reasons"]
+    read = hand_grasp_from_document(doc, EXAMPLES).posture.hand
     fd = {n: {} for n in names}
-    for joint in posture:
-        scores = []
-        for sign in (1.0, -1.0):
-            moved = dict(posture)
-            moved[joint] += sign * STEP
-            path = write_document(document_at_posture(doc, moved), tmp_path / "moved.yaml")
-            scores.append(_analyze(capsys, path))
+
+    def at(joint: str, offset: float) -> dict:
+        moved = dict(posture)
+        moved[joint] += offset
+        return _analyze(capsys, write_document(document_at_posture(doc, moved), tmp_path / "moved.yaml"))
+
+    for i, joint in enumerate(posture):
+        if posture[joint] + STEP > read.upper_limits[i]:  # at its upper limit: one-sided, second order
+            s0, s1, s2 = out, at(joint, -STEP), at(joint, -2 * STEP)
+            weights = (3.0, -4.0, 1.0)
+        elif posture[joint] - STEP < read.lower_limits[i]:
+            s0, s1, s2 = out, at(joint, STEP), at(joint, 2 * STEP)
+            weights = (-3.0, 4.0, -1.0)
+        else:
+            s0, s1, s2 = at(joint, STEP), at(joint, -STEP), out
+            weights = (1.0, -1.0, 0.0)
         for n in names:
-            fd[n][joint] = (_score(scores[0], n) - _score(scores[1], n)) / (2 * STEP)
+            fd[n][joint] = sum(w * _score(s, n) for w, s in zip(weights, (s0, s1, s2))) / (2 * STEP)
     for n in names:
         exact = np.array([grads[n][j] for j in posture])
         numeric = np.array([fd[n][j] for j in posture])
