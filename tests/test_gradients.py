@@ -239,3 +239,14 @@ def test_box_and_cylinder_surface_derivatives_match_central_differences(shape, c
         np.testing.assert_allclose(
             dn[:, a], (plus.normal - minus.normal) / (2 * h), atol=1e-5 * max(1, np.abs(dn).max())
         )
+
+
+def test_two_point_contacts_have_no_closure_derivative():
+    """Two point contacts: rank(G) = 5, the equilibrium rows are dependent: a reason, no number."""
+    doc = _document(THREE, "pcwf")
+    doc["contacts"] = doc["contacts"][:2]
+    doc["weights"] = [1, 1]
+    hg = hand_grasp_from_document(doc, EXAMPLES)
+    closure = margin_gradient(hg, "native")
+    assert hg.grasp.rank == 5
+    assert closure.gradient is None and "rank(G) = 5" in closure.reason

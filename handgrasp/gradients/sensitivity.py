@@ -109,9 +109,8 @@ class _Program:
     Ld: np.ndarray  # (n, nl, nv): dL/dtheta
     ld: np.ndarray  # (n, nl): dl/dtheta
     beta: float  # margin programs: the cone pieces read c.x - |D x| - beta t >= 0
-    maximize: bool  # max v[-1] (margins, capacity) or min MAXDET (x only)
+    maximize: bool  # max v[-1] (margins, capacity), else MAXDET: min w.x - ln det P(x) (x only)
     weights: np.ndarray | None = None  # MAXDET's w
-    cones_in_objective: bool = False  # MAXDET: -ln det P in f, no cone constraints
 
     @property
     def m(self) -> int:
@@ -345,7 +344,7 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
         nl, nc = len(act.lin), len(act.cones)
         mu_lin, mu_cone = mu[n_eq : n_eq + nl], mu[n_eq + nl : n_eq + nl + nc]
         lin, cone = _slacks(prog, v)
-        wrong = np.concatenate([act.lin[mu_lin < 0], -1 - act.cones[mu_cone < 0]])
+        wrong_lin, wrong_cones = act.lin[mu_lin < 0], act.cones[mu_cone < 0]
         inactive_lin = np.setdiff1d(np.arange(lin.size), act.lin)
         inactive_cone = np.setdiff1d(np.arange(cone.size), np.union1d(act.cones, act.tips))
         if prog.maximize:
@@ -355,12 +354,12 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
         violated_cone = (
             inactive_cone[cone[inactive_cone] < -tol] if (prog.maximize and inactive_cone.size) else np.array([], int)
         )
-        if not wrong.size and not violated_lin.size and not violated_cone.size:
+        if not (wrong_lin.size or wrong_cones.size or violated_lin.size or violated_cone.size):
             break
-        worst_wrong = (act.lin[mu_lin < 0], act.cones[mu_cone < 0])
+        # drop the constraints whose multipliers have the wrong sign, add the violated ones
         act = _Active(
-            np.union1d(np.setdiff1d(act.lin, worst_wrong[0]), violated_lin).astype(int),
-            np.union1d(np.setdiff1d(act.cones, worst_wrong[1]), violated_cone).astype(int),
+            np.union1d(np.setdiff1d(act.lin, wrong_lin), violated_lin).astype(int),
+            np.union1d(np.setdiff1d(act.cones, wrong_cones), violated_cone).astype(int),
             act.apex,
             act.tips,
         )
@@ -404,6 +403,12 @@ def _sensitivity(prog: _Program, v0: np.ndarray, value0: float, scale: float) ->
     rest_lin = np.setdiff1d(np.arange(lin.size), act.lin)
     if rest_lin.size and lin[rest_lin].min() <= DEGENERATE_RTOL * scale:
         reason = reason or "an inactive bound is at its limit: the active set changes here"
+    if prog.maximize:
+        held = set(act.cones) | set(act.tips)
+        owner = prog.grasp.cones.contact
+        rest = [j for j in range(cone.size) if j not in held and owner[j] not in set(act.apex)]
+        if rest and cone[rest].min() <= DEGENERATE_RTOL * scale:
+            reason = reason or "an inactive cone is at its bound: the active set changes here"
     # the value's derivative: dV/dtheta = -mu . dc/dtheta (minimization form)
     dV = -(dc @ mu)
     grad = -dV if prog.maximize else dV
@@ -518,7 +523,6 @@ def maxdet_sensitivity(
         0.0,
         False,
         weights=np.asarray(weights, dtype=float),
-        cones_in_objective=True,
     )
     scale = max(float(np.abs(x).max()), 1e-300)
     return _sensitivity(prog, np.asarray(x, dtype=float), objective, scale)
