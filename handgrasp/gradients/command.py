@@ -34,7 +34,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("file", help="hand grasp document (.yaml, .json)")
     p.add_argument("--objective", default="force_closure_margin", choices=OBJECTIVE_NAMES)
     p.add_argument("--out", required=True, metavar="OUT", help="the improved document (.yaml/.yml: YAML, else JSON)")
-    p.add_argument("--html", metavar="OUT.html", help="also write a Meshcat page of the grasp before and after")
+    p.add_argument(
+        "--html", metavar="OUT.html", help="also write a Meshcat page of the climb: the grasp before, on the way, after"
+    )
     p.add_argument("--solver", default="auto", choices=list(BACKENDS))
     p.add_argument("--max-iterations", type=int, default=200, metavar="N", help="steps at most (default 200)")
     p.add_argument(
@@ -99,16 +101,26 @@ def run(args: argparse.Namespace) -> int:
     print(f"  {result.iterations} steps, {result.evaluations} evaluations; stopped: {result.stop}")
     print(f"wrote {out}")
     if args.html is not None:
-        _write_html(result, args.objective, args.html, read.object)
+        _write_html(result, args.objective, args.html, read.object, read.at)
         print(f"wrote {args.html}")
     return 0
 
 
-def _write_html(result: Any, objective: str, path: str, obj: Any) -> None:
+#: Postures of the climb shown by ``--html`` between the first and the last.
+HTML_FRAMES = 8
+
+
+def _write_html(result: Any, objective: str, path: str, obj: Any, at: Any) -> None:
+    """The climb as a Meshcat animation: the start, up to :data:`HTML_FRAMES` kept steps, the end."""
+    import numpy as np
+
     from ..core.solve import check_force_closure, optimize_forces
     from ..viz.meshcat_view import animate_postures
 
-    grasps = [result.initial, result.final]
+    steps = list(result.history[:-1])
+    if len(steps) > HTML_FRAMES:
+        steps = [steps[int(i)] for i in np.linspace(0, len(steps) - 1, HTML_FRAMES).round()]
+    grasps = [result.initial] + [at(s.values) for s in steps] + [result.final]
     forces = []
     for g in grasps:
         if objective == "force_closure_margin" or g.wrench is None:
@@ -121,8 +133,8 @@ def _write_html(result: Any, objective: str, path: str, obj: Any) -> None:
         forces,
         grasps=grasps,
         obj=obj,
-        fps=0.5,
-        title=f"{objective}: {result.before:.6g} (before) -> {result.after:.6g} (after)",
+        fps=1.0 if len(grasps) > 2 else 0.5,
+        title=f"{objective}: {result.before:.6g} (before) -> {result.after:.6g} (after), {len(grasps)} postures",
         html=path,
         repetitions=1000,
     )

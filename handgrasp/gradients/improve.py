@@ -52,12 +52,14 @@ MIN_STEP = 1e-5
 
 @dataclass(frozen=True, eq=False)
 class ImproveStep:
-    """One kept step: iteration, the answer after it, the joint step [rad], evaluations so far."""
+    """One kept step: iteration, the answer after it, the joint step [rad], evaluations so far,
+    the posture reached (joint values in model order)."""
 
     iteration: int
     score: float
     step: float
     evaluations: int
+    values: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,6 +241,6 @@ def improve_grasp(
             stop = f"{max_evaluations} evaluations" if evaluations >= budget else "no step helps any more"
             break
         current, score, pairs = candidate, value, _pairs(candidate)
-        history.append(ImproveStep(iteration, score, float(step), evaluations))
+        history.append(ImproveStep(iteration, score, float(step), evaluations, current.posture.values))
         step = min(2.0 * step, MAX_STEP)
     return ImproveResult(objective, before, score, start, current, evaluations, len(history), stop, tuple(history))
