@@ -34,8 +34,12 @@ OBJECTS = {
 
 def _document(name: str, model: str, overrides: tuple = ()) -> dict:
     doc = read_document(EXAMPLES / name)
-    doc.update({k: OBJECTS[v] if k == "object" else v for k, v in overrides})
+    overrides = dict(overrides)
+    t1 = overrides.pop("t1", None)  # a first tangent given for every contact
+    doc.update({k: OBJECTS[v] if k == "object" else v for k, v in overrides.items()})
     for c in doc["contacts"]:
+        if t1 is not None:
+            c["t1"] = list(t1)
         c["model"] = model
         if model == "pcwf":
             c.pop("mu_t", None)
@@ -126,6 +130,7 @@ CASES = [
     (THREE, "sfce", ()),
     (THREE, "sfcl", ()),
     (THREE, "pcwf", (("force_bounds", (-1.5, 1.5)),)),  # the box limits the payload
+    (THREE, "pcwf", (("force_bounds", (-1.5, 1.5)), ("t1", (0.3, 1.0, 0.2)))),  # the box in turned frames
     (THREE, "sfce", (("object", "box"),)),  # contacts on faces
     (THREE, "pcwf", (("object", "cylinder"),)),  # on the side of a lying cylinder
 ]
