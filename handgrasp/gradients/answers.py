@@ -116,6 +116,9 @@ def bound_derivatives(bounds: Bounds, m: int, derivatives: GraspDerivatives) -> 
     move with ``J`` and ``g``, the contact-force box does not."""
     A, _, labels = bounds.inequalities(m)
     n = derivatives.grasp_map.shape[0]
+    if derivatives.jacobian is None or derivatives.gravity_torques is None:
+        if any(label.startswith("tau") for label in labels):
+            raise ValueError("effort rows need grasp_derivatives(..., bounds=True)")
     dA = np.zeros((n, A.shape[0], m))
     db = np.zeros((n, A.shape[0]))
     for r, label in enumerate(labels):
@@ -213,16 +216,20 @@ def posture_gradients(hand_grasp: HandGrasp, solver: str | Solver = "auto", **op
     )
 
 
-def _one(hand_grasp: HandGrasp, solver: str | Solver, options: dict[str, Any]):
+def _one(hand_grasp: HandGrasp, solver: str | Solver, options: dict[str, Any], bounds: bool = True):
     backend = get_solver(solver, **options) if isinstance(solver, str) else solver
-    derivatives = grasp_derivatives(hand_grasp)
-    data = bound_derivatives(hand_grasp.bounds, hand_grasp.grasp.m, derivatives)
+    derivatives = grasp_derivatives(hand_grasp, bounds)
+    if bounds:
+        data = bound_derivatives(hand_grasp.bounds, hand_grasp.grasp.m, derivatives)
+    else:  # force closure: no bound rows
+        n, m = derivatives.grasp_map.shape[0], hand_grasp.grasp.m
+        data = DataDerivatives(derivatives.grasp_map, np.zeros((n, 0, m)), np.zeros((n, 0)))
     return backend, data, hand_grasp.joint_names
 
 
 def margin_gradient(hand_grasp: HandGrasp, solver: str | Solver = "auto", **options: Any) -> AnswerGradient:
-    """The force-closure margin ``t*`` and ``dt*/dq`` per joint."""
-    return _closure(hand_grasp, *_one(hand_grasp, solver, options))
+    """The force-closure margin ``t*`` and ``dt*/dq`` per joint (only ``dG/dq`` is computed)."""
+    return _closure(hand_grasp, *_one(hand_grasp, solver, options, bounds=False))
 
 
 def existence_gradient(hand_grasp: HandGrasp, solver: str | Solver = "auto", **options: Any) -> AnswerGradient:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..core.vectors import skew
+from ..core.vectors import cross, skew
 from ..hand.hand_grasp import HandGrasp
 from ..hand.objects import Box, Cylinder, GraspObject, Sphere
 
@@ -42,12 +42,13 @@ class GraspDerivatives:
     grasp_map: ``(n, 6, m)``, row ``k`` is ``dG/dq_k``; jacobian: ``(n, m, n)``, ``dJ/dq_k``;
     gravity_torques: ``(n, n)``, ``dg/dq_k`` [N m/rad]; points: ``(n, k, 3)`` the contact points'
     motion [m/rad]; normals: ``(n, k, 3)`` the inward normals' [1/rad]; exact_surface: False when
-    the object's surface map was differentiated numerically (a mesh).
+    the object's surface map was differentiated numerically (a mesh). ``jacobian`` and
+    ``gravity_torques`` are None when not computed (``grasp_derivatives(..., bounds=False)``).
     """
 
     grasp_map: np.ndarray
-    jacobian: np.ndarray
-    gravity_torques: np.ndarray
+    jacobian: np.ndarray | None
+    gravity_torques: np.ndarray | None
     points: np.ndarray
     normals: np.ndarray
     exact_surface: bool
@@ -121,12 +122,14 @@ def _frame_derivative(normal: np.ndarray, t1: np.ndarray, given: np.ndarray | No
     length = float(np.linalg.norm(v))
     dv = -(dn @ e)[:, None] * normal[None, :] - (e @ normal) * dn
     dt1 = (dv - (dv @ t1)[:, None] * t1[None, :]) / length
-    dt2 = np.cross(dn, t1) + np.cross(normal, dt1)
+    dt2 = cross(dn, t1) + cross(normal, dt1)
     return dt1, dt2
 
 
-def grasp_derivatives(hand_grasp: HandGrasp) -> GraspDerivatives:
-    """``dG/dq``, ``dJ/dq``, ``dg/dq`` of ``hand_grasp`` (:class:`GraspDerivatives`)."""
+def grasp_derivatives(hand_grasp: HandGrasp, bounds: bool = True) -> GraspDerivatives:
+    """``dG/dq``, ``dJ/dq``, ``dg/dq`` of ``hand_grasp`` (:class:`GraspDerivatives`); with
+    ``bounds=False`` only ``dG/dq`` (what the force-closure margin needs; ``jacobian`` and
+    ``gravity_torques`` are None)."""
     posture = hand_grasp.posture
     hand = posture.hand
     model = hand.model
@@ -140,7 +143,7 @@ def grasp_derivatives(hand_grasp: HandGrasp) -> GraspDerivatives:
     J6 = np.array([pin.getFrameJacobian(model, data, f, _LWA) for f in frame_ids])  # (k, 6, n)
     dJ6 = np.empty((n,) + J6.shape)
     tv = model.createData()
-    for j in range(n):
+    for j in range(n if bounds else 0):
         v = np.zeros(model.nv)
         v[j] = 1.0
         pin.computeJointJacobiansTimeVariation(model, tv, q, v)
@@ -169,9 +172,11 @@ def grasp_derivatives(hand_grasp: HandGrasp) -> GraspDerivatives:
         at = offsets[i]
         for col, (d, dd) in enumerate(((c.tangent1, dt1), (c.tangent2, dt2), (c.normal, dn))):
             dG[:, :3, at + col] = dd
-            dG[:, 3:, at + col] = np.cross(dp, d) + np.cross(p, dd)
+            dG[:, 3:, at + col] = cross(dp, d) + cross(p, dd)
         if c.is_soft:
             dG[:, 3:, at + 3] = dn
+        if not bounds:
+            continue
         # J rows: R^T J_p(p) with J_p(p) = Jv - [p - o]x Jw for p taken on the link
         R = c.frame
         Jw = J6[i, 3:]
@@ -183,6 +188,8 @@ def grasp_derivatives(hand_grasp: HandGrasp) -> GraspDerivatives:
             dJ[j, at : at + 3] = dR[j].T @ Jp + R.T @ dJp
             if c.is_soft:
                 dJ[j, at + 3] = dn[j] @ Jw + c.normal @ dJ6[j, i, 3:]
+    if not bounds:
+        return GraspDerivatives(dG, None, None, dP, dN, type(obj) in (Sphere, Box, Cylinder))
     gmodel = pin.Model(model)
     gmodel.gravity = pin.Motion(np.asarray(hand_grasp.gravity, dtype=float), np.zeros(3))
     dg_dq = pin.computeGeneralizedGravityDerivatives(gmodel, gmodel.createData(), q)  # (n, nv): d g / d v
