@@ -19,7 +19,12 @@ from .core.exceptions import GraspFileError, HandgraspError, InvalidInputError
 #: Modules that add subcommands: each has ``register(subparsers)``, which adds its parsers and
 #: sets ``handler=`` (a function of the parsed arguments returning the exit status). Their
 #: top level imports only the standard library, so that ``handgrasp --help`` stays fast.
-COMMAND_MODULES = ("handgrasp.viz.command", "handgrasp.sweep.command", "handgrasp.bench.command")
+COMMAND_MODULES = (
+    "handgrasp.viz.command",
+    "handgrasp.sweep.command",
+    "handgrasp.bench.command",
+    "handgrasp.sim.command",
+)
 
 EXIT_INTERNAL = 1
 EXIT_INPUT = 2

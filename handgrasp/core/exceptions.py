@@ -35,6 +35,18 @@ class SolverError(HandgraspError):
     """A backend failed; the original exception is chained as ``__cause__``."""
 
 
+class SimulationError(HandgraspError, ValueError):
+    """A grasp the physics simulation (MuJoCo) cannot pose as given: a contact model without a
+    MuJoCo counterpart (``sfcl``), an object without a mass, a fingertip MuJoCo has no body
+    for. ``field`` names what is wrong, ``value`` is what was given."""
+
+    def __init__(self, field: str, value: Any, reason: str) -> None:
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field}: {reason} (got {_short(value)})")
+
+
 def _plain(value: Any) -> Any:
     """``value`` with numpy arrays and scalars (also inside lists, tuples, dicts) as plain Python."""
     if type(value).__module__ == "numpy" and hasattr(value, "tolist"):

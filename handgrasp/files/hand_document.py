@@ -18,7 +18,7 @@ from ..core.exceptions import InvalidInputError
 from ..core.spec import GraspSpec
 from ..core.validate import is_number, require_numbers
 from ..hand.contact_ik import RECOMMENDED_COLLISION_MARGIN, solve_contact_ik
-from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, as_finger_contact, grasp_at_posture
+from ..hand.hand_grasp import DEFAULT_CONTACT_TOLERANCE, HandGrasp, as_finger_contact, grasp_at_posture
 from ..hand.model import DEFAULT_GRAVITY, KNOWN_HANDS, Hand, load_hand
 from ..hand.objects import object_from_dict
 
@@ -106,7 +106,15 @@ def _number(where: str, value: object, positive: bool = True) -> float:
 
 
 def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec:
-    """A :class:`GraspSpec` from a hand grasp document (the dict of a YAML/JSON file).
+    """A :class:`GraspSpec` from a hand grasp document (the dict of a YAML/JSON file): the
+    spec of :func:`hand_grasp_from_document`."""
+    return hand_grasp_from_document(doc, base_dir).to_spec()
+
+
+def hand_grasp_from_document(doc: Mapping[str, Any], base_dir: Path) -> HandGrasp:
+    """The :class:`~handgrasp.hand.hand_grasp.HandGrasp` of a hand grasp document (the dict of a
+    YAML/JSON file): the hand at its posture (after the contact IK, when asked), the object and
+    the contacts, what the simulation (:mod:`handgrasp.sim`) and the spec are built from.
 
     Keys: ``hand`` (known name, a .urdf path, or ``{urdf, package_dirs, fingertips:
     {finger: {frame, radius}}, position_limits}``), ``posture`` (joint name -> value, or a
@@ -188,7 +196,7 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
             raise InvalidInputError("ik", ik, result.message())
         posture = result.posture
 
-    grasp = grasp_at_posture(
+    return grasp_at_posture(
         posture,
         obj,
         finger_contacts,
@@ -201,4 +209,3 @@ def spec_from_hand_document(doc: Mapping[str, Any], base_dir: Path) -> GraspSpec
         tolerance=tolerance,
         field_name=contacts_key,
     )
-    return grasp.to_spec()

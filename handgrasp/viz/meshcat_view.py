@@ -436,6 +436,7 @@ def animate_postures(
     title: str = "posture sweep",
     html: str | os.PathLike[str] | None = None,
     repetitions: int = 1,
+    object_poses: Sequence[np.ndarray] | None = None,
 ) -> GraspView:
     """A sequence of hand postures as a Meshcat animation, one frame per posture at ``fps``
     frames per second, with the contacts and forces of each frame; exportable to HTML.
@@ -445,7 +446,8 @@ def animate_postures(
     contacts in that frame) or a GraspSpec / HandGrasp / Grasp whose contacts are drawn (hand
     specs carry base-frame points; a plain grasp is placed at ``obj``'s reference point);
     forces: None, or one per frame: None or what :func:`~handgrasp.viz.scene.forces_of` takes
-    (an Analysis, a result, a contact wrench ``x``); obj: the object, drawn fixed. The force
+    (an Analysis, a result, a contact wrench ``x``); obj: the object, drawn fixed, or moving
+    through ``object_poses`` (None, or one 4 x 4 pose of its frame per frame, base frame). The force
     scale [m/N] and cone height [m] are common to all frames (chosen from all of them when not
     given). The hand's links move smoothly between postures; each frame's cones and arrows
     show from its time to the next. ``html`` writes the page; ``view.serve()`` shows it live.
@@ -463,7 +465,7 @@ def animate_postures(
     frames = len(postures)
     if frames == 0:
         raise ValueError("animate_postures needs at least one posture")
-    for name, seq in (("grasps", grasps), ("forces", forces)):
+    for name, seq in (("grasps", grasps), ("forces", forces), ("object_poses", object_poses)):
         if seq is not None and len(seq) != frames:
             raise ValueError(f"{name} has {len(seq)} entries for {frames} postures")
     if forces is not None and grasps is None:
@@ -528,6 +530,8 @@ def animate_postures(
         if i and gs:
             vis[f"frames/{i}"].set_property("visible", False)
     anim = _posture_animation(view, hand, values, fps, [bool(gs) for gs in frame_glyphs])
+    if object_poses is not None and obj is not None:
+        _object_animation(anim, view, [g.path for g in glyphs], object_poses, fps)
     view.visualizer.set_animation(anim, play=True, repetitions=repetitions)
     if html is not None:
         view.save_html(html)
@@ -589,6 +593,27 @@ def _posture_animation(
         clip.tracks = {"visible": AnimationTrack("visible", "boolean", keys_t, keys_v)}
         anim.clips[root_path.append(f"frames/{i}")] = clip
     return anim
+
+
+def _object_animation(anim: Any, view: GraspView, paths: Sequence[str], poses: Sequence[np.ndarray], fps: float) -> None:
+    """Clips that move the object's glyphs (drawn at the first pose) through ``poses``: the
+    transform ``T_k T_0^-1`` per frame."""
+    import pinocchio as pin
+    from meshcat.animation import AnimationClip, AnimationTrack
+
+    T0_inv = np.linalg.inv(np.asarray(poses[0], dtype=float))
+    position = AnimationTrack("position", "vector3")
+    quaternion = AnimationTrack("quaternion", "quaternion")
+    for frame, T in enumerate(poses):
+        M = np.asarray(T, dtype=float) @ T0_inv
+        q = pin.Quaternion(M[:3, :3])
+        position.set_property(frame, [float(a) for a in M[:3, 3]])
+        quaternion.set_property(frame, [float(q.x), float(q.y), float(q.z), float(q.w)])
+    root = view.visualizer[ROOT]
+    for path in paths:
+        clip = AnimationClip(fps=fps)
+        clip.tracks = {"position": position, "quaternion": quaternion}
+        anim.clips[root[path].path] = clip
 
 
 __all__ = [
