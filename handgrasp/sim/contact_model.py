@@ -48,7 +48,8 @@ def contact_parameters(model: str, mu: float, mu_t: float | None, where: str = "
             "as sfce; its square cone is not); simulate with model sfce, or pcwf",
         )
     if model not in MUJOCO_CONDIM:
-        raise SimulationError(f"{where}.model", model, f"unknown contact model; MuJoCo simulates {sorted(MUJOCO_CONDIM)}")
+        known = sorted(MUJOCO_CONDIM)
+        raise SimulationError(f"{where}.model", model, f"unknown contact model; MuJoCo simulates {known}")
     torsion = 0.0 if model == "pcwf" else float(mu_t or 0.0)
     return ContactParameters(MUJOCO_CONDIM[model], (float(mu), float(mu), torsion, 0.0, 0.0))
 

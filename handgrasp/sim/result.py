@@ -101,8 +101,9 @@ class SimulationResult:
     contact still touching) or ``dropped`` (none touching at the end); drift: the reference
     point's distance from its start at the end [m]; max_drift: its largest [m]; rotation: the
     object's rotation from its start at the end [rad]; drift_rate: slope of the drift over the
-    second half [m/s]; growth: :meth:`Trajectory.growth`; duration: simulated time [s] (shorter than asked when the run stopped
-    once the object was far away: ``stopped_early``); timestep [s]; command: the torques;
+    second half [m/s]; growth: :meth:`Trajectory.growth`; duration: simulated time [s]
+    (shorter than asked when the run stopped once the object was far away: ``stopped_early``);
+    timestep [s]; command: the torques;
     disturbance: the wrench applied to the object on top of the document's task [N, N m]
     (about its reference point, base frame); contacts: :class:`ContactReading` per grasp
     contact; unmodeled: :class:`UnmodeledContact` per other body that touched the object;

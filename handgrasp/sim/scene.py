@@ -400,9 +400,7 @@ def build_scene(grasp: HandGrasp, options: SceneOptions | None = None) -> Scene:
 
     joints = [jid(name) for name in hand.joint_names]
     obj_joint = jid(OBJECT_BODY)
-    tips = {
-        finger: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, _tip_geom(finger)) for finger in hand.fingertips
-    }
+    tips = {finger: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, _tip_geom(finger)) for finger in hand.fingertips}
     return Scene(
         model=model,
         grasp=grasp,

@@ -595,7 +595,9 @@ def _posture_animation(
     return anim
 
 
-def _object_animation(anim: Any, view: GraspView, paths: Sequence[str], poses: Sequence[np.ndarray], fps: float) -> None:
+def _object_animation(
+    anim: Any, view: GraspView, paths: Sequence[str], poses: Sequence[np.ndarray], fps: float
+) -> None:
     """Clips that move the object's glyphs (drawn at the first pose) through ``poses``: the
     transform ``T_k T_0^-1`` per frame."""
     import pinocchio as pin
