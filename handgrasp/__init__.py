@@ -19,7 +19,8 @@ rechecks it, ``verify_certificate()`` checks a "no").
 
 Units are SI; contact wrenches ``x = (x1, x2, x3[, x4])`` are in each contact's frame
 ``[t1 t2 n]`` with ``n`` the inward normal. Files: ``load_grasp_file`` (plain grasps and hand
-grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench``.
+grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench |
+simulate`` (``simulate_grasp``: the grasp in MuJoCo under the torques of its forces).
 Documentation: the ``docs/`` folder of the repository (concepts.md, python_api.md,
 grasp_files.md, hand_documents.md, json_output.md, solvers.md, sweeps.md, bench.md).
 """
@@ -30,6 +31,7 @@ from .core.exceptions import (
     GraspFileError,
     HandgraspError,
     InvalidInputError,
+    SimulationError,
     SolverError,
     SolverNotAvailableError,
     UnknownSolverError,
@@ -72,6 +74,10 @@ _LAZY = {
     "spec_from_hand_document": "handgrasp.files.hand_document",
     "hand_from_document": "handgrasp.files.hand_document",
     "load_grasp_file": "handgrasp.files.grasp_file",
+    "hand_grasp_from_document": "handgrasp.files.hand_document",
+    "SceneOptions": "handgrasp.sim.scene",
+    "simulate_grasp": "handgrasp.sim.simulate",
+    "SimulationResult": "handgrasp.sim.result",
 }
 
 
@@ -100,6 +106,7 @@ __all__ = [*_LAZY,
     "InvalidInputError",
     "OptimizationProblem",
     "OptimizationResult",
+    "SimulationError",
     "SolverError",
     "SolverNotAvailableError",
     "UnknownSolverError",

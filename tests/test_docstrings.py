@@ -15,7 +15,7 @@ import pytest
 import handgrasp
 
 #: optional packages (extras) a module may need; a module failing to import one is skipped
-OPTIONAL = {"meshcat", "dask", "distributed", "pyarrow", "tqdm", "numba", "threadpoolctl", "trimesh", "scs"}
+OPTIONAL = {"meshcat", "dask", "distributed", "pyarrow", "tqdm", "numba", "threadpoolctl", "trimesh", "scs", "mujoco"}
 
 
 def _module_names() -> list[str]:

@@ -10,9 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+EXIT_INPUT = 2
 
 
 def register(subparsers: Any) -> None:
@@ -106,7 +109,14 @@ def simulate_file(
 
 def run(args: argparse.Namespace) -> int:
     from ..files.outputs import check_output_file
-    from .scene import DEFAULT_DAMPING, SceneOptions
+
+    try:
+        from .scene import DEFAULT_DAMPING, SceneOptions
+    except ModuleNotFoundError as err:
+        if err.name != "mujoco":
+            raise
+        print(f"handgrasp: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
 
     if args.html is not None:
         check_output_file(args.html, "--html")

@@ -40,10 +40,10 @@ from .contact_model import contact_parameters
 
 try:
     import mujoco
-except ImportError as err:  # pragma: no cover - exercised only without the extra
-    from ..core.exceptions import SolverNotAvailableError
-
-    raise SolverNotAvailableError("handgrasp.sim needs MuJoCo: pip install 'handgrasp[sim]' (mujoco>=3.2)") from err
+except ModuleNotFoundError as err:  # pragma: no cover - exercised only without the extra
+    raise ModuleNotFoundError(
+        "handgrasp.sim needs MuJoCo: pip install 'handgrasp[sim]' (mujoco>=3.2)", name="mujoco"
+    ) from err
 
 #: Simulation time step [s] and MuJoCo's ratio of frictional to normal impedance: with them
 #: grasp contacts inside their cones do not creep.
@@ -212,6 +212,17 @@ def _body_of_frame(grasp: HandGrasp, frame: str) -> tuple[str, np.ndarray]:
     return model.frames[body].name, (oMb.inverse() * oMf).homogeneous
 
 
+def _find(spec: Any, kind: str, name: str) -> Any:
+    """The spec's ``kind`` element (body, joint) named ``name``, or None (``spec.body(name)``
+    in MjSpec 4; MjSpec 3.2 finds bodies only, so the list is searched)."""
+    finder = getattr(spec, kind, None)
+    if not callable(finder):
+        finder = getattr(spec, f"find_{kind}", None)
+    if callable(finder):
+        return finder(name)
+    return next((e for e in getattr(spec, f"{kind}s") if e.name == name), None)
+
+
 def _set_damping(joint: Any, value: float) -> None:
     """Joint damping: a number in MjSpec 3, a vector ``[d, 0, 0]`` in MjSpec 4."""
     current = np.asarray(joint.damping, dtype=float)
@@ -254,7 +265,7 @@ def add_hand_geoms(spec: Any, grasp: HandGrasp, mu: float, links: bool, solref: 
     in_grasp = set(grasp.fingers)
     for tip in hand.fingertips.values():
         body_name, T = _body_of_frame(grasp, tip.frame)
-        body = spec.body(body_name)
+        body = _find(spec, "body", body_name)
         if body is None:
             raise SimulationError(
                 f"hand.fingertips.{tip.finger}.frame", tip.frame, f"MuJoCo has no body {body_name!r} for this frame"
@@ -282,7 +293,7 @@ def add_motors(spec: Any, grasp: HandGrasp, options: SceneOptions) -> None:
     damping = _damping_values(options, hand.joint_names)
     K = float(options.stiffness)
     for j, name in enumerate(hand.joint_names):
-        joint = spec.joint(name)
+        joint = _find(spec, "joint", name)
         if joint is None:
             raise SimulationError("hand.urdf", name, "MuJoCo's model of the URDF has no joint of this name")
         joint.frictionloss = 0.0
