@@ -122,15 +122,16 @@ def test_three_finger_example_holds_under_its_optimal_torques(grasps):
     assert np.abs(grasp.grasp.G @ simulated - grasp.wrench).max() <= 0.01 * np.abs(grasp.wrench[:3]).max()
 
 
-def test_allegro_example_holds_with_stiffness_and_not_under_pure_torque(grasps):
-    """Under pure torque control the Allegro grasp is an unstable equilibrium (the drift grows
-    ever faster); a stiffness of 1 N m/rad around the posture holds it, MuJoCo's forces then
-    those of handgrasp."""
+def test_allegro_example_holds_with_stiffness_or_damping_not_under_light_damping(grasps):
+    """Under pure torque control and light damping (0.05 N m s/rad) the motion about the Allegro
+    grasp's equilibrium grows (the drift ever faster); a stiffness of 1 N m/rad about the
+    posture, or damping 1 N m s/rad alone, holds it, MuJoCo's forces then those of handgrasp."""
     grasp, x, _ = grasps["allegro_sphere"]
-    stiff = simulate_grasp(grasp, x, 1.0, options=SceneOptions(stiffness=1.0))
-    assert stiff.holds and stiff.max_drift < 2e-4
-    simulated = np.concatenate([c.simulated for c in stiff.contacts])
-    assert np.abs(simulated - x).max() <= 0.03 * np.abs(x).max()
+    for options in (SceneOptions(stiffness=1.0), SceneOptions(damping=1.0)):
+        held = simulate_grasp(grasp, x, 1.0, options=options)
+        assert held.holds and held.max_drift < 2e-4
+        simulated = np.concatenate([c.simulated for c in held.contacts])
+        assert np.abs(simulated - x).max() <= 0.03 * np.abs(x).max()
     free = simulate_grasp(grasp, x, 1.0)
     assert not free.holds and free.growth == "accelerating"
 

@@ -149,8 +149,8 @@ def run(args: argparse.Namespace) -> int:
     print(format_simulation(result, Path(args.file).name))
     if not result.holds and args.stiffness == 0 and result.growth == ACCELERATING:
         print(
-            "  note          : the drift grows ever faster: under pure torque control this grasp is an unstable "
-            "equilibrium, which --stiffness (e.g. 1 N m/rad) holds"
+            "  note          : the drift grows ever faster: under pure torque control the motion about this "
+            "equilibrium grows; try --damping 1 or --stiffness 1 (docs/simulation.md)"
         )
     if args.html is not None:
         print(f"wrote {args.html}")

@@ -15,7 +15,7 @@ from .commands import TorqueCommand
 #: still touching; no grasp contact touches it at the end.
 HELD, SLIPPED, DROPPED = "held", "slipped", "dropped"
 #: How the drift evolves (:meth:`Trajectory.growth`): it stops; it grows at a steady rate (a
-#: neutral equilibrium, or creep); it grows ever faster (an unstable equilibrium, or a fall).
+#: neutral equilibrium, or creep); it grows ever faster (growing motion about the equilibrium, or a fall).
 STEADY, CREEPING, ACCELERATING = "steady", "creeping", "accelerating"
 #: Drift increments below this over a quarter of the run count as none [m].
 STILL = 1e-5
