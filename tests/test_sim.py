@@ -180,6 +180,36 @@ def test_friction_below_the_least_with_closure_loses_the_object_under_a_disturba
     assert held.holds
 
 
+def test_links_touch_the_object_only_once_it_falls(grasps):
+    """With the other links' collision boxes in the scene, the held Allegro grasp has no
+    unmodeled contact (the contact IK kept them 1 mm off); ten times the mass drops the sphere
+    onto them, and they are reported."""
+    grasp, x, doc = grasps["allegro_sphere"]
+    options = SceneOptions(damping=1.0, links=True)
+    held = simulate_grasp(grasp, x, 0.5, options=options)
+    assert held.holds and not held.unmodeled
+    heavy = _variant(doc, mass_factor=10.0)
+    fallen = simulate(build_scene(heavy, options), torque_command(grasp, x), 1.0)
+    assert not fallen.holds and fallen.unmodeled
+    links = {u.body for u in fallen.unmodeled}
+    assert links <= set(heavy.posture.hand.model.names) | {f.name for f in heavy.posture.hand.model.frames}
+    assert all(u.max_normal_force > 0 for u in fallen.unmodeled)
+
+
+def test_motors_are_clipped_to_the_effort_limits(grasps):
+    grasp, x, _ = grasps["three_finger_sphere"]
+    scene = build_scene(grasp)
+    upper = np.asarray(grasp.effort_limits)
+    assert np.array_equal(scene.model.actuator_forcerange[scene.actuators], np.stack([-upper, upper], axis=1))
+    assert upper[grasp.joint_names.index("f0_j1")] == 0.8  # the document's override
+    big = torque_command(grasp, 100 * x)
+    assert big.clipped and np.all(np.abs(big.torques) <= upper)
+    data = scene.initial_state()
+    data.ctrl[scene.actuators] = big.requested  # MuJoCo clips what it is given, too
+    mujoco.mj_step(scene.model, data)
+    assert np.allclose(data.actuator_force[scene.actuators], big.torques)
+
+
 # ---------------------------------------------------------------------------------------------
 # What MuJoCo cannot pose, and the command line
 
