@@ -196,6 +196,16 @@ def _force_error(result: Any) -> float:
     return float(np.abs(simulated - x).max() / max(np.abs(x).max(), 1e-12))
 
 
+def _cone_use(grasp: Any, x: Any) -> float:
+    """The largest share of its friction cone a contact force uses (1: on the cone), for
+    ``pcwf`` ``|(x1, x2)| / (mu x3)``, for ``sfce`` ``sqrt((x1^2 + x2^2)/mu^2 + x4^2/mu_t^2) / x3``."""
+    use = 0.0
+    for c, xi in zip(grasp.grasp.contacts, grasp.grasp.split(np.asarray(x))):
+        t = (xi[0] ** 2 + xi[1] ** 2) / c.mu**2 + (xi[3] ** 2 / c.mu_t**2 if c.dim == 4 else 0.0)
+        use = max(use, math.sqrt(t) / xi[2] if xi[2] > 0 else math.inf)
+    return use
+
+
 def _stiffer(grasp: Any, x: Any, duration: float, disturbance: Any = None) -> float | None:
     """The least stiffness of :data:`STIFFER` that holds the object (None: none does)."""
     for k in STIFFER:
@@ -231,9 +241,9 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         x = a.optimization.force
         free = _run(grasp, x, HOLD_DURATION, 0.0)
         stiff = _run(grasp, x, HOLD_DURATION, STIFFNESS)
+        rec["cone_use"] = _cone_use(grasp, x)
         rec["hold_torque"] = _summary(free)
-        if not free.holds:  # the retry: more damping, still pure torque control
-            rec["hold_torque"]["damped"] = _summary(_run(grasp, x, HOLD_DURATION, 0.0, damping=DAMPING))
+        rec["hold_damped"] = _summary(_run(grasp, x, HOLD_DURATION, 0.0, damping=DAMPING))
         rec["hold_stiff"] = _summary(stiff)
         rec["hold_stiff"]["force_error"] = _force_error(stiff) if stiff.holds else None
         if not stiff.holds:
@@ -276,6 +286,7 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
 
 CHECKS = (
     ("hold_torque", "feasible: optimal torques hold it (pure torque control)", True),
+    ("hold_damped", f"feasible: optimal torques hold it (pure torque control, damping {DAMPING:g} N m s/rad)", True),
     ("hold_stiff", f"feasible: optimal torques hold it (stiffness {STIFFNESS:g} N m/rad)", True),
     ("above_1.1", "1.1 x the capacity, capacity torques: not held", False),
     ("above_1.5", "1.5 x the capacity, capacity torques: not held", False),
@@ -311,7 +322,7 @@ def explain(key: str, r: dict[str, Any]) -> str:
         )
     if key == "hold_torque":
         stiff = r.get("hold_stiff", {})
-        damped = s.get("damped", {})
+        damped = r.get("hold_damped", {})
         d_mm, s_mm = damped.get("max_drift", math.nan) * 1e3, stiff.get("max_drift", math.nan) * 1e3
         then = (
             f"damping {DAMPING:g} N m s/rad: {damped.get('outcome')} ({d_mm:.3g} mm); "
@@ -326,7 +337,8 @@ def explain(key: str, r: dict[str, Any]) -> str:
     if key in ("above_1.1", "above_1.5"):
         extra = f"; unmodeled contacts {s['unmodeled']}" if s["unmodeled"] else ""
         return f"{where}: held {drift}; capacity {r['capacity']:.3g} kg limited by {r['limiting']}{extra}"
-    return f"{where}: {s['outcome']}, {drift}; closure margin {r['margin']:.3g}{stiffer}"
+    use = f", cone use of the optimal forces {r['cone_use']:.2f}" if key.startswith("hold") else ""
+    return f"{where}: {s['outcome']}, {drift}; closure margin {r['margin']:.3g}{use}{stiffer}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -391,7 +403,7 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
         growth = Counter(r[key]["growth"] for r in bad)
         if key == "hold_torque":
             held_stiff = sum(1 for r in bad if r.get("hold_stiff", {}).get("holds"))
-            held_damped = sum(1 for r in bad if r[key].get("damped", {}).get("holds"))
+            held_damped = sum(1 for r in bad if r.get("hold_damped", {}).get("holds"))
             lines.append(
                 f"Drift growth: {dict(growth)}. The same torques hold the object in {held_damped} of {len(bad)} with "
                 f"joint damping {DAMPING:g} N m s/rad (instead of 0.05), in {held_stiff} of {len(bad)} with stiffness "
@@ -407,6 +419,22 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
                 for k, n in sorted(k_counts.items(), key=lambda kv: (kv[0] is None, kv[0] or 0))
             )
             lines.append(f"Retried with stiffer joints: held {words_k}.")
+            lines.append("")
+        stuck = [r for r in bad if r[key].get("stiffer") is None]
+        if key.startswith("hold") and key != "hold_torque" and stuck:
+            recs = [r for r in records if r["hand"] == hand and r.get(key)]
+            held = [r for r in recs if r[key]["holds"]]
+            some = "These" if len(stuck) == len(bad) else f"The {len(stuck)} not held by stiffer joints either"
+            lines.append(
+                f"{some} have optimal forces that use {min(r['cone_use'] for r in stuck):.2f} to "
+                f"{max(r['cone_use'] for r in stuck):.2f} of their friction cones (the held samples': median "
+                f"{np.median([r['cone_use'] for r in held]):.2f}) and closure margins of "
+                f"{min(r['margin'] for r in stuck):.3g} to {max(r['margin'] for r in stuck):.3g} (the held "
+                f"samples': median {np.median([r['margin'] for r in held]):.3g}). Next to the closure boundary "
+                "every force that holds the sphere lies on or next to its cone, so that the small changes of the "
+                "simulated contacts (soft contacts, the posture yielding to the torques) take some beyond it: "
+                "the object slips although forces that hold it exist."
+            )
             lines.append("")
         shown = bad if len(bad) <= 30 else bad[:30]
         lines += [f"- {explain(key, r)}" for r in shown]
@@ -452,7 +480,8 @@ def main(argv: list[str] | None = None) -> int:
             records = list(pool.map(study_sample, samples, chunksize=8))
     elapsed = time.perf_counter() - start
     print(f"2. simulated in {elapsed:.0f} s", flush=True)
-    (out / "physics_study.json").write_text(json.dumps(records, indent=1, default=float))
+    lines = ",\n".join(json.dumps(r, default=float) for r in records)
+    (out / "physics_study.json").write_text(f"[\n{lines}\n]\n")
     text = report(records, elapsed, args.workers)
     (out / "physics_study.md").write_text(text)
     for hand, words, n, good, _bad in agreement(records):
