@@ -9,7 +9,8 @@ joints are commanded the torques ``J^T x + g(q)`` of those forces:
 1. a feasible grasp, commanded its optimal forces, holds the object (pure torque control, and
    with a stiffness of 1 N m/rad about the posture, whose torque stays within the limits);
 2. an object 1.1 and 1.5 times heavier than the capacity, commanded the capacity's forces
-   (clipped to the limits), is not held;
+   (clipped to the limits), is not held; one of 0.9 times the capacity, commanded its own
+   optimal forces, is (the control);
 3. a grasp with closure resists a small push (0.3 x the weight, or 0.3 x weight x radius about
    an axis); a grasp without closure does not resist a push the cones alone cannot balance
    (:func:`handgrasp.sim.disturbance.unresisted_disturbances`); a grasp whose cones cannot even
@@ -54,6 +55,12 @@ DAMPING = 1.0  # [N m s/rad]: the retry of a grasp lost under pure torque contro
 STIFFER = (5.0, 25.0)  # [N m/rad]: the retries of a grasp lost with STIFFNESS
 PUSH = 0.3  # disturbance: this share of the weight [N] (and of weight x radius [N m])
 ABOVE = (1.1, 1.5)
+BELOW = 0.9  # the control: this share of the capacity, held by its own optimal forces
+#: The capacity bracket again, where its control fails with the defaults: a finer time step and
+#: the inertia of motors at the joints (heavy objects on light fingertip links), stiffer joints.
+FINE = {"timestep": 1e-4, "armature": 0.01}
+FINE_STIFFNESS = 5.0  # [N m/rad]
+FINE_DURATION = 0.5  # [s]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -164,14 +171,18 @@ def _run(
     disturbance: Any = None,
     scene_grasp: Any = None,
     damping: float | None = None,
+    fine: bool = False,
 ):
     """Simulate: the torques of ``x`` at ``grasp``'s posture, in the scene of ``scene_grasp``
-    (default ``grasp``: another mass or friction, the same posture)."""
+    (default ``grasp``: another mass or friction, the same posture); ``fine``: the :data:`FINE`
+    time step and armature."""
     from handgrasp.sim.commands import torque_command
     from handgrasp.sim.scene import DEFAULT_DAMPING, SceneOptions, build_scene
     from handgrasp.sim.simulate import simulate
 
-    options = SceneOptions(stiffness=stiffness, damping=DEFAULT_DAMPING if damping is None else damping)
+    options = SceneOptions(
+        stiffness=stiffness, damping=DEFAULT_DAMPING if damping is None else damping, **(FINE if fine else {})
+    )
     scene = build_scene(scene_grasp or grasp, options)
     return simulate(scene, torque_command(grasp, x), duration, disturbance=disturbance)
 
@@ -253,8 +264,19 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         rec["capacity"] = float(p.mass)
         rec["limiting"] = p.limiting[0][0] if p.limiting else ""
         x_cap = p.capacity.force
-        for factor in ABOVE:
-            heavy = hand_grasp_from_document(_with(doc, mass=factor * p.mass), EXAMPLES)
+        below = hand_grasp_from_document(_with(doc, mass=BELOW * p.mass), EXAMPLES)
+        c = analyze(below.to_spec(), "native")
+        heavies = [hand_grasp_from_document(_with(doc, mass=f * p.mass), EXAMPLES) for f in ABOVE]
+        if c.optimization is not None and c.optimization.force is not None:
+            control = _run(below, c.optimization.force, CHECK_DURATION, STIFFNESS)
+            rec[f"below_{BELOW}"] = _summary(control)
+            if not control.holds:  # the bracket again, finer
+                fine = _run(below, c.optimization.force, FINE_DURATION, FINE_STIFFNESS, fine=True)
+                rec[f"fine_below_{BELOW}"] = _summary(fine)
+                for factor, heavy in zip(ABOVE, heavies):
+                    result = _run(grasp, x_cap, FINE_DURATION, FINE_STIFFNESS, scene_grasp=heavy, fine=True)
+                    rec[f"fine_above_{factor}"] = _summary(result)
+        for factor, heavy in zip(ABOVE, heavies):
             rec[f"above_{factor}"] = _summary(_run(grasp, x_cap, CHECK_DURATION, STIFFNESS, scene_grasp=heavy))
     if rec["closure"] and rec["feasible"]:
         push = axis_disturbances(PUSH * weight, PUSH * weight * radius)[sample["sample"] % 12]
@@ -288,8 +310,12 @@ CHECKS = (
     ("hold_torque", "feasible: optimal torques hold it (pure torque control)", True),
     ("hold_damped", f"feasible: optimal torques hold it (pure torque control, damping {DAMPING:g} N m s/rad)", True),
     ("hold_stiff", f"feasible: optimal torques hold it (stiffness {STIFFNESS:g} N m/rad)", True),
+    (f"below_{BELOW}", f"{BELOW} x the capacity, its optimal torques (stiffness): held", True),
     ("above_1.1", "1.1 x the capacity, capacity torques: not held", False),
     ("above_1.5", "1.5 x the capacity, capacity torques: not held", False),
+    (f"fine_below_{BELOW}", f"where that fails, finer: {BELOW} x the capacity held", True),
+    ("fine_above_1.1", "finer: 1.1 x the capacity not held", False),
+    ("fine_above_1.5", "finer: 1.5 x the capacity not held", False),
     ("push", "closure: a small push is resisted", True),
     ("unresisted_push", "no closure: a push the cones cannot balance is not resisted", False),
     ("no_existence", "no existence: not held (torques of twice the friction's forces)", False),
@@ -376,6 +402,8 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
         "",
         "## Agreement",
         "",
+        "![drift per check](physics_study.png)",
+        "",
         "| hand | check | samples | physics agrees | disagrees |",
         "|---|---|---:|---:|---:|",
     ]
@@ -444,6 +472,39 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def figure(records: list[dict[str, Any]], path: Path) -> None:
+    """The largest drift of every simulation per check (log scale), the tolerance marked."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    rows = []
+    for hand in ("allegro", "three_finger"):
+        for key, words, expect_hold in CHECKS:
+            runs = [r[key] for r in records if r["hand"] == hand and r.get(key)]
+            if runs:
+                rows.append(
+                    (f"{hand}: {words}", [s["max_drift"] for s in runs], [s["holds"] for s in runs], expect_hold)
+                )
+    fig = Figure(figsize=(11, 0.55 * len(rows) + 1.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(111)
+    rng = np.random.default_rng(0)
+    for i, (_, drift, holds, expect) in enumerate(rows):
+        d = np.maximum(np.array(drift) * 1e3, 1e-4)
+        agree = np.array(holds) == expect
+        y = i + rng.uniform(-0.25, 0.25, d.size)
+        ax.scatter(d[agree], y[agree], s=6, color="tab:green", alpha=0.6)
+        ax.scatter(d[~agree], y[~agree], s=8, color="tab:red", alpha=0.8)
+    ax.axvline(2.0, color="k", lw=0.8, ls="--")
+    ax.set_xscale("log")
+    ax.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("largest drift of the sphere's centre [mm] (dashed: the 2 mm tolerance; red: disagrees)")
+    ax.set_title("MuJoCo against handgrasp's verdicts, one dot per simulation")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--limit", type=int, default=None, help="at most N samples per hand (evenly spread)")
@@ -482,6 +543,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"2. simulated in {elapsed:.0f} s", flush=True)
     lines = ",\n".join(json.dumps(r, default=float) for r in records)
     (out / "physics_study.json").write_text(f"[\n{lines}\n]\n")
+    figure(records, out / "physics_study.png")
     text = report(records, elapsed, args.workers)
     (out / "physics_study.md").write_text(text)
     for hand, words, n, good, _bad in agreement(records):

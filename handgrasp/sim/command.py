@@ -53,6 +53,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--damping", type=float, default=None, metavar="D", help="joint damping [N m s/rad] (default 0.05)")
     p.add_argument(
+        "--armature", type=float, default=0.0, metavar="I", help="rotor inertia at every joint [kg m^2] (default 0)"
+    )
+    p.add_argument(
+        "--timestep", type=float, default=None, metavar="S", help="simulation time step [s] (default 0.0005)"
+    )
+    p.add_argument(
         "--disturbance",
         type=float,
         nargs=6,
@@ -123,7 +129,9 @@ def run(args: argparse.Namespace) -> int:
     options = SceneOptions(
         stiffness=args.stiffness,
         damping=DEFAULT_DAMPING if args.damping is None else args.damping,
+        armature=args.armature,
         links=args.links,
+        **({} if args.timestep is None else {"timestep": args.timestep}),
     )
     grasp, result = simulate_file(
         args.file,

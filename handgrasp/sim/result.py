@@ -19,6 +19,8 @@ HELD, SLIPPED, DROPPED = "held", "slipped", "dropped"
 STEADY, CREEPING, ACCELERATING = "steady", "creeping", "accelerating"
 #: Drift increments below this over a quarter of the run count as none [m].
 STILL = 1e-5
+#: The drift grows faster when its last quarter's increment exceeds the one before by this factor.
+FASTER = 1.2
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +83,8 @@ class Trajectory:
     def growth(self) -> str:
         """How the drift grows (:data:`STEADY`, :data:`CREEPING`, :data:`ACCELERATING`): the
         increments of the drift over the last two quarters of the run: both below
-        :data:`STILL`: steady; the last more than 1.5 times the one before: accelerating."""
+        :data:`STILL`: steady; the last more than :data:`FASTER` times the one before: accelerating
+        (a uniformly accelerated fall from rest gives 7/5, a steady rate 1)."""
         t, d = self.times, self.drift
         if t.size < 5:
             return STEADY
@@ -89,7 +92,7 @@ class Trajectory:
         a, b = d3 - d2, d4 - d3
         if abs(a) < STILL and abs(b) < STILL:
             return STEADY
-        return ACCELERATING if b > 1.5 * max(a, STILL) else CREEPING
+        return ACCELERATING if b > FASTER * max(a, STILL) else CREEPING
 
 
 @dataclass(frozen=True, eq=False)

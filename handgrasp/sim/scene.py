@@ -77,8 +77,10 @@ class SceneOptions:
     solver (0: off); damping: viscous joint damping [N m s/rad], a number for every
     joint, a mapping joint -> number, or ``"urdf"`` (the URDF's ``<dynamics damping>``);
     stiffness: ``K`` [N m/rad] of the motors' pull back to the grasp posture (0: pure torque
-    control); links: whether the other links' primitive collision shapes collide with the
-    object (the fingertip spheres always do).
+    control); armature: rotor inertia reflected at every joint [kg m^2] (the motors' and
+    gears'; dynamics only, the statics are unchanged; 0: the URDF links alone); links: whether
+    the other links' primitive collision shapes collide with the object (the fingertip spheres
+    always do).
     """
 
     timestep: float = DEFAULT_TIMESTEP
@@ -87,6 +89,7 @@ class SceneOptions:
     noslip_iterations: int = DEFAULT_NOSLIP_ITERATIONS
     damping: float | str | Mapping[str, float] = DEFAULT_DAMPING
     stiffness: float = 0.0
+    armature: float = 0.0
     links: bool = False
 
     def __post_init__(self) -> None:
@@ -99,6 +102,8 @@ class SceneOptions:
             raise InvalidInputError("contact_time_constant", tc, "must be a finite number > 0 [s], or None")
         if not (isinstance(self.noslip_iterations, int) and self.noslip_iterations >= 0):
             raise InvalidInputError("noslip_iterations", self.noslip_iterations, "must be an integer >= 0")
+        if not (isinstance(self.armature, (int, float)) and math.isfinite(self.armature) and self.armature >= 0):
+            raise InvalidInputError("armature", self.armature, "must be a finite number >= 0 [kg m^2]")
         if not (isinstance(self.stiffness, (int, float)) and math.isfinite(self.stiffness) and self.stiffness >= 0):
             raise InvalidInputError("stiffness", self.stiffness, "must be a finite number >= 0 [N m/rad]")
 
@@ -297,6 +302,7 @@ def add_motors(spec: Any, grasp: HandGrasp, options: SceneOptions) -> None:
         if joint is None:
             raise SimulationError("hand.urdf", name, "MuJoCo's model of the URDF has no joint of this name")
         joint.frictionloss = 0.0
+        joint.armature = float(options.armature)
         if damping is not None:
             _set_damping(joint, damping[name])
         act = spec.add_actuator(name=f"handgrasp_motor_{name}", target=name)
