@@ -378,6 +378,94 @@ def _fmt_stats(values: list[float], scale: float = 1e3, unit: str = "mm") -> str
     return f"median {np.median(v):.3g} {unit}, max {v.max():.3g} {unit}"
 
 
+def _count(records: list[dict[str, Any]], hand: str, key: str, holds: bool | None = None) -> int:
+    runs = [r[key] for r in records if r["hand"] == hand and r.get(key)]
+    return len(runs) if holds is None else sum(1 for s in runs if s["holds"] == holds)
+
+
+def reading(records: list[dict[str, Any]]) -> list[str]:
+    """The agreement in words, its numbers computed from the records."""
+    A, T = "allegro", "three_finger"
+    n_hold = _count(records, A, "hold_torque")
+    lost = [r for r in records if r["hand"] == A and r.get("hold_torque") and not r["hold_torque"]["holds"]]
+    accel = sum(1 for r in lost if r["hold_torque"]["growth"] == "accelerating")
+    stuck = [
+        r
+        for r in records
+        if r["hand"] == A
+        and r.get("hold_stiff")
+        and not r["hold_stiff"]["holds"]
+        and r["hold_stiff"].get("stiffer") is None
+    ]
+    below_bad = [r for r in records if r["hand"] == A and r.get(f"below_{BELOW}") and not r[f"below_{BELOW}"]["holds"]]
+    fine_ok = [r for r in below_bad if r.get(f"fine_below_{BELOW}", {}).get("holds")]
+    fine_above_lost = sum(
+        1 for r in fine_ok if all(not r.get(f"fine_above_{f}", {"holds": True})["holds"] for f in ABOVE)
+    )
+    push_bad = [r for r in records if r["hand"] == A and r.get("push") and not r["push"]["holds"]]
+    push_k5 = sum(1 for r in push_bad if r["push"].get("stiffer") is not None)
+    three_checks = [(k, e) for k, _, e in CHECKS if _count(records, T, k)]
+    three_ok = all(_count(records, T, k, e) == _count(records, T, k) for k, e in three_checks)
+
+    def never(lost: int, total: int, verb: str) -> str:
+        return f"is never {verb} ({lost} of {total}" if lost == total else f"is not {verb} in {lost} of {total} ("
+
+    above_a = (
+        _count(records, A, "above_1.1", False) + _count(records, A, "above_1.5", False),
+        _count(records, A, "above_1.1") + _count(records, A, "above_1.5"),
+    )
+    above_t = (
+        _count(records, T, "above_1.1", False) + _count(records, T, "above_1.5", False),
+        _count(records, T, "above_1.1") + _count(records, T, "above_1.5"),
+    )
+    unres = (_count(records, T, "unresisted_push", False), _count(records, T, "unresisted_push"))
+    no_ex = (
+        _count(records, A, "no_existence", False) + _count(records, T, "no_existence", False),
+        _count(records, A, "no_existence") + _count(records, T, "no_existence"),
+    )
+    a_open = [r for r in records if r["hand"] == A and not r["closure"]]
+    a_open_weight = sum(1 for r in a_open if not r["feasible"])
+    stuck_words = ""
+    if stuck:
+        stuck_words = (
+            f" {len(stuck)} grasps are not held even with 25 N m/rad: next to the closure boundary (margins "
+            f"{min(r['margin'] for r in stuck):.3g}-{max(r['margin'] for r in stuck):.3g}) with optimal forces at "
+            f"{min(r['cone_use'] for r in stuck):.2f}-{max(r['cone_use'] for r in stuck):.2f} of their cones, the "
+            "feasible set is too thin for the simulated contacts to stay inside."
+        )
+    out = [
+        f"- **Three-finger hand**: physics agrees with every verdict "
+        f"({sum(_count(records, T, k) for k, _ in three_checks)} simulations)."
+        if three_ok
+        else "- **Three-finger hand**: see the disagreements below.",
+        f"- **Holding, Allegro**: the optimal torques hold the sphere in {n_hold - len(lost)} of {n_hold} grasps "
+        f"under pure torque control with the light default damping; in {accel} of the {len(lost)} others the "
+        f"drift grows ever faster. With damping {DAMPING:g} N m s/rad "
+        f"{_count(records, A, 'hold_damped', True)} of {n_hold} hold, with stiffness {STIFFNESS:g} N m/rad "
+        f"{_count(records, A, 'hold_stiff', True)}: the equilibrium the verdict describes is there, the motion "
+        f"about it grows under light damping.{stuck_words}",
+        f"- **Capacity**: an object 1.1 or 1.5 times the capacity, commanded the capacity's forces, "
+        f"{never(above_a[0], above_a[1], 'held')} Allegro runs; "
+        f"{above_t[0]} of {above_t[1]} three-finger runs not held). The control "
+        f"(0.9 times the capacity, its own optimal forces) is held by the three-finger hand in "
+        f"{_count(records, T, f'below_{BELOW}', True)} of {_count(records, T, f'below_{BELOW}')}, and by the "
+        f"Allegro in {_count(records, A, f'below_{BELOW}', True)} of {_count(records, A, f'below_{BELOW}')}: "
+        "its capacities are kilograms to a hundred kilograms (15 N m joints), and such loads on its 17 g "
+        f"fingertip links are lost at the 0.5 ms step. Finer (0.1 ms, armature 0.01 kg m^2, stiffness "
+        f"{FINE_STIFFNESS:g} N m/rad) the control holds in {len(fine_ok)} of {len(below_bad)}, and for "
+        f"{fine_above_lost} of those the objects above the capacity are still lost: the bracket "
+        "0.9 / 1.1 around the capacity is confirmed there.",
+        f"- **Pushes**: with closure, a push of 0.3 x the weight (or 0.3 x weight x radius) is resisted with "
+        f"stiffness {STIFFNESS:g} N m/rad in {_count(records, A, 'push', True)} of {_count(records, A, 'push')} "
+        f"Allegro grasps, and in {push_k5} of the other {len(push_bad)} with 5 or 25 N m/rad: closure says the "
+        "forces exist, a compliant hand must deflect to produce them. Without closure, a push the cones "
+        f"cannot balance {never(unres[0], unres[1], 'resisted')} three-finger grasps; {a_open_weight} of the "
+        f"{len(a_open)} Allegro grasps without closure cannot even hold the sphere's weight), and grasps whose "
+        f"cones cannot hold the weight lose it ({no_ex[0]} of {no_ex[1]}).",
+    ]
+    return out
+
+
 def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
     counts = Counter(r["hand"] for r in records)
     table = agreement(records)
@@ -422,6 +510,7 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
             f"{_fmt_stats(errors, 100, '%')}; held under pure torque control: drift "
             f"{_fmt_stats([s['max_drift'] for s in free])}."
         )
+    lines += ["", "## What it says", ""] + reading(records)
     lines += ["", "## Disagreements, one by one", ""]
     for (hand, words, n, _good, bad), (key, _, _) in zip(table, CHECKS * 2):
         if not bad:
@@ -509,6 +598,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--limit", type=int, default=None, help="at most N samples per hand (evenly spread)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--report-only", action="store_true", help="rewrite the report from physics_study.json")
     from handgrasp.files.outputs import add_output_arguments, parsed_output_folder
 
     add_output_arguments(parser, "physics_study")
@@ -516,6 +606,10 @@ def main(argv: list[str] | None = None) -> int:
     out: Path = parsed_output_folder(parser, args, "physics_study")
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    if args.report_only:
+        stored = json.loads((out / "physics_study.json").read_text())
+        write_report(out, stored["records"], stored["elapsed"], stored["workers"])
+        return 0
 
     samples = allegro_samples()
     three = three_finger_samples(out / "physics_three_finger_sweep", args.workers)
@@ -542,15 +636,19 @@ def main(argv: list[str] | None = None) -> int:
     elapsed = time.perf_counter() - start
     print(f"2. simulated in {elapsed:.0f} s", flush=True)
     lines = ",\n".join(json.dumps(r, default=float) for r in records)
-    (out / "physics_study.json").write_text(f"[\n{lines}\n]\n")
+    head = json.dumps({"elapsed": elapsed, "workers": args.workers})[:-1]
+    (out / "physics_study.json").write_text(f'{head}, "records": [\n{lines}\n]}}\n')
+    write_report(out, records, elapsed, args.workers)
+    return 0
+
+
+def write_report(out: Path, records: list[dict[str, Any]], elapsed: float, workers: int) -> None:
     figure(records, out / "physics_study.png")
-    text = report(records, elapsed, args.workers)
-    (out / "physics_study.md").write_text(text)
+    (out / "physics_study.md").write_text(report(records, elapsed, workers))
     for hand, words, n, good, _bad in agreement(records):
         if n:
             print(f"3. {hand:12s} {words}: {good} of {n}")
     print(f"4. wrote {out / 'physics_study.md'}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -4,9 +4,10 @@ back in handgrasp's contact frames.
 With elliptic friction cones (``option.cone = elliptic``) MuJoCo's contact of ``condim`` 3 is
 handgrasp's ``pcwf`` cone, ``sqrt(x1^2 + x2^2) <= mu x3``, and ``condim`` 4 with friction
 ``[mu, mu, mu_t]`` is the ``sfce`` cone, ``sqrt((x1^2 + x2^2) / mu^2 + x4^2 / mu_t^2) <= x3``
-(MuJoCo's torsional coefficient is a length, as ``mu_t``). The linearized soft finger ``sfcl``
-(``|x4| <= mu_t x3`` apart from the translational cone) has no MuJoCo counterpart: asking for
-it raises :class:`~handgrasp.core.exceptions.SimulationError`.
+(MuJoCo's torsional coefficient is a length, as ``mu_t``). The linear soft finger ``sfcl``
+(``sqrt(x1^2 + x2^2)/mu + |x4|/mu_t <= x3``: the two parts added, not combined elliptically)
+has no MuJoCo counterpart: asking for it raises
+:class:`~handgrasp.core.exceptions.SimulationError`.
 
 MuJoCo writes a contact's force in its own frame (rows: normal from geom1 to geom2, two
 tangents), as the force geom1 applies to geom2: normal, two tangential components, then the
@@ -44,8 +45,8 @@ def contact_parameters(model: str, mu: float, mu_t: float | None, where: str = "
         raise SimulationError(
             f"{where}.model",
             model,
-            "the linearized soft finger has no MuJoCo counterpart (MuJoCo's torsional friction is elliptic, "
-            "as sfce; its square cone is not); simulate with model sfce, or pcwf",
+            "the linear soft finger has no MuJoCo counterpart (MuJoCo combines sliding and torsional friction "
+            "elliptically, as sfce; sfcl adds them); simulate with model sfce, or pcwf",
         )
     if model not in MUJOCO_CONDIM:
         known = sorted(MUJOCO_CONDIM)
