@@ -17,7 +17,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from handgrasp.core.analyze import analyze  # noqa: E402
-from handgrasp.core.exceptions import SimulationError  # noqa: E402
+from handgrasp.core.exceptions import InvalidInputError, SimulationError  # noqa: E402
 from handgrasp.core.solve import check_force_closure  # noqa: E402
 from handgrasp.files.grasp_file import read_document  # noqa: E402
 from handgrasp.files.hand_document import hand_grasp_from_document  # noqa: E402
@@ -194,6 +194,23 @@ def test_links_touch_the_object_only_once_it_falls(grasps):
     links = {u.body for u in fallen.unmodeled}
     assert links <= set(heavy.posture.hand.model.names) | {f.name for f in heavy.posture.hand.model.frames}
     assert all(u.max_normal_force > 0 for u in fallen.unmodeled)
+
+
+def test_scene_options_damping_and_their_checks(grasps):
+    grasp, _, _ = grasps["allegro_sphere"]
+    hand = grasp.posture.hand
+    urdf = {j.name: j.dynamics.damping for j in hand.urdf.robot.joints if j.dynamics is not None}
+    scene = build_scene(grasp, SceneOptions(damping="urdf", armature=0.002))
+    expected = np.array([float(urdf[name]) for name in hand.joint_names])
+    assert np.array_equal(scene.model.dof_damping[scene.joint_dof], expected)  # the URDF's, e.g. 3 and 10
+    assert np.all(scene.model.dof_armature[scene.joint_dof] == 0.002)
+    assert np.all(scene.model.dof_frictionloss[scene.joint_dof] == 0.0)  # the URDF's joint friction is left out
+    one = build_scene(grasp, SceneOptions(damping={"joint_0.0": 0.2}))
+    assert one.model.dof_damping[one.joint_dof][0] == 0.2 and one.model.dof_damping[one.joint_dof][1] == 0.05
+    with pytest.raises(InvalidInputError, match="timestep"):
+        SceneOptions(timestep=0.0)
+    with pytest.raises(InvalidInputError, match=r"damping\.joint_99"):
+        build_scene(grasp, SceneOptions(damping={"joint_99": 1.0}))
 
 
 def test_motors_are_clipped_to_the_effort_limits(grasps):
