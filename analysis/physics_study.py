@@ -187,8 +187,8 @@ def _run(
     return simulate(scene, torque_command(grasp, x), duration, disturbance=disturbance)
 
 
-def _summary(result: Any) -> dict[str, Any]:
-    return {
+def _summary(result: Any, hand: Any) -> dict[str, Any]:
+    out = {
         "holds": result.holds,
         "outcome": result.outcome,
         "max_drift": result.max_drift,
@@ -198,6 +198,18 @@ def _summary(result: Any) -> dict[str, Any]:
         "clipped": len(result.command.clipped),
         "unmodeled": [u.body for u in result.unmodeled],
     }
+    if not result.holds:
+        out["gives_way"] = _gives_way(result, hand)
+    return out
+
+
+def _gives_way(result: Any, hand: Any) -> str:
+    """The finger whose joint has moved most when the drift first passes the tolerance."""
+    t = result.trajectory
+    i = min(int(np.searchsorted(t.drift, result.tolerance)), t.times.size - 1)
+    j = int(np.argmax(np.abs(t.joints[i] - t.joints[0])))
+    joint = hand.joint_names[j]
+    return next((f for f in hand.fingertips if joint in hand.finger_joints(f)), joint)
 
 
 def _force_error(result: Any) -> float:
@@ -240,6 +252,7 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
     start = time.perf_counter()
     doc = sample["document"]
     grasp = hand_grasp_from_document(doc, EXAMPLES)
+    hand = grasp.posture.hand
     a = analyze(grasp.to_spec(), "native", payload=True)
     rec: dict[str, Any] = {k: v for k, v in sample.items() if k != "document"}
     rec["closure"] = bool(a.force_closure.has_force_closure)
@@ -253,9 +266,9 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         free = _run(grasp, x, HOLD_DURATION, 0.0)
         stiff = _run(grasp, x, HOLD_DURATION, STIFFNESS)
         rec["cone_use"] = _cone_use(grasp, x)
-        rec["hold_torque"] = _summary(free)
-        rec["hold_damped"] = _summary(_run(grasp, x, HOLD_DURATION, 0.0, damping=DAMPING))
-        rec["hold_stiff"] = _summary(stiff)
+        rec["hold_torque"] = _summary(free, hand)
+        rec["hold_damped"] = _summary(_run(grasp, x, HOLD_DURATION, 0.0, damping=DAMPING), hand)
+        rec["hold_stiff"] = _summary(stiff, hand)
         rec["hold_stiff"]["force_error"] = _force_error(stiff) if stiff.holds else None
         if not stiff.holds:
             rec["hold_stiff"]["stiffer"] = _stiffer(grasp, x, HOLD_DURATION)
@@ -268,20 +281,22 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         c = analyze(below.to_spec(), "native")
         heavies = [hand_grasp_from_document(_with(doc, mass=f * p.mass), EXAMPLES) for f in ABOVE]
         if c.optimization is not None and c.optimization.force is not None:
+            tau = np.asarray(c.optimization.joint_torques)
+            rec["below_torque_use"] = float(np.max(np.abs(tau) / np.asarray(below.effort_limits)))
             control = _run(below, c.optimization.force, CHECK_DURATION, STIFFNESS)
-            rec[f"below_{BELOW}"] = _summary(control)
+            rec[f"below_{BELOW}"] = _summary(control, hand)
             if not control.holds:  # the bracket again, finer
                 fine = _run(below, c.optimization.force, FINE_DURATION, FINE_STIFFNESS, fine=True)
-                rec[f"fine_below_{BELOW}"] = _summary(fine)
+                rec[f"fine_below_{BELOW}"] = _summary(fine, hand)
                 for factor, heavy in zip(ABOVE, heavies):
                     result = _run(grasp, x_cap, FINE_DURATION, FINE_STIFFNESS, scene_grasp=heavy, fine=True)
-                    rec[f"fine_above_{factor}"] = _summary(result)
+                    rec[f"fine_above_{factor}"] = _summary(result, hand)
         for factor, heavy in zip(ABOVE, heavies):
-            rec[f"above_{factor}"] = _summary(_run(grasp, x_cap, CHECK_DURATION, STIFFNESS, scene_grasp=heavy))
+            rec[f"above_{factor}"] = _summary(_run(grasp, x_cap, CHECK_DURATION, STIFFNESS, scene_grasp=heavy), hand)
     if rec["closure"] and rec["feasible"]:
         push = axis_disturbances(PUSH * weight, PUSH * weight * radius)[sample["sample"] % 12]
         result = _run(grasp, a.optimization.force, CHECK_DURATION, STIFFNESS, push)
-        rec["push"] = {"wrench": push.tolist(), **_summary(result)}
+        rec["push"] = {"wrench": push.tolist(), **_summary(result, hand)}
         if not result.holds:
             rec["push"]["stiffer"] = _stiffer(grasp, a.optimization.force, CHECK_DURATION, push)
     elif rec["feasible"]:  # no closure: a push the cones cannot balance
@@ -289,7 +304,7 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         if pushes:
             push = pushes[0]
             result = _run(grasp, a.optimization.force, CHECK_DURATION, STIFFNESS, push)
-            rec["unresisted_push"] = {"wrench": push.tolist(), **_summary(result)}
+            rec["unresisted_push"] = {"wrench": push.tolist(), **_summary(result, hand)}
         else:
             rec["unresisted_push"] = None  # every axis push of this size is still balanced
     else:  # the cones cannot hold the weight: the forces that would with twice the friction
@@ -297,7 +312,7 @@ def study_sample(sample: dict[str, Any]) -> dict[str, Any]:
         b = analyze(richer.to_spec(), "native")
         if b.existence is not None and b.existence.feasible:
             result = _run(richer, b.optimization.force, CHECK_DURATION, STIFFNESS, scene_grasp=grasp)
-            rec["no_existence"] = _summary(result)
+            rec["no_existence"] = _summary(result, hand)
     rec["time"] = time.perf_counter() - start
     return rec
 
@@ -433,11 +448,33 @@ def reading(records: list[dict[str, Any]]) -> list[str]:
             f"{min(r['cone_use'] for r in stuck):.2f}-{max(r['cone_use'] for r in stuck):.2f} of their cones, the "
             "feasible set is too thin for the simulated contacts to stay inside."
         )
-    out = [
+    fine_lost = [r for r in below_bad if r.get(f"fine_below_{BELOW}") and not r[f"fine_below_{BELOW}"]["holds"]]
+    fine_lost_words = ""
+    if fine_lost and all("below_torque_use" in r for r in below_bad):
+        use_lost = np.array([r["below_torque_use"] for r in fine_lost])
+        use_ok = np.array([r["below_torque_use"] for r in fine_ok]) if fine_ok else np.array([math.nan])
+        ways = Counter(r[f"fine_below_{BELOW}"].get("gives_way", "?") for r in fine_lost)
+        way_words = ", ".join(f"{f} {n}" for f, n in ways.most_common())
+        fine_lost_words = (
+            f" The {len(fine_lost)} others are lost even so: at 0.9 times the capacity the optimal forces ask "
+            f"{use_lost.min():.2f}-{use_lost.max():.2f} of some joint's effort limit (median "
+            f"{np.median(use_lost):.2f}; those the finer scene holds: median {np.median(use_ok):.2f}), so that "
+            "in both the motors have little torque left for the pull back to the posture, and the use of the "
+            "limits does not tell them apart; the finger whose joints have moved most when the object passes "
+            f"the tolerance: {way_words}. Whether these grasps hold is a question of the hand's control and of "
+            "the simulation's fidelity at such loads, not of the payload verdict."
+        )
+    three_bad = [(w, b, n) for (h, w, n, _g, b) in agreement(records) if h == T and b]
+    three_words = (
         f"- **Three-finger hand**: physics agrees with every verdict "
         f"({sum(_count(records, T, k) for k, _ in three_checks)} simulations)."
         if three_ok
-        else "- **Three-finger hand**: see the disagreements below.",
+        else "- **Three-finger hand**: physics agrees with every verdict but "
+        + "; ".join(f"{w}: {len(b)} of {n}" for w, b, n in three_bad)
+        + " (see below)."
+    )
+    out = [
+        three_words,
         f"- **Holding, Allegro**: the optimal torques hold the sphere in {n_hold - len(lost)} of {n_hold} grasps "
         f"under pure torque control with the light default damping; in {accel} of the {len(lost)} others the "
         f"drift grows ever faster. With damping {DAMPING:g} N m s/rad "
@@ -454,7 +491,7 @@ def reading(records: list[dict[str, Any]]) -> list[str]:
         f"fingertip links are lost at the 0.5 ms step. Finer (0.1 ms, armature 0.01 kg m^2, stiffness "
         f"{FINE_STIFFNESS:g} N m/rad) the control holds in {len(fine_ok)} of {len(below_bad)}, and for "
         f"{fine_above_lost} of those the objects above the capacity are still lost: the bracket "
-        "0.9 / 1.1 around the capacity is confirmed there.",
+        f"0.9 / 1.1 around the capacity is confirmed there.{fine_lost_words}",
         f"- **Pushes**: with closure, a push of 0.3 x the weight (or 0.3 x weight x radius) is resisted with "
         f"stiffness {STIFFNESS:g} N m/rad in {_count(records, A, 'push', True)} of {_count(records, A, 'push')} "
         f"Allegro grasps, and in {push_k5} of the other {len(push_bad)} with 5 or 25 N m/rad: closure says the "
