@@ -379,6 +379,10 @@ def explain(key: str, r: dict[str, Any]) -> str:
         extra = f"; unmodeled contacts {s['unmodeled']}" if s["unmodeled"] else ""
         return f"{where}: held {drift}; capacity {r['capacity']:.3g} kg limited by {r['limiting']}{extra}"
     use = f", cone use of the optimal forces {r['cone_use']:.2f}" if key.startswith("hold") else ""
+    if "below" in key and "below_torque_use" in r:
+        use = f", torque use {r['below_torque_use']:.2f}"
+    if s.get("gives_way"):
+        use += f", first to give way: {s['gives_way']}"
     return f"{where}: {s['outcome']}, {drift}; closure margin {r['margin']:.3g}{use}{stiffer}"
 
 
@@ -471,6 +475,12 @@ def reading(records: list[dict[str, Any]]) -> list[str]:
         if three_ok
         else "- **Three-finger hand**: physics agrees with every verdict but "
         + "; ".join(f"{w}: {len(b)} of {n}" for w, b, n in three_bad)
+        + (
+            f", which the finer scene holds in {_count(records, T, f'fine_below_{BELOW}', True)} of "
+            f"{_count(records, T, f'fine_below_{BELOW}')}"
+            if _count(records, T, f"fine_below_{BELOW}")
+            else ""
+        )
         + " (see below)."
     )
     out = [
