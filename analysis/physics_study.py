@@ -682,11 +682,27 @@ def main(argv: list[str] | None = None) -> int:
             records = list(pool.map(study_sample, samples, chunksize=8))
     elapsed = time.perf_counter() - start
     print(f"2. simulated in {elapsed:.0f} s", flush=True)
-    lines = ",\n".join(json.dumps(r, default=float) for r in records)
-    head = json.dumps({"elapsed": elapsed, "workers": args.workers})[:-1]
-    (out / "physics_study.json").write_text(f'{head}, "records": [\n{lines}\n]}}\n')
+    write_records(out / "physics_study.json", records, elapsed, args.workers)
     write_report(out, records, elapsed, args.workers)
     return 0
+
+
+def _rounded(value: Any) -> Any:
+    """``value`` with every float to 4 significant digits (the JSON stays small)."""
+    if isinstance(value, float):
+        return float(f"{value:.4g}") if math.isfinite(value) else value
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_rounded(v) for v in value]
+    return value
+
+
+def write_records(path: Path, records: list[dict[str, Any]], elapsed: float, workers: int) -> None:
+    """One record per line, numbers to 4 significant digits."""
+    lines = ",\n".join(json.dumps(_rounded(r), default=float) for r in records)
+    head = json.dumps({"elapsed": round(elapsed), "workers": workers})[:-1]
+    path.write_text(f'{head}, "records": [\n{lines}\n]}}\n')
 
 
 def write_report(out: Path, records: list[dict[str, Any]], elapsed: float, workers: int) -> None:
