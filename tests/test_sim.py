@@ -247,6 +247,35 @@ def test_an_object_without_mass_cannot_be_simulated(grasps):
         build_scene(grasp)
 
 
+def test_the_animation_moves_the_object_as_simulated(grasps):
+    pytest.importorskip("meshcat")
+    import umsgpack
+
+    from handgrasp.sim.animation import animate_simulation
+
+    grasp, x, doc = grasps["three_finger_sphere"]
+    heavy = _variant(doc, mass_factor=10.0)
+    result = simulate(build_scene(heavy), torque_command(grasp, x), 0.3)
+    view = animate_simulation(heavy, result)
+    packed = [umsgpack.unpackb(c) for c in view.recorder.packed_commands()]
+    animation = next(c for c in packed if c["type"] == "set_animation")
+    clips = {a["path"]: a["clip"] for a in animation["animations"]}
+    obj = next(clip for path, clip in clips.items() if path.endswith("/object"))
+    tracks = {t["name"]: t["keys"][-1]["value"] for t in obj["tracks"]}
+    t, (qx, qy, qz, qw) = np.array(tracks[".position"]), tracks[".quaternion"]
+    R = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw), 2 * (qx * qz + qy * qw)],
+            [2 * (qx * qy + qz * qw), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw)],
+            [2 * (qx * qz - qy * qw), 2 * (qy * qz + qx * qw), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
+    # the node's transform takes the object (drawn at its start) to where MuJoCo has it at the end
+    start, end = result.trajectory.object_positions[0], result.trajectory.object_positions[-1]
+    assert np.allclose(R @ start + t, end, atol=1e-9)
+    assert np.linalg.norm(end - start) > 1e-3  # [m]: it did move
+
+
 def test_simulate_command_json_and_html(tmp_path, capsys):
     pytest.importorskip("meshcat")
     from handgrasp.cli import main
