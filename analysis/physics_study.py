@@ -585,7 +585,7 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
             lines.append(f"Retried with stiffer joints: held {words_k}.")
             lines.append("")
         stuck = [r for r in bad if r[key].get("stiffer") is None]
-        if key.startswith("hold") and key != "hold_torque" and stuck:
+        if ((key.startswith("hold") and key != "hold_torque") or key == "push") and stuck:
             recs = [r for r in records if r["hand"] == hand and r.get(key)]
             held = [r for r in recs if r[key]["holds"]]
             some = "These" if len(stuck) == len(bad) else f"The {len(stuck)} not held by stiffer joints either"
@@ -597,7 +597,8 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
                 f"samples': median {np.median([r['margin'] for r in held]):.3g}). Next to the closure boundary "
                 "every force that holds the sphere lies on or next to its cone, so that the small changes of the "
                 "simulated contacts (soft contacts, the posture yielding to the torques) take some beyond it: "
-                "the object slips although forces that hold it exist."
+                "the object slips although forces that hold it exist"
+                + (" (and resist the push)." if key == "push" else ".")
             )
             lines.append("")
         shown = bad if len(bad) <= 30 else bad[:30]
