@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -89,6 +90,9 @@ def simulate_file(
     from ..files.hand_document import hand_grasp_from_document
     from .simulate import DEFAULT_DURATION, DEFAULT_TOLERANCE, simulate_grasp
 
+    for name, value in (("duration", duration), ("tolerance", tolerance)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InvalidInputError(name, value, "must be a finite number > 0")  # before the analysis
     path = Path(path)
     document = read_document(path)
     if "hand" not in document:
