@@ -571,9 +571,9 @@ def report(records: list[dict[str, Any]], elapsed: float, workers: int) -> str:
             lines.append(
                 f"Drift growth: {dict(growth)}. The same torques hold the object in {held_damped} of {len(bad)} with "
                 f"joint damping {DAMPING:g} N m s/rad (instead of 0.05), in {held_stiff} of {len(bad)} with stiffness "
-                f"{STIFFNESS:g} N m/rad about the posture: the equilibrium the verdict describes exists, and where "
-                "damping alone holds it, it is not statically unstable (damping cannot cure a negative stiffness): "
-                "the lightly damped motion about it grows."
+                f"{STIFFNESS:g} N m/rad about the posture: the equilibrium the verdict describes exists; whether the "
+                "motion about it dies out under constant torques depends on the joints' damping and stiffness, "
+                "which the statics do not model (docs/simulation.md: the example's growth against the damping)."
             )
             lines.append("")
         elif "stiffer" in bad[0][key]:

@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
     if not result.holds and args.stiffness == 0 and result.growth == ACCELERATING:
         print(
             "  note          : the drift grows ever faster: under pure torque control the motion about this "
-            "equilibrium grows; try --damping 1 or --stiffness 1 (docs/simulation.md)"
+            "equilibrium grows; try --stiffness 1, or more damping (--damping 3) (docs/simulation.md)"
         )
     if args.html is not None:
         print(f"wrote {args.html}")
