@@ -488,7 +488,8 @@ def reading(records: list[dict[str, Any]]) -> list[str]:
         f"- **Holding, Allegro**: the optimal torques hold the sphere in {n_hold - len(lost)} of {n_hold} grasps "
         f"under pure torque control with the light default damping; in {accel} of the {len(lost)} others the "
         f"drift grows ever faster. With damping {DAMPING:g} N m s/rad "
-        f"{_count(records, A, 'hold_damped', True)} of {n_hold} hold for the {HOLD_DURATION:g} s simulated, with stiffness {STIFFNESS:g} N m/rad "
+        f"{_count(records, A, 'hold_damped', True)} of {n_hold} hold for the {HOLD_DURATION:g} s simulated, "
+        f"with stiffness {STIFFNESS:g} N m/rad "
         f"{_count(records, A, 'hold_stiff', True)}: the equilibrium the verdict describes is there, the motion "
         f"about it grows under light damping.{stuck_words}",
         f"- **Capacity**: an object 1.1 or 1.5 times the capacity, commanded the capacity's forces, "
