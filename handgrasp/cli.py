@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "handgrasp.sweep.command",
     "handgrasp.bench.command",
     "handgrasp.gradients.command",
+    "handgrasp.sim.command",
 )
 
 EXIT_INTERNAL = 1
