@@ -35,7 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     a = sub.add_parser("analyze", help="force closure, existence and optimal forces of a grasp file")
-    a.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
+    a.add_argument("file", help="grasp file (.json, .yaml): plain contacts, a hand grasp or a robot stance")
     a.add_argument("--json", action="store_true", help="print one JSON object (docs/json_output.md)")
     a.add_argument("--solver", default="auto", choices=list(BACKENDS))
     a.add_argument("--matrices", action="store_true", help="add G, J, g and the contacts to --json")
@@ -94,14 +94,32 @@ def _one_line(err: BaseException) -> str:
 
 def _analyze(args: argparse.Namespace) -> int:
     from .core.analyze import analyze, format_table
-    from .files.grasp_file import load_grasp_file
+    from .files.grasp_file import load_grasp_file, read_document
 
+    if "robot" in read_document(args.file):  # a stance: the robot's own questions too
+        return _analyze_stance(args)
     spec = load_grasp_file(args.file)
     result = analyze(spec, args.solver, payload=True)  # hand grasps: the payload along gravity too
     if args.json:
         print(json.dumps(result.to_json(matrices=args.matrices)))
     else:
         print(format_table(result))
+    return 0 if result.answered else EXIT_UNANSWERED
+
+
+def _analyze_stance(args: argparse.Namespace) -> int:
+    from .files.stance_document import load_stance_file
+    from .robot.answers import analyze_stance
+
+    stance, document = load_stance_file(args.file)
+    result = analyze_stance(
+        stance, args.solver, source=str(args.file), friction=bool(document.get("least_friction", True)),
+        description=str(document.get("description", "")),
+    )
+    if args.json:
+        print(json.dumps(result.to_json(matrices=args.matrices)))
+    else:
+        print(result.table())
     return 0 if result.answered else EXIT_UNANSWERED
 
 

@@ -1,7 +1,8 @@
 """Grasp files (JSON or YAML): plain grasps (docs/grasp_files.md), and hand grasps.
 
 A document with a ``hand`` key is a hand grasp (URDF hand, posture, object; see
-``handgrasp.hand.hand_grasp``); any other is a plain grasp::
+``handgrasp.hand.hand_grasp``), one with a ``robot`` key a stance (``handgrasp.robot.stance``);
+any other is a plain grasp::
 
     {"contacts": [{"position": [0, 0, -1], "normal": [0, 0, 1], "model": "sfce",
                    "mu": 0.5, "mu_t": 0.05, "t1": [1, 0, 0]}],
@@ -80,6 +81,10 @@ def load_grasp_file(path: str | Path) -> GraspSpec:
         from .hand_document import spec_from_hand_document
 
         spec = spec_from_hand_document(document, path.parent)
+    elif "robot" in document:
+        from .stance_document import stance_from_document
+
+        spec = stance_from_document(document, path.parent).to_spec()
     else:
         spec = spec_from_document(document)
     return dataclasses.replace(spec, source=str(path), description=str(document.get("description", "")))

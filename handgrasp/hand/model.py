@@ -163,7 +163,7 @@ class Fingertip:
 # URDF reading
 
 
-def _resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
+def resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
     """Map a URDF file name (``package://pkg/rest``, ``file://``, relative) to a local path."""
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
@@ -179,7 +179,7 @@ def _resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
     return str(p if p.is_absolute() else urdf_dir / p)
 
 
-def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
+def read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
     """Parse and validate a URDF with yourdfpy (no meshes loaded); errors name the file."""
     import yourdfpy
     from lxml import etree
@@ -195,7 +195,7 @@ def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any
             str(path),
             build_scene_graph=False,
             load_meshes=False,
-            filename_handler=lambda fname: _resolve_uri(fname, path.parent, package_dirs),
+            filename_handler=lambda fname: resolve_uri(fname, path.parent, package_dirs),
         )
     except Exception as err:  # yourdfpy raises KeyError/TypeError/... on malformed robots
         raise InvalidInputError(field_name, str(path), f"URDF does not parse: {type(err).__name__}: {err}") from err
@@ -205,7 +205,7 @@ def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any
     return urdf
 
 
-def _sphere_on_link(urdf: Any, link: str) -> tuple[float, np.ndarray] | None:
+def sphere_on_link(urdf: Any, link: str) -> tuple[float, np.ndarray] | None:
     """The (radius, centre in the link frame) of the link's first sphere collision geometry."""
     link_obj = urdf.link_map.get(link)
     if link_obj is None:
@@ -222,7 +222,7 @@ def _sphere_on_link(urdf: Any, link: str) -> tuple[float, np.ndarray] | None:
 # The hand
 
 
-def _values(
+def joint_values(
     name: str,
     value: object,
     joint_names: Sequence[str],
@@ -238,7 +238,7 @@ def _values(
             raise InvalidInputError(
                 f"{name}.{unknown[0]}",
                 value[unknown[0]],
-                f"unknown joint {unknown[0]!r}; joints of this hand: {', '.join(joint_names)}",
+                f"unknown joint {unknown[0]!r}; joints of this model: {', '.join(joint_names)}",
             )
         missing = [j for j in joint_names if j not in value]
         if missing and require_all:
@@ -275,10 +275,10 @@ def _values(
     return out
 
 
-def _override_efforts(effort: np.ndarray, value: object, joint_names: Sequence[str]) -> np.ndarray:
+def override_efforts(effort: np.ndarray, value: object, joint_names: Sequence[str]) -> np.ndarray:
     """``effort`` with the limits in ``value`` (number, mapping by joint name, vector) replaced."""
     out = np.array(effort, dtype=float)
-    given = _values("effort_limits", value, joint_names, allow_scalar=True, require_all=False)
+    given = joint_values("effort_limits", value, joint_names, allow_scalar=True, require_all=False)
     for i, v in enumerate(given):
         if np.isnan(v):
             continue
@@ -315,7 +315,7 @@ class Hand:
         path = Path(urdf).expanduser()
         self.urdf_path = path.resolve() if path.exists() else path
         self.package_dirs = tuple(Path(p).expanduser().resolve() for p in package_dirs)
-        self._urdf = _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
+        self._urdf = read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
         try:
             model = pin.buildModelFromUrdf(str(self.urdf_path))
         except (ValueError, RuntimeError) as err:
@@ -362,7 +362,7 @@ class Hand:
         effort = np.array([model.effortLimit[i] for i in idx_v], dtype=float)
         effort[(effort <= 0.0) | (effort > 1e300)] = np.inf
         if effort_limits is not None:
-            effort = _override_efforts(effort, effort_limits, self.joint_names)
+            effort = override_efforts(effort, effort_limits, self.joint_names)
         lower = np.array([-np.inf if c else model.lowerPositionLimit[i] for i, c in zip(idx_q, continuous)])
         upper = np.array([np.inf if c else model.upperPositionLimit[i] for i, c in zip(idx_q, continuous)])
         lower[lower < -1e300] = -np.inf
@@ -421,7 +421,7 @@ class Hand:
                 raise InvalidInputError(
                     f"{where}.frame", frame, f"unknown frame; frames of this hand: {', '.join(self.frame_names)}"
                 )
-            found = _sphere_on_link(self._urdf, frame)
+            found = sphere_on_link(self._urdf, frame)
             if radius is None:
                 if found is None:
                     raise InvalidInputError(
@@ -444,7 +444,7 @@ class Hand:
         parents = {j.parent for j in self._urdf.robot.joints}
         tips = {}
         for link in self._urdf.robot.links:
-            if link.name not in parents and _sphere_on_link(self._urdf, link.name) is not None:
+            if link.name not in parents and sphere_on_link(self._urdf, link.name) is not None:
                 if self.model.existFrame(link.name):
                     tips[link.name] = link.name
         return tips
@@ -506,7 +506,7 @@ class Hand:
             if posture.hand is not self:
                 return self.values(posture.as_dict(), field_name)
             return posture.values.copy()
-        return _values(field_name, posture, self.joint_names)
+        return joint_values(field_name, posture, self.joint_names)
 
     def config(self, values: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration ``q`` (nq) from one value per joint (continuous: cos, sin)."""
@@ -552,7 +552,7 @@ class Hand:
         other = object.__new__(Hand)
         other.__dict__.update({k: v for k, v in self.__dict__.items() if k != "frame_names"})
         if effort_limits is not None:
-            effort = _override_efforts(self.effort_limits, effort_limits, self.joint_names)
+            effort = override_efforts(self.effort_limits, effort_limits, self.joint_names)
             effort.setflags(write=False)
             other.effort_limits = effort
         if position_limits:
@@ -577,7 +577,7 @@ class Hand:
             build_collision_scene_graph=collision,
             load_meshes=not collision,
             load_collision_meshes=collision,
-            filename_handler=lambda fname: _resolve_uri(fname, self.urdf_path.parent, self.package_dirs),
+            filename_handler=lambda fname: resolve_uri(fname, self.urdf_path.parent, self.package_dirs),
         )
         if posture is not None:
             values = self.values(posture)
