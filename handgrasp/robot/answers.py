@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..core.analyze import Analysis, Payload, analyze, format_table, payload_capacity
+from ..core.exceptions import HandgraspError
 from ..core.problems import ExistenceProblem, describe_bound
 from ..core.results import ExistenceResult
 from ..core.spec import GraspSpec
@@ -62,48 +63,68 @@ def least_friction(
     holds every force of a smaller one)."""
     assert spec.wrench is not None
     backend = get_solver(solver)
+    reference: list[Solver] = []
     lo, hi = bracket
     rounds = 0
 
-    def stands(mu: float) -> ExistenceResult:
+    def stands(mu: float) -> bool | str:
+        """True / False, or the status of a solve that decided neither."""
         nonlocal rounds
+        problem = ExistenceProblem(spec.grasp.with_friction(mu), spec.bounds, spec.wrench)
+        r = backend.existence(problem)
         rounds += 1
-        return backend.existence(ExistenceProblem(spec.grasp.with_friction(mu), spec.bounds, spec.wrench))
+        if not decided(r) and backend.name != "cvxpy":  # near mu* a barrier may stall: ask the reference
+            try:
+                reference[:] = reference or [get_solver("cvxpy")]
+            except HandgraspError:
+                return r.status
+            r = reference[0].existence(problem)
+            rounds += 1
+        return bool(r.feasible) if decided(r) else r.status
 
     top = stands(hi)
-    if not top.answered:
-        return Friction(math.nan, top.status, rounds, tolerance)
-    if not top.feasible:
+    if not isinstance(top, bool):
+        return Friction(math.nan, top, rounds, tolerance)
+    if not top:
         return Friction(math.nan, "none", rounds, tolerance)
-    bottom = stands(lo)
-    if bottom.feasible:
+    if stands(lo) is True:
         return Friction(lo, "at_lower", rounds, tolerance)
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
-        r = stands(mid)
-        if not r.answered:
-            return Friction(math.nan, r.status, rounds, tolerance)
-        if r.feasible:
+        verdict = stands(mid)
+        if not isinstance(verdict, bool):
+            return Friction(math.nan, verdict, rounds, tolerance)
+        if verdict:
             hi = mid
         else:
             lo = mid
     return Friction(hi, "optimal", rounds, tolerance)
 
 
+def decided(result: ExistenceResult) -> bool:
+    """True when an existence result settles the question: a force that rechecks within the
+    cones and the bounds (even if the margin's maximization stopped early), or a "no"."""
+    if result.feasible and result.force is not None:
+        check = result.check()
+        return check is not None and check.ok(scale=max(1.0, float(abs(result.problem.wrench).max())))
+    return result.status == "infeasible"
+
+
 def limiting_bounds(
     result: ExistenceResult | None, joints: tuple[str, ...], names: tuple[str, ...], share: float = LIMITING_SHARE
 ) -> tuple[tuple[str, float], ...]:
-    """The bounds a "no" is blamed on, in words (``FL_calf_joint upper``), with their multipliers:
-    the bound rows ``i`` of the certificate's ``y.F - nu.b > 0`` whose term ``nu_i |b_i|`` is at
-    least ``share`` of ``|y.F| + sum nu |b|`` (largest first); empty when the cones and the
-    contact geometry alone block the wrench (e.g. the robot would tip over or slide)."""
+    """The bounds a "no" is blamed on, in words (``FL_calf_joint upper``), with their multipliers
+    (largest first: the limit whose raise helps most): the bound rows ``i`` of the certificate's
+    ``y.F - nu.b > 0`` whose term ``nu_i |b_i|`` is at least ``share`` of ``|y.F| + sum nu |b|``;
+    empty when the cones and the contact geometry alone block the wrench (the robot would tip
+    over or slide)."""
     if result is None or result.feasible or result.certificate is None or not result.certificate.nu.size:
         return ()
     cert, problem = result.certificate, result.problem
     _, b, labels = problem.bounds.inequalities(problem.grasp.m)
     terms = cert.nu * np.abs(b)
     total = abs(float(cert.y @ problem.wrench)) + float(terms.sum())
-    order = np.argsort(-terms)
+    order = np.argsort(-cert.nu)  # the largest shadow price first: raising that limit helps most
     return tuple(
         (describe_bound(labels[i], joints, problem.grasp, names), float(cert.nu[i]))
         for i in order
