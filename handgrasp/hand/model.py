@@ -50,7 +50,8 @@ class HandDescription:
     """A hand handgrasp knows by name: where its URDF is and which frames are fingertips.
 
     urdf: path relative to ``root`` (``"example-robot-data"``: the installed package's share
-    folder; ``"handgrasp"``: the package's ``hand/urdf/`` folder); fingertips: finger name -> tip
+    folder; ``"handgrasp"``: the package's ``hand/urdf/`` folder; ``"generated"``: a URDF that
+    handgrasp writes, :mod:`handgrasp.hand.trifinger`); fingertips: finger name -> tip
     frame; radius: fingertip radius [m] when the URDF gives none (None: read the URDF).
     """
 
@@ -87,6 +88,14 @@ KNOWN_HANDS: Mapping[str, HandDescription] = MappingProxyType(
                 "thumb": "link_15.0_tip",
             },
             note="Wonik Allegro hand v4, left; fingertip radius 0.012 m read off the URDF's tip collision spheres.",
+        ),
+        "trifinger": HandDescription(
+            "trifinger",
+            "generated",
+            "trifinger",
+            {"finger0": "finger0_tip_link", "finger120": "finger120_tip_link", "finger240": "finger240_tip_link"},
+            note="TriFinger: three finger_edu fingers 120 degrees apart (handgrasp.hand.trifinger); effort limits "
+            "0.36 N m (the motors'), fingertip radius 9.5 mm read off the lower link's mesh.",
         ),
         "three_finger_hand": HandDescription(
             "three_finger_hand",
@@ -127,6 +136,10 @@ def known_hand_paths(name: str) -> tuple[Path, tuple[Path, ...]]:
     if d.root == "example-robot-data":
         share = example_robot_data_dir()
         return share / d.urdf, (share.parent,)
+    if d.root == "generated":
+        from .trifinger import trifinger_urdf
+
+        return trifinger_urdf(), (example_robot_data_dir().parent,)
     return PACKAGE_URDF_DIR / d.urdf, (PACKAGE_URDF_DIR,)
 
 
