@@ -19,9 +19,11 @@ rechecks it, ``verify_certificate()`` checks a "no").
 
 Units are SI; contact wrenches ``x = (x1, x2, x3[, x4])`` are in each contact's frame
 ``[t1 t2 n]`` with ``n`` the inward normal. Files: ``load_grasp_file`` (plain grasps and hand
-grasp documents); command line: ``handgrasp analyze | demo | view | sweep | plot | bench``.
-Documentation: the ``docs/`` folder of the repository (concepts.md, python_api.md,
-grasp_files.md, hand_documents.md, json_output.md, solvers.md, sweeps.md, bench.md).
+grasp documents, stance documents); robots standing on planes: ``Robot``,
+``stance_at_posture``, ``analyze_stance``; command line:
+``handgrasp analyze | demo | view | sweep | plot | bench``. Documentation: the ``docs/``
+folder of the repository (concepts.md, python_api.md, grasp_files.md, hand_documents.md,
+stances.md, json_output.md, solvers.md, sweeps.md, bench.md).
 """
 
 from .core.cones import cone_basis_matrices, cone_margin, lmi_block, lmi_matrix, log_det_block
@@ -72,6 +74,14 @@ _LAZY = {
     "spec_from_hand_document": "handgrasp.files.hand_document",
     "hand_from_document": "handgrasp.files.hand_document",
     "load_grasp_file": "handgrasp.files.grasp_file",
+    "Robot": "handgrasp.robot.model",
+    "RobotPosture": "handgrasp.robot.model",
+    "load_robot": "handgrasp.robot.model",
+    "Surface": "handgrasp.robot.stance",
+    "FootContact": "handgrasp.robot.stance",
+    "Stance": "handgrasp.robot.stance",
+    "stance_at_posture": "handgrasp.robot.stance",
+    "analyze_stance": "handgrasp.robot.answers",
 }
 
 
