@@ -27,10 +27,11 @@ def register(subparsers: Any) -> None:
             "Draw a grasp file (plain or hand grasp) with Meshcat: the hand at its posture, the object, one "
             "friction cone per contact (on the finger's side, half-angle atan(mu)), the optimal contact forces "
             "(or the internal force of the force-closure margin) coloured by how close they are to their cone, "
-            "and the object wrench. Without --html, serves the view live (as with --serve)."
+            "and the object wrench; for a robot stance, the robot's meshes and the ground. Without --html, "
+            "serves the view live (as with --serve)."
         ),
     )
-    p.add_argument("file", help="grasp file (.json, .yaml): plain contacts or a hand grasp")
+    p.add_argument("file", help="grasp file (.json, .yaml): plain contacts, a hand grasp or a robot stance")
     p.add_argument("--html", metavar="OUT.html", help="write the view as one offline HTML page")
     p.add_argument("--serve", action="store_true", help="serve the view live on localhost until Ctrl-C")
     p.add_argument("--open", action="store_true", help="with --serve, open the page in a web browser")
@@ -75,6 +76,10 @@ def view_file(
 
     path = Path(path)
     document = read_document(path)
+    if "robot" in document:  # a stance: the robot's meshes, the ground
+        from .stance_view import view_stance_file
+
+        return view_stance_file(path, solver, force_scale, view_from)
     hand = obj = None
     error = None
     if "hand" in document:

@@ -218,7 +218,7 @@ def contact_views(spec: GraspSpec, x: np.ndarray | None = None) -> tuple[tuple[C
         point = np.asarray(info.get("point", c.position), dtype=float)
         if "point" in info:
             origin = point - c.position
-        label = str(info.get("finger", i))
+        label = str(info.get("finger", info.get("name", i)))  # hand documents: the finger; stances: the contact
         gap = info.get("gap")
         out.append(ContactView(label, point, c.frame, c.model, c.mu, c.mu_t, xi, gap))
     return tuple(out), origin
