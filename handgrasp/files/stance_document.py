@@ -12,6 +12,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..core.exceptions import InvalidInputError
 from ..core.validate import require_numbers
 from ..hand.model import DEFAULT_GRAVITY
@@ -24,6 +26,7 @@ STANCE_DOCUMENT_KEYS = (
     "robot",
     "posture",
     "base_pose",
+    "base_shift",
     "surfaces",
     "contacts",
     "feet",
@@ -52,7 +55,10 @@ def _path(value: object, base_dir: Path) -> Path:
 
 
 def robot_from_document(value: object, base_dir: Path) -> Robot:
-    """A known robot's name, a .urdf path, or ``{name, urdf, srdf, package_dirs, feet, posture}``."""
+    """A known robot's name, a .urdf path, or ``{name, urdf, srdf, package_dirs, feet, posture}``
+    (a :class:`~handgrasp.robot.model.Robot` is taken as it is)."""
+    if isinstance(value, Robot):
+        return value
     if isinstance(value, str):
         return load_robot(value, base_dir)
     if not isinstance(value, Mapping):
@@ -99,15 +105,42 @@ def _surfaces(value: object) -> list[Surface]:
     return [Surface.from_dict(str(name), item) for name, item in value.items()]
 
 
+def _shifted(robot: Robot, posture: Any, shift: object, items: Sequence[Any], contacts_key: str) -> Any:
+    """The posture with the base moved by ``shift`` [m] and the feet in contact held in place."""
+    from ..hand.objects import Pose
+    from ..robot.feet import foot_shape
+    from ..robot.hold_feet import hold_feet
+    from ..robot.stance import as_foot_contact
+
+    require_numbers("base_shift", shift)
+    try:
+        d = np.array(shift, dtype=float).reshape(3)
+    except (TypeError, ValueError) as err:
+        raise InvalidInputError("base_shift", shift, "must be 3 numbers [m]") from err
+    if not np.all(np.isfinite(d)):
+        raise InvalidInputError("base_shift", shift, "must be finite")
+    links, soles = [], []
+    for i, item in enumerate(items):
+        fc = as_foot_contact(item, f"{contacts_key}[{i}]")
+        foot = robot.foot(fc.foot, f"{contacts_key}[{i}].foot")
+        links.append(foot.link)
+        if foot_shape(robot, foot.link, fc.radius, f"{contacts_key}[{i}]").kind == "sole":
+            soles.append(foot.link)
+    pose = posture.base_pose
+    return hold_feet(posture, Pose(pose.position + d, pose.rotation), links, soles, field_name="base_shift").posture
+
+
 def stance_from_document(doc: Mapping[str, Any], base_dir: Path) -> Stance:
     """A :class:`Stance` from a stance document (the dict of a YAML/JSON file).
 
     Keys: ``robot`` (known name, .urdf path, or ``{name | urdf, srdf, package_dirs, feet,
     posture}``), ``posture`` (SRDF state name; joint name -> value, with ``state`` for the
     joints not named; default: the robot's SRDF state), ``base_pose`` (``{position,
-    orientation}``; default the state's), ``surfaces`` (name -> ``{point, normal}`` or
-    ``{height}``; default ``ground``, ``z = 0``, normal ``+z``), ``contacts`` (or ``feet``:
-    list of foot names or ``{foot, surface, model, mu, mu_t, radius}``), ``gravity``,
+    orientation}``; default the state's), ``base_shift`` (3 numbers [m]: the base moved by
+    that, the feet in contact held where they stand: :mod:`handgrasp.robot.hold_feet`),
+    ``surfaces`` (name -> ``{point, normal}`` or ``{height}``; default ``ground``, ``z = 0``,
+    normal ``+z``), ``contacts`` (or ``feet``: list of foot names or ``{foot, surface, model,
+    mu, mu_t, radius}``), ``gravity``,
     ``payload`` (``{mass, link, point}``), ``push`` (``{force, direction, link, point}``),
     ``effort_limits``, ``weights``, ``contact_tolerance`` [m], ``least_friction`` (bool).
     """
@@ -135,6 +168,8 @@ def stance_from_document(doc: Mapping[str, Any], base_dir: Path) -> Stance:
             raise InvalidInputError("base_pose", doc["base_pose"], "must be {position, orientation}")
         base_pose = pose_from_dict(doc["base_pose"], "base_pose")
     posture = robot.at(doc.get("posture"), base_pose)
+    if doc.get("base_shift") is not None:
+        posture = _shifted(robot, posture, doc["base_shift"], items, contacts_key)
     tolerance = float(doc.get("contact_tolerance", DEFAULT_STANCE_TOLERANCE))
     if not tolerance > 0:
         raise InvalidInputError("contact_tolerance", doc.get("contact_tolerance"), "must be > 0 [m]")

@@ -18,7 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sweep`` and ``plot`` subcommands."""
     s = subparsers.add_parser(
         "sweep",
-        help="run a sweep study: a hand grasp document over a grid or random samples of parameters",
+        help="run a sweep study: a hand grasp or stance document over a grid or random samples of parameters",
         description=(
             "Run the analyses of a sweep spec (see handgrasp/sweep/spec.py) for every sample, chunk by chunk, "
             "into DIR: one Parquet file per chunk and DIR/results.parquet at the end. Run the same command "
@@ -84,6 +84,14 @@ def _positive(text: str) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from .stances import is_stance_sweep
+
+    if is_stance_sweep(args.file):  # a stance document as the base: the robot's questions per sample
+        from .stances import run_stance_sweep
+
+        path = run_stance_sweep(args.file, args.out, csv=args.csv, progress=args.progress)
+        print(f"wrote {path}")
+        return 0
     from .driver import run_sweep
 
     report = run_sweep(

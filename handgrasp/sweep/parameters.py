@@ -125,9 +125,10 @@ def _range_points(where: str, spec: Mapping[str, Any]) -> tuple[float, float, li
     return lo, hi, points, log
 
 
-def parse_parameter(path: str, spec: Any, base: Mapping[str, Any], random: bool) -> Parameter:
+def parse_parameter(path: str, spec: Any, base: Mapping[str, Any], random: bool, kind: str = "hand") -> Parameter:
+    """One parameter of a sweep over ``base`` (a ``hand`` grasp or a ``stance`` document)."""
     where = f"parameters.{path}"
-    steps = resolve_path(base, path)
+    steps = resolve_path(base, path, kind)
     if isinstance(spec, Mapping) and "values" in spec and set(spec) == {"values"}:
         spec = spec["values"]
     if isinstance(spec, list):

@@ -13,11 +13,26 @@ from typing import Any
 
 from ..core.exceptions import InvalidInputError
 from ..files.hand_document import HAND_DOCUMENT_KEYS
+from ..files.stance_document import STANCE_DOCUMENT_KEYS
 
 #: Keys of a hand grasp document (the base of a sweep).
 DOCUMENT_KEYS = HAND_DOCUMENT_KEYS
 #: Keys of the base document a sweep does not vary.
 FIXED_KEYS = ("hand", "ik", "name", "description")
+
+
+#: Per kind of base document: its keys, the keys fixed for a sweep, its name, why they are fixed,
+#: and the contacts' other sweepable key.
+_KINDS = {
+    "hand": (DOCUMENT_KEYS, FIXED_KEYS, "hand grasp document", "the hand and the fingers in contact do not vary", "t1"),
+    "stance": (
+        STANCE_DOCUMENT_KEYS,
+        ("robot", "name", "description"),
+        "stance document",
+        "the robot and the feet in contact do not vary",
+        "radius",
+    ),
+}
 
 
 class SweepSpecError(InvalidInputError):
@@ -86,10 +101,12 @@ def _tokens(path: str) -> list[_Token]:
     return out
 
 
-def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
+def resolve_path(doc: Mapping[str, Any], path: str, kind: str = "hand") -> tuple[Step, ...]:
     """The steps of ``path`` in ``doc``. Keys may contain dots (joint names): at a mapping the
     longest run of dotted names that is one of its keys is taken; a key not in the mapping
-    (one the sweep adds) takes every name up to the end and must be the last step."""
+    (one the sweep adds) takes every name up to the end and must be the last step. ``kind``:
+    ``hand`` (a hand grasp document) or ``stance`` (a stance document), whose keys it checks."""
+    DOCUMENT_KEYS, FIXED_KEYS, what, fixed_why, other = _KINDS[kind]
     tokens = _tokens(path)
     where = f"parameters.{path}"
     steps: list[Step] = []
@@ -122,7 +139,7 @@ def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
                 raise _fail(
                     where,
                     path,
-                    f"unknown key {key!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}",
+                    f"unknown key {key!r}; keys of a {what}: {', '.join(sorted(DOCUMENT_KEYS))}",
                 )
             if key not in node:
                 j = i + used
@@ -154,12 +171,14 @@ def resolve_path(doc: Mapping[str, Any], path: str) -> tuple[Step, ...]:
     top = steps[0].key
     if top not in DOCUMENT_KEYS:
         raise _fail(
-            where, path, f"unknown key {top!r}; keys of a hand grasp document: {', '.join(sorted(DOCUMENT_KEYS))}"
+            where, path, f"unknown key {top!r}; keys of a {what}: {', '.join(sorted(DOCUMENT_KEYS))}"
         )
     if top in FIXED_KEYS:
-        raise _fail(where, path, f"{top!r} is fixed for a sweep (the hand and the fingers in contact do not vary)")
-    if top in ("contacts", "fingers") and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == "finger")):
-        raise _fail(where, path, "the fingers in contact are fixed for a sweep; sweep their model, mu, mu_t or t1")
+        raise _fail(where, path, f"{top!r} is fixed for a sweep ({fixed_why})")
+    member = "finger" if kind == "hand" else "foot"
+    if top in ("contacts", "fingers", "feet") and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == member)):
+        why = f"the {member}s in contact are fixed for a sweep; sweep their model, mu, mu_t or {other}"
+        raise _fail(where, path, why)
     return tuple(steps)
 
 
