@@ -175,9 +175,9 @@ def resolve_path(doc: Mapping[str, Any], path: str, kind: str = "hand") -> tuple
         )
     if top in FIXED_KEYS:
         raise _fail(where, path, f"{top!r} is fixed for a sweep ({fixed_why})")
-    member = "finger" if kind == "hand" else "foot"
+    member, members = ("finger", "fingers") if kind == "hand" else ("foot", "feet")
     if top in ("contacts", "fingers", "feet") and (len(steps) == 1 or (len(steps) == 3 and steps[2].key == member)):
-        why = f"the {member}s in contact are fixed for a sweep; sweep their model, mu, mu_t or {other}"
+        why = f"the {members} in contact are fixed for a sweep; sweep their model, mu, mu_t or {other}"
         raise _fail(where, path, why)
     return tuple(steps)
 

@@ -3,7 +3,7 @@ parameters, each sample answered by :func:`~handgrasp.robot.answers.analyze_stan
 
 The spec is a sweep spec whose ``base`` is a stance document (a ``robot`` key)::
 
-    base: ../robots/go2_stand.yaml        # or the document inline
+    base: go2_stand.yaml                  # or the document inline
     parameters:
       base_shift[0]: {from: -0.2, to: 0.2, num: 21}
       base_shift[1]: {from: -0.2, to: 0.2, num: 21}
@@ -50,7 +50,10 @@ def is_stance_sweep(path: str | Path) -> bool:
     """True when the sweep spec at ``path`` has a stance document as its base."""
     from ..files.grasp_file import read_document
 
-    spec = read_document(path)
+    try:
+        spec = read_document(path)
+    except HandgraspError:  # not readable, or not a mapping: the hand sweep's checks say why
+        return False
     base = spec.get("base")
     if isinstance(base, str):
         try:

@@ -1,7 +1,7 @@
 # Go2 at its standing posture with the base moved over a grid, the feet held where they
 # stand (rolling 2.26 cm spheres about the foot frames): where can it stand within its
 # motors' torques? The stance sweep answers each sample with handgrasp.robot.analyze_stance.
-#   handgrasp sweep examples/sweeps/go2_base_shift.yaml --out out/go2_base_shift
+#   handgrasp sweep examples/robots/go2_base_shift_sweep.yaml --out out/go2_base_shift
 #   handgrasp plot out/go2_base_shift --x "base_shift[0]" --y "base_shift[1]" --value can_stand
 name: go2_base_shift
 base:
