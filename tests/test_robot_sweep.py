@@ -82,3 +82,19 @@ def test_stance_sweep_keeps_the_robot_and_feet_fixed(tmp_path):
         load_stance_sweep(_spec(tmp_path, {"contacts[0].foot": ["right"]}))
     with pytest.raises(SweepSpecError, match="keys of a stance document"):
         load_stance_sweep(_spec(tmp_path, {"object.radius": [1.0]}))
+
+
+def test_support_region_study_quick(tmp_path):
+    """The study's own cross check (friction-only existence against the support polygon) passes."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("support_region", ROOT / "analysis" / "support_region.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--quick", "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "support_region.md").read_text()
+    assert "Disagreements in all: 0" in report
+    assert (tmp_path / "support_region.png").stat().st_size > 10_000
+    hull = module.convex_hull(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]]))
+    assert len(hull) == 4 and module.signed_distance(hull, np.array([0.5, 0.25])) == pytest.approx(0.25)
+    assert module.signed_distance(hull, np.array([2.0, 0.5])) == pytest.approx(-1.0)
