@@ -273,7 +273,7 @@ def test_errors_name_the_field(go2):
         stance_at_posture(go2.at(), GO2_FEET, effort_limits={"nope": 1.0})
 
 
-@pytest.mark.parametrize("name", ["go2_stand", "talos_stand"])
+@pytest.mark.parametrize("name", ["go2_stand", "talos_stand", "talos_single_support"])
 def test_examples_analyze_with_matrices(capsys, name):
     path = ROOT / "examples" / "robots" / f"{name}.yaml"
     assert main(["analyze", str(path), "--json", "--matrices", "--solver", "native"]) == 0
@@ -315,3 +315,11 @@ def test_stance_spec_goes_through_plain_analyze(go2, tmp_path):
     spec = load_grasp_file(ROOT / "examples" / "robots" / "go2_stand.yaml")
     a = analyze(spec, "native", payload=True)
     assert a.existence.feasible and a.payload is not None and a.payload.mass > 50
+
+
+@pytest.mark.parametrize("name", ["go2_stand", "talos_stand", "talos_single_support"])
+def test_examples_match_rnea(name):
+    from handgrasp.files.stance_document import load_stance_file
+
+    stance, _ = load_stance_file(ROOT / "examples" / "robots" / f"{name}.yaml")
+    assert _rnea_residual(stance, _optimum(stance)) < 1e-9
