@@ -198,7 +198,9 @@ class StanceAnalysis:
         return out
 
     def table(self) -> str:
-        lines = [format_table(self.analysis)]
+        """The hand table (without its payload lines: the stance's own, filtered, follow) and
+        the stance's answers."""
+        lines = [format_table(dataclasses.replace(self.analysis, payload=None))]
         st = self.stance
         lines.append(f"  robot         : {st.robot.name}, {st.mass:.6g} kg, CoM {_vec(st.com)} m")
         lines.append(f"  contacts      : {', '.join(st.contact_names)}")
