@@ -323,3 +323,17 @@ def test_examples_match_rnea(name):
 
     stance, _ = load_stance_file(ROOT / "examples" / "robots" / f"{name}.yaml")
     assert _rnea_residual(stance, _optimum(stance)) < 1e-9
+
+
+def test_native_and_cvxpy_agree_on_a_stance():
+    """The reference backend (the paper's LMI form on Clarabel) gives the same optimum, payload and
+    push as the native solver for TALOS in single support."""
+    from handgrasp.files.stance_document import load_stance_file
+
+    stance, _ = load_stance_file(ROOT / "examples" / "robots" / "talos_single_support.yaml")
+    native = analyze_stance(stance, "native", friction=False)
+    ref = analyze_stance(stance, "cvxpy", friction=False)
+    assert ref.analysis.optimization.objective == pytest.approx(native.analysis.optimization.objective, rel=1e-6)
+    assert ref.analysis.payload.mass == pytest.approx(native.analysis.payload.mass, rel=1e-6)
+    assert ref.push.mass == pytest.approx(native.push.mass, rel=1e-6)
+    assert ref.payload_limiting[0][0] == native.payload_limiting[0][0] == "leg_left_2_joint upper"
