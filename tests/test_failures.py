@@ -23,7 +23,9 @@ def test_iteration_limits_are_reported_not_hidden():
     g = equator_triangle()
     fc = solver.force_closure(ForceClosureProblem(g))
     assert fc.status == "max_iterations"
-    ex = solver.existence(ExistenceProblem(g, Bounds(-10, 10), np.array([0, 0, 1.0, 0, 0, 0])))
+    # a margin below its cap of 1 (0.667): one Newton step per centering cannot reach it
+    # (a margin at the cap is proven by any point with every slack above it, however centered)
+    ex = solver.existence(ExistenceProblem(g, Bounds(-10, 10), np.array([0, 0, 12.0, 0, 0, 0])))
     assert ex.status == "max_iterations"
     a = analyze(load_grasp_file(EXAMPLE), solver)
     assert not a.answered
@@ -77,3 +79,13 @@ def test_off_range_certificates_verify_at_any_length_scale(solver):
     r = get_solver(solver).existence(ExistenceProblem(g, Bounds(-5, 5), F))
     assert not r.feasible
     assert r.certificate is not None and r.verify_certificate()
+
+
+def test_a_subnormal_wrench_is_answered_without_overflow():
+    """A wrench of 2.2e-309 N m (found by the CLI fuzzer): the scaled problem's unit must not be
+    subnormal (1 / scale overflows); the answer is that of a zero wrench: feasible."""
+    from handgrasp import Contact, Grasp, check_existence
+
+    g = Grasp((Contact([0.0, 0, 0], [1.0, 0, 0], "sfce", mu=1.0, mu_t=0.5),))
+    r = check_existence(g, [0, 0, 0, 2.225073858507203e-309, 0, 0])  # warnings are errors here
+    assert r.feasible and abs(r.margin) < 1e-9

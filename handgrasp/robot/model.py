@@ -33,6 +33,7 @@ from ..hand.model import (
     joint_values,
     override_efforts,
     read_urdf,
+    read_urdf_outline,
 )
 from ..hand.objects import Pose
 
@@ -126,13 +127,14 @@ class Robot:
         path = Path(urdf).expanduser()
         self.urdf_path = path.resolve() if path.exists() else path
         self.package_dirs = tuple(Path(p).expanduser().resolve() for p in package_dirs)
-        self._urdf = read_urdf(self.urdf_path, self.package_dirs, "robot.urdf")
+        self.outline = read_urdf_outline(self.urdf_path, "robot.urdf")
         try:
             if floating:
                 model = pin.buildModelFromUrdf(str(self.urdf_path), pin.JointModelFreeFlyer())
             else:
                 model = pin.buildModelFromUrdf(str(self.urdf_path))
         except (ValueError, RuntimeError) as err:
+            read_urdf(self.urdf_path, self.package_dirs, "robot.urdf")  # urdfdom prints its reason: yourdfpy names it
             raise InvalidInputError("robot.urdf", str(self.urdf_path), f"Pinocchio cannot build it: {err}") from err
         self.model: pin.Model = model
         self.floating = bool(floating)
@@ -213,10 +215,10 @@ class Robot:
         """Number of actuated joints."""
         return len(self.joint_names)
 
-    @property
+    @cached_property
     def urdf(self) -> Any:
-        """The yourdfpy model (no meshes loaded)."""
-        return self._urdf
+        """The yourdfpy model (no meshes loaded; read on first use: the feet's shapes)."""
+        return read_urdf(self.urdf_path, self.package_dirs, "robot.urdf")
 
     @cached_property
     def frame_names(self) -> tuple[str, ...]:
@@ -230,13 +232,13 @@ class Robot:
     @cached_property
     def root_link(self) -> str:
         """The URDF's root link: the floating base (or the fixed mount)."""
-        children = {j.child for j in self._urdf.robot.joints}
-        return next(lk.name for lk in self._urdf.robot.links if lk.name not in children)
+        bodies = [f for f in self.model.frames if f.type == pin.FrameType.BODY]
+        return str(bodies[0].name)
 
     def check_link(self, link: object, field_name: str = "link") -> str:
         """``link`` if the model has a frame of that name; else an error listing the links."""
         if not isinstance(link, str) or not self.model.existFrame(link):
-            links = ", ".join(lk.name for lk in self._urdf.robot.links)
+            links = ", ".join(self.outline.links)
             raise InvalidInputError(field_name, link, f"unknown link; links of this robot: {links}")
         return link
 

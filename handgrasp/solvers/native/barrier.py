@@ -18,7 +18,7 @@ import numpy as np
 
 from ...core.cones import arrow_step
 from ...core.grasp import Grasp
-from .constants import NEWTON_TOL, PARALLEL_MIN
+from .constants import NEWTON_TOL, run_in_parallel
 
 
 @dataclass
@@ -45,6 +45,13 @@ class Barrier:
     def degree(self) -> float:
         """Barrier degree ``nu``: size of P plus the number of linear rows."""
         return float(self.q.sum() + self.r0.shape[1])
+
+    def take(self, rows: np.ndarray) -> Barrier:
+        """The barrier of the problems ``rows`` of the batch (copies)."""
+        return Barrier(
+            self.s0[rows], self.Sv[rows], self.u0[rows], self.Uv[rows], self.q,
+            self.r0[rows], self.Rv[rows], self.c0[rows], self.pull,
+        )
 
     def pieces(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self.s0 + np.einsum("bjp,bp->bj", self.Sv, v)
@@ -138,7 +145,7 @@ def newton_center(
         steps = np.zeros(B, dtype=np.int64)
         converged = np.zeros(B, dtype=np.bool_)
         v = np.ascontiguousarray(v, dtype=float)
-        run = _kernels.newton_center_batch if B >= PARALLEL_MIN else _kernels.newton_center_serial
+        run = _kernels.newton_center_batch if run_in_parallel(B) else _kernels.newton_center_serial
         run(
             bar.s0,
             bar.Sv,

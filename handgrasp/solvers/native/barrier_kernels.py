@@ -121,8 +121,11 @@ if AVAILABLE:
         HL = np.empty((4, p))
         H = np.empty((4, 4))
         g4 = np.empty(4)
+        u = np.empty(3)
         steps = 0
         converged = False
+        f0 = np.nan
+        have_f0 = False  # the value at v is known: the last accepted trial's
         for _ in range(max_iter):
             # derivatives
             for i in range(p):
@@ -135,7 +138,6 @@ if AVAILABLE:
                     s += Sv[j, i] * v[i]
                     Lj[0, i] = Sv[j, i]
                 uu = 0.0
-                u = np.empty(3)
                 for a in range(3):
                     t = u0[j, a]
                     for i in range(p):
@@ -199,7 +201,8 @@ if AVAILABLE:
             lam2 = 0.0
             for i in range(p):
                 lam2 -= grad[i] * dv[i]
-            f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
+            if not have_f0:
+                f0 = _barrier_value(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone)
             if not ok or not np.isfinite(lam2) or lam2 / 2.0 <= max(tol, VALUE_PRECISION * abs(f0)):
                 converged = ok and np.isfinite(lam2)
                 if converged and _barrier_max_step(s0, Sv, u0, Uv, q, r0, Rv, v, dv) > 1.0:
@@ -225,6 +228,8 @@ if AVAILABLE:
                 break
             for i in range(p):
                 v[i] = trial[i]
+            f0 = f1
+            have_f0 = True
         return steps, converged
 
     @njit(cache=True, error_model="numpy")
@@ -325,11 +330,31 @@ if AVAILABLE:
         return np.nan if nan else best
 
     @njit(cache=True, error_model="numpy")
-    def maximize_margin_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter):
+    def _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+        """``margins.reaches_cap`` of one problem, with the roundings of the NumPy code."""
+        p = v.shape[0]
+        nl = r0.shape[0]
+        own = np.inf
+        for j in range(s0.shape[0]):
+            s = s0[j] + _einsum_dot(Sv[j], v, p)
+            uu = 0.0
+            for a in range(3):
+                u = u0[j, a] + _einsum_dot(Uv[j, a], v, p)
+                uu += u * u
+            own = min(own, s - math.sqrt(uu))
+        for e in range(nl - 1):
+            own = min(own, r0[e] - _einsum_dot(Rv[e], v, p))
+        return own + v[p - 1] >= r0[nl - 1]
+
+    @njit(cache=True, error_model="numpy")
+    def maximize_margin_one(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped
+    ):
         """``margins.maximize_margin`` for one problem: path following on ``tau`` of
         ``min -tau t + B(v)`` from the strictly feasible ``v`` (updated in place), with the
         centering of ``newton_center_one`` (full steps) and the predictor step of
-        ``_max_step_numpy_order``.
+        ``_max_step_numpy_order``; ``capped``: stop at a centered point that proves ``t* = cap``
+        (``_reaches_cap``).
         Returns (tau, iterations, converged, unbounded)."""
         p = v.shape[0]
         c = np.zeros(p)
@@ -377,6 +402,10 @@ if AVAILABLE:
             finished = nu / tau <= gap_tol or big or stalled
             if stop_when_positive and v[p - 1] > 0.0:
                 finished = True
+            if capped and not finished and _reaches_cap(s0, Sv, u0, Uv, r0, Rv, v):
+                v[p - 1] = r0[r0.shape[0] - 1]  # a point with every slack >= cap: t* = cap, proven
+                converged = True
+                break
             if finished:
                 converged = ok
                 break
@@ -398,3 +427,36 @@ if AVAILABLE:
                 have_prev = True
             tau *= mu
         return tau_out, iterations, converged, unbounded
+
+    @njit(cache=True, error_model="numpy")
+    def maximize_margin_serial(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+        tau, iterations, converged, unbounded,
+    ):  # fmt: skip
+        """``maximize_margin_one`` on every problem of a batch, one after the other (``v`` and the
+        outputs per problem updated in place)."""
+        for b in range(v.shape[0]):
+            t, it, ok, unb = maximize_margin_one(
+                s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], nu,
+                stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+            )  # fmt: skip
+            tau[b] = t
+            iterations[b] = it
+            converged[b] = ok
+            unbounded[b] = unb
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def maximize_margin_batch(
+        s0, Sv, u0, Uv, q, r0, Rv, c0, v, nu, stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+        tau, iterations, converged, unbounded,
+    ):  # fmt: skip
+        """``maximize_margin_serial``, the problems in parallel."""
+        for b in prange(v.shape[0]):
+            t, it, ok, unb = maximize_margin_one(
+                s0[b], Sv[b], u0[b], Uv[b], q, r0[b], Rv[b], c0[b], v[b], nu,
+                stop_when_positive, gap_tol, mu, max_outer, max_iter, capped,
+            )  # fmt: skip
+            tau[b] = t
+            iterations[b] = it
+            converged[b] = ok
+            unbounded[b] = unb

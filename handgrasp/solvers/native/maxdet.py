@@ -52,6 +52,7 @@ from .constants import (
     WARM_FLOOR,
     WARM_STATE,
     WARM_X,
+    run_in_parallel,
 )
 
 
@@ -71,7 +72,21 @@ class GraspShape:
         return len(self.models)
 
 
+def _memo(grasp: Grasp, key: str, make):
+    """``make(grasp)``, computed once per (immutable) grasp and kept on it."""
+    value = grasp.__dict__.get(key)
+    if value is None:
+        value = make(grasp)
+        grasp.__dict__[key] = value  # a Grasp is immutable: safe to memoize
+    return value
+
+
 def grasp_shape(grasp: Grasp) -> GraspShape:
+    """The :class:`GraspShape` of ``grasp`` (kept on the grasp)."""
+    return _memo(grasp, "_maxdet_shape", _grasp_shape)
+
+
+def _grasp_shape(grasp: Grasp) -> GraspShape:
     pc, q = [], []
     pad = np.ones((grasp.k, 4), dtype=bool)
     index = []
@@ -85,7 +100,12 @@ def grasp_shape(grasp: Grasp) -> GraspShape:
 
 
 def piece_maps(grasp: Grasp) -> np.ndarray:
-    """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components."""
+    """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components (kept
+    on the grasp: do not write into it)."""
+    return _memo(grasp, "_maxdet_piece_maps", _piece_maps)
+
+
+def _piece_maps(grasp: Grasp) -> np.ndarray:
     out = []
     for c in grasp.contacts:
         for piece in arrow_pieces(c):
@@ -93,11 +113,16 @@ def piece_maps(grasp: Grasp) -> np.ndarray:
             L[0, : c.dim] = piece.c
             L[1 : 1 + piece.D.shape[0], : c.dim] = piece.D
             out.append(L)
-    return np.array(out)
+    return np.array(out)  # kept on the grasp: never written (writeable for the numba kernels' types)
 
 
 def reduced_equality(grasp: Grasp) -> np.ndarray:
-    """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F``."""
+    """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F`` (kept on the
+    grasp: do not write into it)."""
+    return _memo(grasp, "_maxdet_reduced_equality", _reduced_equality)
+
+
+def _reduced_equality(grasp: Grasp) -> np.ndarray:
     U = grasp._svd[0][:, : grasp.rank]
     Gr = U.T @ (grasp.row_weights[:, None] * grasp.G)
     out = np.zeros((grasp.rank, 4 * grasp.k))
@@ -156,9 +181,30 @@ def bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
     return BoundLayout(n, hi_rows, index[col[hi_rows]], lo_rows, index[col[lo_rows]], general, Ag)
 
 
+#: Bound layouts kept per read-only row array ``A`` (the oldest dropped beyond this).
+_LAYOUT_CACHE_SIZE = 32
+_layouts: dict[tuple[int, bytes, int], tuple[np.ndarray, BoundLayout]] = {}
+
+
+def cached_bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
+    """:func:`bound_layout`, kept per read-only ``A`` object (the rows of one ``Bounds``,
+    shared by every grasp of that shape and layout); other arrays are sorted afresh."""
+    if not isinstance(A, np.ndarray) or A.flags.writeable:
+        return bound_layout(A, index, n)
+    key = (id(A), index.tobytes(), n)
+    entry = _layouts.get(key)
+    if entry is not None and entry[0] is A:
+        return entry[1]
+    layout = bound_layout(A, index, n)
+    if len(_layouts) >= _LAYOUT_CACHE_SIZE:
+        _layouts.pop(next(iter(_layouts)))
+    _layouts[key] = (A, layout)
+    return layout
+
+
 def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):
     """Rows ``A x <= b`` as a box ``lo <= x <= hi`` (padded layout) and the general rest."""
-    return bound_layout(A, index, n).split(np.asarray(b, dtype=float))
+    return cached_bound_layout(A, index, n).split(np.asarray(b, dtype=float))
 
 
 @dataclass(eq=False)
@@ -504,10 +550,16 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def scale_of(*arrays: np.ndarray) -> float:
-    """The largest finite magnitude among ``arrays`` (1 if none): the unit of the scaled problem."""
-    values = [np.max(np.abs(a[np.isfinite(a)])) for a in arrays if a.size and np.any(np.isfinite(a))]
-    scale = max(values, default=0.0)
-    return scale if scale > 0 else 1.0
+    """The largest finite magnitude among ``arrays`` (1 if none, or if it is subnormal): the unit
+    of the scaled problem."""
+    sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays]))
+    sizes = sizes[sizes < np.inf]  # NaN and infinities left out
+    scale = float(sizes.max()) if sizes.size else 0.0
+    # a subnormal scale (a wrench of 1e-309 N) would overflow 1 / scale: such forces are 0 here
+    return scale if scale >= _SMALLEST_NORMAL else 1.0
+
+
+_SMALLEST_NORMAL = float(np.finfo(float).tiny)
 
 
 def build_batch(problems, scales: np.ndarray, splits=None) -> MaxdetBatch:
@@ -551,6 +603,47 @@ def strictly_inside(batch: MaxdetBatch, x: np.ndarray, rtol: float = INSIDE_RTOL
     margin = arrow_margin(s, y[..., 1:], batch.shape.q)
     size = np.abs(x).max(axis=1, initial=0.0)
     return np.all(np.isfinite(x), axis=1) & (margin.min(axis=1) > rtol * np.maximum(size, 1e-300))
+
+
+def solve_one(problem, record_history: bool = False, warm_start=None):
+    """:func:`solve_problems` of one problem on the compiled kernel: the same scaled arrays by
+    the same operations, without the batch's bookkeeping (the single question's path).
+    Returns ``(x, iterations, history)`` or None where the method did not converge."""
+    from . import kernels as _kernels
+
+    g = problem.grasp
+    shape = grasp_shape(g)
+    n = 4 * shape.k
+    A, b, _ = problem.inequalities
+    lo, hi, Ag, bg = split_bounds(A, b, shape.index, n)
+    scale = scale_of(g.particular_force(problem.wrench), b)
+    w = np.zeros(n)
+    w[shape.index] = problem.weight_vector * scale
+    x = np.zeros(n)
+    mode = COLD
+    if warm_start is not None:
+        xi = np.asarray(warm_start, dtype=float).reshape(-1)
+        if xi.shape == (shape.index.size,):
+            x[shape.index] = xi / scale
+            mode = WARM_X
+    ng = bg.shape[0]
+    r = shape.rank
+    # cold and warm-x starts set every slack, dual and multiplier (kernels.start_one)
+    nu, s_g, z_g = np.empty(r), np.empty(ng), np.empty(ng)
+    s_hi, z_hi, s_lo, z_lo = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    hist = np.empty((MAX_ITERATIONS + 1, n) if record_history else (1, 1))
+    it, code, _ = _kernels.maxdet_one(
+        piece_maps(g), shape.q, shape.piece_contact, shape.pad.reshape(-1), w, reduced_equality(g),
+        reduced_wrench(g, problem.wrench) / scale, lo / scale, hi / scale, Ag, bg / scale,
+        x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g,
+        mode, WARM_FLOOR, MAX_ITERATIONS, RESIDUAL_TOL, MU_TOL, STEP_FRACTION, DIVERGENCE, hist, record_history,
+    )  # fmt: skip
+    if code != CONVERGED:
+        return None
+    history = None
+    if record_history:
+        history = hist[:it, shape.index][:, g.normal_index] * scale
+    return x[shape.index] * scale, int(it), history
 
 
 def solve_problems(problems, kernel: str, record_history: bool = False, warm_start=None):
@@ -661,7 +754,7 @@ def solve(
     iterations = np.zeros(B, dtype=np.int64)
     codes = np.zeros(B, dtype=np.int64)
     objectives = np.zeros(B)
-    run = _kernels.maxdet_batch if B >= _kernels.PARALLEL_MIN else _kernels.maxdet_serial
+    run = _kernels.maxdet_batch if run_in_parallel(B) else _kernels.maxdet_serial
     run(
         batch.L, sh.q, sh.piece_contact, pad, batch.w, batch.Gr, batch.Fr, batch.lo, batch.hi,
         batch.Ag, batch.bg, st.x, st.nu, st.s_hi, st.z_hi, st.s_lo, st.z_lo, st.s_g, st.z_g,

@@ -278,7 +278,10 @@ class NativeSolver:
         rest = [i for i in range(B) if i not in set(todo)]
         if todo:
             warm = None if warm_start is None else [warm_start[i] for i in todo]
-            fast = _maxdet.solve_problems([problems[i] for i in todo], self.kernel, record_history, warm)
+            if len(todo) == 1 and self.kernel == "numba":  # the single question's lean path
+                fast = [_maxdet.solve_one(problems[todo[0]], record_history, None if warm is None else warm[0])]
+            else:
+                fast = _maxdet.solve_problems([problems[i] for i in todo], self.kernel, record_history, warm)
             elapsed = (time.perf_counter() - start) / B
             for i, out in zip(todo, fast):
                 if out is None:
@@ -286,10 +289,11 @@ class NativeSolver:
                     continue
                 x, iterations, history = out
                 prob = problems[i]
-                value = objective_value(prob, x)
-                if not acceptable_maxdet(prob, x, value):  # never report a point we cannot vouch for
+                checked = checked_maxdet_objective(prob, x)
+                if checked is None:  # never report a point we cannot vouch for
                     rest.append(i)
                     continue
+                value = checked
                 results[i] = OptimizationResult(
                     status=OPTIMAL,
                     solver=self.name,
@@ -447,32 +451,32 @@ class NativeSolver:
             p = N.shape[2]
             bar1 = build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
             run = maximize_margin(
-                bar1, p, stop_when_positive=True, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter
+                bar1,
+                p,
+                stop_when_positive=True,
+                gap_tol=self.gap_tol,
+                kernel=self.kernel,
+                max_iter=self.max_iter,
+                primal_dual=True,  # its optimum is as good a strictly feasible start as any
             )
             interior = run.t > 0
             bar = build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
+            # phase II: max s by the same path following as phase I (tau c.v with c = -e_s),
+            # from phase I's strictly feasible point, on the problems with an interior
             v = run.v[:, :p].copy()
-            c = np.zeros_like(v)
-            c[:, -1] = -1.0
             iterations = run.iterations.copy()
             converged = np.zeros(len(sub), dtype=bool)
             unbounded = np.zeros(len(sub), dtype=bool)
-            tau = 1.0
-            active = interior.copy()
-            nu = bar.degree
-            for _ in range(60):
-                v, steps, ok = newton_center(
-                    bar, v, c, tau, 1.0, active, self.newton_tol, self.max_iter, kernel=self.kernel
+            rows = np.flatnonzero(interior)
+            if rows.size:
+                inner = bar if rows.size == len(sub) else bar.take(rows)
+                path = maximize_margin(
+                    inner, p - 1, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter, start=v[rows]
                 )
-                iterations += steps
-                big = np.abs(v).max(axis=1, initial=0.0) > UNBOUNDED_LIMIT
-                unbounded |= active & big
-                finished = active & ((nu / tau <= self.gap_tol * max(1.0, 0.0)) | big)
-                converged[finished] = ok[finished]
-                active &= ~finished
-                if not np.any(active):
-                    break
-                tau *= 10.0
+                v[rows] = path.v
+                iterations[rows] += path.iterations
+                converged[rows] = path.converged
+                unbounded[rows] = path.unbounded
             elapsed = (time.perf_counter() - start) / B
             for j, i in enumerate(idx):
                 prob = sub[j]
@@ -559,34 +563,45 @@ class NativeSolver:
         )
 
 
-def acceptable_maxdet(problem: OptimizationProblem, x: np.ndarray, value: float) -> bool:
-    """A MAXDET answer is kept only if finite, strictly inside the cones, in equilibrium and
-    within the bounds (tolerances relative to the force scale)."""
-    if not (np.isfinite(value) and np.all(np.isfinite(x))):
-        return False
+def _cone_terms(problem: OptimizationProblem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every arrow piece of ``x`` at once: its ``s`` and ``u``."""
+    cones = problem.grasp.cones
+    return cones.C @ x, np.einsum("jam,m->ja", cones.D, x)
+
+
+def _log_barrier(problem: OptimizationProblem, s: np.ndarray, u: np.ndarray) -> float:
+    """``sum_j (q_j - 2) ln s_j + ln(s_j^2 - |u_j|^2)`` (``-inf`` outside the open cones)."""
+    delta = s * s - np.einsum("ja,ja->j", u, u)
+    if np.any(s <= 0) or np.any(delta <= 0):
+        return -np.inf
+    return float(np.sum((problem.grasp.cones.q - 2) * np.log(s) + np.log(delta)))
+
+
+def checked_maxdet_objective(problem: OptimizationProblem, x: np.ndarray) -> float | None:
+    """``objective_value(problem, x)``, or None where the answer cannot be vouched for: not
+    finite, not strictly inside the cones, not in equilibrium or outside the bounds (tolerances
+    relative to the force scale)."""
+    if not np.all(np.isfinite(x)):
+        return None
+    s, u = _cone_terms(problem, x)
+    value = float(problem.weight_vector @ x) - _log_barrier(problem, s, u)
+    if not np.isfinite(value) or np.any(arrow_margin(s, u) <= 0):
+        return None
     g = problem.grasp
     scale = max(float(np.abs(x).max()), float(np.abs(problem.wrench).max()), 1e-300)
-    cones = g.cones
-    inside = arrow_margin(cones.C @ x, np.einsum("jam,m->ja", cones.D, x))
-    if np.any(inside <= 0):
-        return False
     if np.linalg.norm(g.G @ x - problem.wrench) > 1e-8 * scale * max(1.0, g.length_scale):
-        return False
+        return None
     A, b, _ = problem.inequalities
-    return not A.size or bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max()))))
+    if A.size and not bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max())))):
+        return None
+    return value
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
     """``w^T x - ln det P(x)`` (maxdet) or ``w^T x`` (linear), from the closed forms."""
     value = float(problem.weight_vector @ x)
     if problem.objective == "maxdet":
-        cones = problem.grasp.cones  # every arrow piece at once: (q - 2) ln s + ln(s^2 - |u|^2)
-        s = cones.C @ x
-        u = np.einsum("jam,m->ja", cones.D, x)
-        delta = s * s - np.einsum("ja,ja->j", u, u)
-        if np.any(s <= 0) or np.any(delta <= 0):
-            return np.inf
-        value -= float(np.sum((cones.q - 2) * np.log(s) + np.log(delta)))
+        value -= _log_barrier(problem, *_cone_terms(problem, x))
     return value
 
 
