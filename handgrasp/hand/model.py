@@ -50,7 +50,8 @@ class HandDescription:
     """A hand handgrasp knows by name: where its URDF is and which frames are fingertips.
 
     urdf: path relative to ``root`` (``"example-robot-data"``: the installed package's share
-    folder; ``"handgrasp"``: the package's ``hand/urdf/`` folder); fingertips: finger name -> tip
+    folder; ``"handgrasp"``: the package's ``hand/urdf/`` folder; ``"generated"``: a URDF that
+    handgrasp writes, :mod:`handgrasp.hand.trifinger`); fingertips: finger name -> tip
     frame; radius: fingertip radius [m] when the URDF gives none (None: read the URDF).
     """
 
@@ -87,6 +88,14 @@ KNOWN_HANDS: Mapping[str, HandDescription] = MappingProxyType(
                 "thumb": "link_15.0_tip",
             },
             note="Wonik Allegro hand v4, left; fingertip radius 0.012 m read off the URDF's tip collision spheres.",
+        ),
+        "trifinger": HandDescription(
+            "trifinger",
+            "generated",
+            "trifinger",
+            {"finger0": "finger0_tip_link", "finger120": "finger120_tip_link", "finger240": "finger240_tip_link"},
+            note="TriFinger: three finger_edu fingers 120 degrees apart (handgrasp.hand.trifinger); effort limits "
+            "0.36 N m (the motors'), fingertip radius 9.5 mm read off the lower link's mesh.",
         ),
         "three_finger_hand": HandDescription(
             "three_finger_hand",
@@ -127,6 +136,10 @@ def known_hand_paths(name: str) -> tuple[Path, tuple[Path, ...]]:
     if d.root == "example-robot-data":
         share = example_robot_data_dir()
         return share / d.urdf, (share.parent,)
+    if d.root == "generated":
+        from .trifinger import trifinger_urdf
+
+        return trifinger_urdf(), (example_robot_data_dir().parent,)
     return PACKAGE_URDF_DIR / d.urdf, (PACKAGE_URDF_DIR,)
 
 
@@ -163,7 +176,7 @@ class Fingertip:
 # URDF reading
 
 
-def _resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
+def resolve_uri(uri: str, urdf_dir: Path, package_dirs: Sequence[Path]) -> str:
     """Map a URDF file name (``package://pkg/rest``, ``file://``, relative) to a local path."""
     if uri.startswith("package://"):
         rest = uri[len("package://") :]
@@ -226,8 +239,9 @@ def read_urdf_outline(path: Path, field_name: str) -> UrdfOutline:
     return UrdfOutline(tuple(links), parents, MappingProxyType(spheres))
 
 
-def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
-    """Parse and validate a URDF with yourdfpy (no meshes loaded); errors name the file."""
+def read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any:
+    """Parse and validate a URDF with yourdfpy (no meshes loaded); errors name the file. Check
+    the file first with :func:`read_urdf_outline` (missing, not XML)."""
     import yourdfpy
 
     try:
@@ -235,7 +249,7 @@ def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any
             str(path),
             build_scene_graph=False,
             load_meshes=False,
-            filename_handler=lambda fname: _resolve_uri(fname, path.parent, package_dirs),
+            filename_handler=lambda fname: resolve_uri(fname, path.parent, package_dirs),
         )
     except Exception as err:  # yourdfpy raises KeyError/TypeError/... on malformed robots
         raise InvalidInputError(field_name, str(path), f"URDF does not parse: {type(err).__name__}: {err}") from err
@@ -249,7 +263,7 @@ def _read_urdf(path: Path, package_dirs: Sequence[Path], field_name: str) -> Any
 # The hand
 
 
-def _values(
+def joint_values(
     name: str,
     value: object,
     joint_names: Sequence[str],
@@ -265,7 +279,7 @@ def _values(
             raise InvalidInputError(
                 f"{name}.{unknown[0]}",
                 value[unknown[0]],
-                f"unknown joint {unknown[0]!r}; joints of this hand: {', '.join(joint_names)}",
+                f"unknown joint {unknown[0]!r}; joints of this model: {', '.join(joint_names)}",
             )
         missing = [j for j in joint_names if j not in value]
         if missing and require_all:
@@ -302,10 +316,10 @@ def _values(
     return out
 
 
-def _override_efforts(effort: np.ndarray, value: object, joint_names: Sequence[str]) -> np.ndarray:
+def override_efforts(effort: np.ndarray, value: object, joint_names: Sequence[str]) -> np.ndarray:
     """``effort`` with the limits in ``value`` (number, mapping by joint name, vector) replaced."""
     out = np.array(effort, dtype=float)
-    given = _values("effort_limits", value, joint_names, allow_scalar=True, require_all=False)
+    given = joint_values("effort_limits", value, joint_names, allow_scalar=True, require_all=False)
     for i, v in enumerate(given):
         if np.isnan(v):
             continue
@@ -347,7 +361,7 @@ class Hand:
             model = pin.buildModelFromUrdf(str(self.urdf_path))
         except (ValueError, RuntimeError) as err:
             # urdfdom prints its reason instead of raising it: yourdfpy's validation names it
-            _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
+            read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
             raise InvalidInputError("hand.urdf", str(self.urdf_path), f"Pinocchio cannot build it: {err}") from err
         self.model: pin.Model = model
         self.name = name or model.name
@@ -391,7 +405,7 @@ class Hand:
         effort = np.array([model.effortLimit[i] for i in idx_v], dtype=float)
         effort[(effort <= 0.0) | (effort > 1e300)] = np.inf
         if effort_limits is not None:
-            effort = _override_efforts(effort, effort_limits, self.joint_names)
+            effort = override_efforts(effort, effort_limits, self.joint_names)
         lower = np.array([-np.inf if c else model.lowerPositionLimit[i] for i, c in zip(idx_q, continuous)])
         upper = np.array([np.inf if c else model.upperPositionLimit[i] for i, c in zip(idx_q, continuous)])
         lower[lower < -1e300] = -np.inf
@@ -498,7 +512,7 @@ class Hand:
     @cached_property
     def urdf(self) -> Any:
         """The yourdfpy model (no meshes loaded; read on first use); :meth:`trimesh_scene` loads them."""
-        return _read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
+        return read_urdf(self.urdf_path, self.package_dirs, "hand.urdf")
 
     def fingertip(self, finger: str, field_name: str = "finger") -> Fingertip:
         """The fingertip called ``finger`` (a finger name or its tip frame's name)."""
@@ -534,7 +548,7 @@ class Hand:
             if posture.hand is not self:
                 return self.values(posture.as_dict(), field_name)
             return posture.values.copy()
-        return _values(field_name, posture, self.joint_names)
+        return joint_values(field_name, posture, self.joint_names)
 
     def config(self, values: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration ``q`` (nq) from one value per joint (continuous: cos, sin)."""
@@ -580,7 +594,7 @@ class Hand:
         other = object.__new__(Hand)
         other.__dict__.update({k: v for k, v in self.__dict__.items() if k != "frame_names"})
         if effort_limits is not None:
-            effort = _override_efforts(self.effort_limits, effort_limits, self.joint_names)
+            effort = override_efforts(self.effort_limits, effort_limits, self.joint_names)
             effort.setflags(write=False)
             other.effort_limits = effort
         if position_limits:
@@ -605,7 +619,7 @@ class Hand:
             build_collision_scene_graph=collision,
             load_meshes=not collision,
             load_collision_meshes=collision,
-            filename_handler=lambda fname: _resolve_uri(fname, self.urdf_path.parent, self.package_dirs),
+            filename_handler=lambda fname: resolve_uri(fname, self.urdf_path.parent, self.package_dirs),
         )
         if posture is not None:
             values = self.values(posture)
