@@ -23,6 +23,7 @@ from .constants import (
     GAP_TOL,
     LOOSE_NEWTON_TOL,
     NEWTON_TOL,
+    PATH_MU,
     PULL,
     UNBOUNDED_LIMIT,
     run_in_parallel,
@@ -187,6 +188,29 @@ def _maximize_margin_primal_dual(
         accepted &= v[:, -1] >= 0
     if positive:
         accepted &= v[:, -1] > 0
+    # the path's own end: its central point at its last tau, from the method's point (a few
+    # Newton steps). The answer is then the path's to the centering tolerance, a smooth function
+    # of the data (finite differences of a margin see no jumps from where an iteration stopped)
+    polish = accepted & ~at_cap if capped else accepted.copy()
+    if np.any(polish):
+        tau = 1.0
+        while bar.degree / tau > gap_tol:  # the path's taus: 1, mu, mu^2, ...
+            tau *= PATH_MU
+        c = np.zeros_like(v)
+        c[:, -1] = -1.0
+        if B == 1:
+            from . import barrier_kernels as _kernels
+
+            _, ok = _kernels.newton_center_one(
+                bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0], c[0],
+                tau, 1.0, NEWTON_TOL, int(max_iter), True,
+            )  # fmt: skip
+            centered = np.array([ok])
+        else:
+            v, _, centered = newton_center(
+                bar, v, c, tau, 1.0, polish, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
+            )
+        accepted &= centered | ~polish
     out = MarginRun(
         v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool)
     )
