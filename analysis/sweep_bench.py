@@ -3,7 +3,8 @@
 Problem: the Allegro right hand holds spheres (radius 3.8-4.6 cm) at a grid of positions in
 its palm; each sample is brought into contact by the contact IK, warm-started from its
 neighbour, and analyzed for force closure and the optimal forces holding the sphere's weight
-(four soft contacts). How many samples per second does ``handgrasp sweep`` reach on this
+(four soft contacts; ``--analyses closure+existence+payload``: force closure, existence and
+the payload capacity instead). How many samples per second does ``handgrasp sweep`` reach on this
 machine, in one process and on every core, and where does the time go?
 
 Steps: 1. the spec (written to the output folder); 2. one process (``--engine serial``),
@@ -36,7 +37,21 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def bench_spec(samples: int, chunk_size: int, collision_margin: float | None = None) -> dict:
+#: The analyses a bench run can measure: the sweep's historic pair, and the set of the speed
+#: issue's target (force closure, existence of the forces holding the sphere, its payload).
+ANALYSES = {
+    "closure+optimization": {"force_closure": True, "optimization": True},
+    "closure+existence+payload": {
+        "force_closure": True,
+        "existence": {"hold": "document"},
+        "capacity": {"payload": {"direction": "payload", "base": "document"}},
+    },
+}
+
+
+def bench_spec(
+    samples: int, chunk_size: int, collision_margin: float | None = None, analyses: str = "closure+optimization"
+) -> dict:
     """A grid of about ``samples`` spheres: 3 radii x 4 heights x n positions along x. The base is
     the example document with the contact IK alone (``collision_margin: null``), as this bench has
     always measured; ``collision_margin`` [m] adds the collision-aware IK the example uses."""
@@ -52,7 +67,7 @@ def bench_spec(samples: int, chunk_size: int, collision_margin: float | None = N
             "object.position[2]": {"from": 0.054, "to": 0.06, "num": 4},
             "object.position[0]": {"from": 0.076, "to": 0.086, "num": n_x},
         },
-        "analyses": {"force_closure": True, "optimization": True},
+        "analyses": ANALYSES[analyses],
         "chunk_size": chunk_size,
     }
 
@@ -99,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=6144, help="about this many samples (default 6144)")
     parser.add_argument("--chunk-size", type=int, default=256)
+    parser.add_argument(
+        "--analyses", choices=sorted(ANALYSES), default="closure+optimization", help="what each sample answers"
+    )
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
     parser.add_argument("--out", type=Path, default=Path("/tmp/handgrasp-sweep-bench"))
     parser.add_argument(
@@ -129,10 +147,12 @@ def main(argv: list[str] | None = None) -> int:
     # 1. the spec -------------------------------------------------------------------------------
     args.out.mkdir(parents=True, exist_ok=True)
     spec_path = args.out / "bench.yaml"
-    spec_path.write_text(yaml.safe_dump(bench_spec(args.samples, args.chunk_size), sort_keys=False))
+    spec_path.write_text(
+        yaml.safe_dump(bench_spec(args.samples, args.chunk_size, analyses=args.analyses), sort_keys=False)
+    )
     prepared = prepare(spec_path)
     n = prepared.spec.n_samples
-    print(f"1. {n} samples in {prepared.spec.n_chunks} chunks of {args.chunk_size}: force closure + optimal forces")
+    print(f"1. {n} samples in {prepared.spec.n_chunks} chunks of {args.chunk_size}: {args.analyses}")
 
     # 2. one process --------------------------------------------------------------------------------
     wall_serial, table_serial = timed_run(spec_path, args.out / "serial", "serial", 1)
@@ -207,13 +227,19 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         "# Sweep throughput: the Allegro sphere study",
         "",
-        f"`python analysis/sweep_bench.py --samples {args.samples} --workers {args.workers}` on "
+        f"`python analysis/sweep_bench.py --samples {args.samples} --workers {args.workers} "
+        f"--analyses {args.analyses}` on "
         f"{platform.node() or 'this machine'} ({len(os.sched_getaffinity(0))} cores, Python "
         f"{platform.python_version()}, {time.strftime('%Y-%m-%d %H:%M')}).",
         "",
         f"{n} samples (3 radii x 4 heights x {n // 12} positions along x), chunks of {args.chunk_size}; per sample the "
-        "contact IK warm-started from the nearest sample done in the chunk, then force closure and the optimal forces "
-        "for the sphere's weight (four soft contacts), in batches with the native solver.",
+        "contact IK warm-started from the nearest sample done in the chunk, then "
+        + {
+            "closure+optimization": "force closure and the optimal forces for the sphere's weight",
+            "closure+existence+payload": "force closure, the existence of forces holding the sphere and its payload "
+            "(the largest extra mass, a capacity)",
+        }[args.analyses]
+        + " (four soft contacts), in batches with the native solver.",
         "",
         "| run | wall [s] | samples/s | samples/s without start-up |",
         "|---|---:|---:|---:|",
