@@ -112,19 +112,25 @@ if AVAILABLE:
                 a -= dy[j, t] * dy[j, t]
                 b -= y[j, t] * dy[j, t]
                 c -= y[j, t] * y[j, t]
-            b *= 2.0
-            disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
-            qroot = -0.5 * (b + math.copysign(disc, b))
-            r1 = c / qroot if qroot != 0.0 else np.inf
-            r2 = qroot / a if a != 0.0 else np.inf
-            if not r1 > 0.0:
-                r1 = np.inf
-            if not r2 > 0.0:
-                r2 = np.inf
-            alpha = min(r1, r2, lin)
+            alpha = soc_step(a, 2.0 * b, c, lin)
             if alpha < best:
                 best = alpha
         return best
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def soc_step(a, b, c, lin):
+        """The step to a second-order cone's boundary: the smallest positive root of
+        ``a alpha^2 + b alpha + c`` (``c = s^2 - |u|^2`` at the point, ``a``, ``b`` of the
+        direction; roots taken stably), capped by ``lin``, the step where ``s`` reaches 0."""
+        disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
+        qroot = -0.5 * (b + math.copysign(disc, b))
+        r1 = c / qroot if qroot != 0.0 else np.inf
+        r2 = qroot / a if a != 0.0 else np.inf
+        if not r1 > 0.0:
+            r1 = np.inf
+        if not r2 > 0.0:
+            r2 = np.inf
+        return min(r1, r2, lin)
 
     @njit(cache=True, error_model="numpy")
     def step_ratio(s, ds, fin, n):

@@ -30,7 +30,7 @@ CONVERGED, MAX_ITER, NUMERICAL, DIVERGED = 0, 1, 2, 3
 if AVAILABLE:
     from numba import njit, prange
 
-    from .linalg_kernels import cho_solve, factor
+    from .linalg_kernels import cho_solve, factor, soc_step
 
     @njit(cache=True, error_model="numpy", inline="always")
     def _soc_det(x, o, d):
@@ -74,16 +74,7 @@ if AVAILABLE:
                 a -= dx[o + k] * dx[o + k]
                 b -= x[o + k] * dx[o + k]
                 c -= x[o + k] * x[o + k]
-            b *= 2.0
-            disc = math.sqrt(max(b * b - 4.0 * a * c, 0.0))
-            qroot = -0.5 * (b + math.copysign(disc, b))
-            r1 = c / qroot if qroot != 0.0 else np.inf
-            r2 = qroot / a if a != 0.0 else np.inf
-            if not r1 > 0.0:
-                r1 = np.inf
-            if not r2 > 0.0:
-                r2 = np.inf
-            alpha = min(r1, r2, lin)
+            alpha = soc_step(a, 2.0 * b, c, lin)
             if alpha < best:
                 best = alpha
         return best
