@@ -195,7 +195,8 @@ if AVAILABLE:
         n = off.shape[0]
         eta = np.empty(n)
         w = np.empty(m)
-        M = np.empty((m, p))  # W^-1 G
+        Mt = np.empty((p, m))  # (W^-1 G)^T, rows contiguous for the inner products
+        Gt = G.T.copy()
         H = np.empty((p, p))
         Lc = np.empty((p, p))
         col = np.empty(m)
@@ -287,16 +288,12 @@ if AVAILABLE:
             _apply(z, lam, off, dim, n, eta, w, False)  # lam = W z = W^-1 s
             # H = (W^-1 G)^T (W^-1 G)
             for k in range(p):
-                for r in range(m):
-                    col[r] = G[r, k]
-                _apply(col, tmp, off, dim, n, eta, w, True)
-                for r in range(m):
-                    M[r, k] = tmp[r]
+                _apply(Gt[k], Mt[k], off, dim, n, eta, w, True)
             for a in range(p):
                 for b in range(a + 1):
                     t = 0.0
                     for r in range(m):
-                        t += M[r, a] * M[r, b]
+                        t += Mt[a, r] * Mt[b, r]
                     H[a, b] = t
                     H[b, a] = t
             if not factor(H, p, Lc):
@@ -317,34 +314,34 @@ if AVAILABLE:
                     for r in range(m):
                         rhs[r] = -lam2[r] + sigma * mu * e[r] - rhs[r]
                 _jordan_solve(lam, rhs, d, off, dim, n)
-                # H dx = -rx - M^T (W^-1 rs + d), with iterative refinement: near the end the
+                # H dx = -rx - M^T (W^-1 rs + d) by refinement from dx = 0: near the end the
                 # scaling spans many decades and one solve of the normal equations loses the
-                # dual residual; the refinement takes the residual from M itself
+                # dual residual; each round takes the residual of G^T dz = -rx from G itself
                 for k in range(p):
                     dx[k] = 0.0
                 for _refine in range(1 + REFINEMENT_STEPS):
                     # dz = W^-1 (M dx + W^-1 rs + d), as the update will use it
                     for r in range(m):
-                        t = wr[r] + d[r]
-                        for k in range(p):
-                            t += M[r, k] * dx[k]
-                        tmp[r] = t
+                        tmp[r] = wr[r] + d[r]
+                    for k in range(p):
+                        for r in range(m):
+                            tmp[r] += Mt[k, r] * dx[k]
                     _apply(tmp, dz, off, dim, n, eta, w, True)
                     # the residual of G^T dz = -rx, from G itself, corrects dx
                     for k in range(p):
                         t = -rx[k]
                         for r in range(m):
-                            t -= G[r, k] * dz[r]
+                            t -= Gt[k, r] * dz[r]
                         corr[k] = t
                     cho_solve(Lc, p, corr)
                     for k in range(p):
                         dx[k] += corr[k]
                 # ds = -G dx - rs; dz for the final dx
                 for r in range(m):
-                    t = wr[r] + d[r]
-                    for k in range(p):
-                        t += M[r, k] * dx[k]
-                    tmp[r] = t
+                    tmp[r] = wr[r] + d[r]
+                for k in range(p):
+                    for r in range(m):
+                        tmp[r] += Mt[k, r] * dx[k]
                 _apply(tmp, dz, off, dim, n, eta, w, True)
                 for r in range(m):
                     t = -rs[r]
