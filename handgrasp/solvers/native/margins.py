@@ -8,6 +8,7 @@ central path also yields the dual certificate of a "no" (``certificates.py``).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -193,8 +194,8 @@ def _maximize_margin_primal_dual(
     # of the data (finite differences of a margin see no jumps from where an iteration stopped)
     polish = accepted & ~at_cap if capped else accepted.copy()
     if np.any(polish):
-        tau = 1.0
-        while bar.degree / tau > gap_tol:  # the path's taus: 1, mu, mu^2, ...
+        tau, nu = 1.0, bar.degree
+        while nu / tau > gap_tol:  # the path's taus: 1, mu, mu^2, ...
             tau *= PATH_MU
         c = np.zeros_like(v)
         c[:, -1] = -1.0
@@ -343,6 +344,12 @@ def _maximize_margin_loop(
     return MarginRun(v, v[:, -1].copy(), taus, iterations, converged, unbounded)
 
 
+#: The normalization ``sum of normal components = 1`` restricted to the null space of ``G``
+#: (``|V^T E|`` relative to ``|E|``) below which the closure basis comes from an SVD of the stacked
+#: rows (which decides reachability with the rank tolerance).
+CLOSURE_NORMALIZATION_RTOL = 1e-6
+
+
 def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
     """``x = x0 + N z`` spanning ``{G x = 0, sum of normal components = 1}`` (cached on the grasp).
 
@@ -354,6 +361,20 @@ def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
     m = grasp.m
     E = np.zeros(m)
     E[grasp.normal_index] = 1.0
+    # from the grasp's own null space V (no second SVD): the normalization restricted to it is
+    # a = V^T E; x0 = V a / |a|^2 is the least-norm solution, and a Householder reflection of a
+    # gives an orthonormal basis of the rest. Near a = 0 (the normalization barely reachable)
+    # the SVD of the stacked rows below decides, with its rank tolerance
+    V = grasp.null_space
+    a = V.T @ E
+    norm_a = float(np.sqrt(a @ a))
+    if norm_a > CLOSURE_NORMALIZATION_RTOL * float(np.sqrt(E @ E)):
+        u = a.copy()
+        u[0] += math.copysign(norm_a, a[0])
+        H = np.eye(a.size) - (2.0 / (u @ u)) * np.outer(u, u)
+        basis = (V @ (a / (norm_a * norm_a)), V @ H[:, 1:], True)
+        grasp.__dict__["_closure_basis"] = basis  # a Grasp is immutable: safe to memoize
+        return basis
     M = np.vstack([grasp.row_weights[:, None] * grasp.G, E])
     U, sv, Vt = np.linalg.svd(M)
     r = int(np.sum(sv > grasp.rank_rtol * sv[0]))
