@@ -191,8 +191,9 @@ def _maximize_margin_primal_dual(
         accepted &= v[:, -1] > 0
     # the path's own end: its central point at its last tau, from the method's point (a few
     # Newton steps). The answer is then the path's to the centering tolerance, a smooth function
-    # of the data (finite differences of a margin see no jumps from where an iteration stopped)
-    polish = accepted & ~at_cap if capped else accepted.copy()
+    # of the data (finite differences of a margin see no jumps from where an iteration stopped).
+    # A run for a first positive t (the capacity's phase I) needs only its strictly feasible point
+    polish = accepted & ~at_cap if capped else (np.zeros(B, dtype=bool) if positive else accepted.copy())
     if np.any(polish):
         tau, nu = 1.0, bar.degree
         while nu / tau > gap_tol:  # the path's taus: 1, mu, mu^2, ...
