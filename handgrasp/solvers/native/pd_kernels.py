@@ -27,25 +27,19 @@ from .linalg_kernels import AVAILABLE
 #: Outcome codes of :func:`solve_conic`.
 CONVERGED, MAX_ITER, NUMERICAL, DIVERGED = 0, 1, 2, 3
 
-#: LLVM's fast-math flags for these kernels: sums may be reassociated (vectorized), products
-#: contracted, signs of zero ignored; not the flags that assume no NaN or infinity (the kernels
-#: test for both). The method's answer is polished by the path afterwards (``margins.py``), so
-#: its last bits do not reach the results.
-FAST = {"reassoc", "contract", "nsz", "arcp"}
-
 if AVAILABLE:
     from numba import njit, prange
 
     from .linalg_kernels import cho_solve, factor, soc_step
 
-    @njit(cache=True, error_model="numpy", inline="always", fastmath=FAST)
+    @njit(cache=True, error_model="numpy", inline="always")
     def _soc_det(x, o, d):
         t = x[o] * x[o]
         for k in range(1, d):
             t -= x[o + k] * x[o + k]
         return t
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def _inside(x, off, dim, n):
         """Smallest cone margin ``x0 - |x1|`` (``x`` for a half-line) over the cones."""
         worst = np.inf
@@ -62,7 +56,7 @@ if AVAILABLE:
                 worst = m
         return worst
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def _max_step(x, dx, off, dim, n):
         """Largest ``alpha`` with ``x + alpha dx`` in the closed cones (``x`` inside)."""
         best = np.inf
@@ -85,7 +79,7 @@ if AVAILABLE:
                 best = alpha
         return best
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def _scaling(s, z, off, dim, n, eta, w):
         """Nesterov-Todd scaling of every cone: ``eta`` and the unit hyperbolic vector ``w``
         (``w0^2 - |w1|^2 = 1``) of ``W = eta [[w0, w1^T], [w1, I + w1 w1^T / (1 + w0)]]``;
@@ -114,7 +108,7 @@ if AVAILABLE:
             eta[i] = math.sqrt(sn / zn)
         return True
 
-    @njit(cache=True, error_model="numpy", inline="always", fastmath=FAST)
+    @njit(cache=True, error_model="numpy", inline="always")
     def _apply(x, out, off, dim, n, eta, w, inverse):
         """``out = W x`` (``inverse``: ``W^-1 x``), cone by cone."""
         for i in range(n):
@@ -133,7 +127,7 @@ if AVAILABLE:
             for k in range(1, d):
                 out[o + k] = scale * (x[o + k] + f * w[o + k])
 
-    @njit(cache=True, error_model="numpy", inline="always", fastmath=FAST)
+    @njit(cache=True, error_model="numpy", inline="always")
     def _jordan_solve(lam, a, out, off, dim, n):
         """``out`` with ``lam o out = a`` (the Jordan product of each cone)."""
         for i in range(n):
@@ -150,7 +144,7 @@ if AVAILABLE:
             for k in range(1, d):
                 out[o + k] = (a[o + k] - u0 * lam[o + k]) / lam[o]
 
-    @njit(cache=True, error_model="numpy", inline="always", fastmath=FAST)
+    @njit(cache=True, error_model="numpy", inline="always")
     def _jordan_product(x, y, out, off, dim, n):
         for i in range(n):
             o, d = off[i], dim[i]
@@ -164,7 +158,7 @@ if AVAILABLE:
             for k in range(1, d):
                 out[o + k] = x[o] * y[o + k] + y[o] * x[o + k]
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def _reaches_cap(G, h, off, dim, n, v):
         """For a margin program whose last cone is the cap row ``t <= cap`` (``t = v[-1]``):
         does ``v``'s point have every other slack, ``t`` added back, at least the cap? Then
@@ -189,7 +183,7 @@ if AVAILABLE:
             own = min(own, y0 + t - math.sqrt(nn))
         return own >= cap
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped):
         """The primal-dual method from ``v`` (updated in place; ``s``, ``z`` receive the final
         slacks and duals) until the gap is below ``tol`` relative to ``max(1, |c.v|)`` and the
@@ -374,14 +368,14 @@ if AVAILABLE:
                 z[r] += alpha * dz[r]
         return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, max_iter)
 
-    @njit(cache=True, error_model="numpy", inline="always", fastmath=FAST)
+    @njit(cache=True, error_model="numpy", inline="always")
     def pcost(c, v, p):
         t = 0.0
         for k in range(p):
             t += c[k] * v[k]
         return t
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def _best(v, s, z, best_v, best_s, best_z, best, tol, code, it):
         """The end of a run that did not converge: its best iterate when that one's merit is
         within ``PD_ACCEPT_FACTOR`` of the tolerances (near the optimum the scaling spans so many
@@ -393,7 +387,7 @@ if AVAILABLE:
             return CONVERGED, it
         return code, it
 
-    @njit(cache=True, error_model="numpy", fastmath=FAST)
+    @njit(cache=True, error_model="numpy")
     def solve_conic_serial(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
         """:func:`solve_conic` on every problem of a batch (``G (B, m, p)``, ``h (B, m)``,
         ``v (B, p)``, ...), one after the other."""
@@ -402,7 +396,7 @@ if AVAILABLE:
             codes[b] = code
             iterations[b] = it
 
-    @njit(cache=True, error_model="numpy", parallel=True, fastmath=FAST)
+    @njit(cache=True, error_model="numpy", parallel=True)
     def solve_conic_batch(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
         """:func:`solve_conic_serial`, the problems in parallel."""
         for b in prange(v.shape[0]):
