@@ -158,6 +158,17 @@ if AVAILABLE:
             for k in range(1, d):
                 out[o + k] = x[o] * y[o + k] + y[o] * x[o + k]
 
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w):
+        """``dz = W^-1 (M dx + W^-1 rs + d)`` (``tmp`` receives ``W dz``)."""
+        p, m = Mt.shape
+        for r in range(m):
+            tmp[r] = wr[r] + d[r]
+        for k in range(p):
+            for r in range(m):
+                tmp[r] += Mt[k, r] * dx[k]
+        _apply(tmp, dz, off, dim, n, eta, w, True)
+
     @njit(cache=True, error_model="numpy")
     def _reaches_cap(G, h, off, dim, n, v):
         """For a margin program whose last cone is the cap row ``t <= cap`` (``t = v[-1]``):
@@ -320,13 +331,7 @@ if AVAILABLE:
                 for k in range(p):
                     dx[k] = 0.0
                 for _refine in range(1 + REFINEMENT_STEPS):
-                    # dz = W^-1 (M dx + W^-1 rs + d), as the update will use it
-                    for r in range(m):
-                        tmp[r] = wr[r] + d[r]
-                    for k in range(p):
-                        for r in range(m):
-                            tmp[r] += Mt[k, r] * dx[k]
-                    _apply(tmp, dz, off, dim, n, eta, w, True)
+                    _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)  # as the update will use it
                     # the residual of G^T dz = -rx, from G itself, corrects dx
                     for k in range(p):
                         t = -rx[k]
@@ -337,12 +342,7 @@ if AVAILABLE:
                     for k in range(p):
                         dx[k] += corr[k]
                 # ds = -G dx - rs; dz for the final dx
-                for r in range(m):
-                    tmp[r] = wr[r] + d[r]
-                for k in range(p):
-                    for r in range(m):
-                        tmp[r] += Mt[k, r] * dx[k]
-                _apply(tmp, dz, off, dim, n, eta, w, True)
+                _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)
                 for r in range(m):
                     t = -rs[r]
                     for k in range(p):
