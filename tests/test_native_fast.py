@@ -129,3 +129,25 @@ def test_kernel_option_is_checked():
     with pytest.raises(Exception, match="kernel"):
         NativeSolver(kernel="fortran")
     assert _maxdet.resolve_kernel("numpy") == "numpy"
+
+
+def test_the_single_maxdet_path_equals_the_batch_bit_for_bit():
+    """``maxdet.solve_one`` (the single question's lean path) against ``solve_problems`` on a
+    batch of one: the same forces, iterations and history, to the bit, cold and warm."""
+    pytest.importorskip("numba")
+    from handgrasp.bench.runner import make_problems
+    from handgrasp.solvers.native import maxdet
+
+    compared = 0
+    for k, model, bounds in ((3, "pcwf", "box"), (4, "sfce", "none"), (6, "sfcl", "box")):
+        for p in make_problems(k, model, bounds, 3, seed=5):
+            a, b = maxdet.solve_one(p, True), maxdet.solve_problems([p], "numba", True)[0]
+            assert (a is None) == (b is None)
+            if a is None:
+                continue
+            assert np.array_equal(a[0], b[0]) and a[1] == b[1] and np.array_equal(a[2], b[2])
+            warm_a = maxdet.solve_one(p, False, b[0])
+            warm_b = maxdet.solve_problems([p], "numba", False, [b[0]])[0]
+            assert np.array_equal(warm_a[0], warm_b[0]) and warm_a[1] == warm_b[1]
+            compared += 1
+    assert compared >= 6

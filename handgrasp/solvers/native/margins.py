@@ -30,6 +30,7 @@ from .constants import (
     run_in_parallel,
 )
 from .maxdet import scale_of
+from .memo import on_grasp, per_object
 
 
 def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
@@ -121,7 +122,7 @@ def _conic_layout(q_bytes: bytes, nl: int):
 #: ``G`` of single-problem barriers, kept per (``Sv``, ``Uv``, ``Rv``) object: those arrays are
 #: built once per grasp (and bound rows) and never written (the oldest dropped beyond this).
 _G_CACHE_SIZE = 64
-_g_cache: dict[tuple[int, int, int], tuple] = {}
+_g_cache: dict = {}
 
 
 def conic_form(bar: Barrier) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -133,19 +134,15 @@ def conic_form(bar: Barrier) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
         np.ascontiguousarray(bar.q, dtype=float).tobytes(), bar.r0.shape[1]
     )
     B, _, p = bar.Sv.shape
-    key = (id(bar.Sv), id(bar.Uv), id(bar.Rv))
-    entry = _g_cache.get(key)
-    if entry is not None and entry[0] is bar.Sv and entry[1] is bar.Uv and entry[2] is bar.Rv:
-        G = entry[3]
-    else:
+
+    def make_g() -> np.ndarray:
         G = np.empty((B, m, p))
         G[:, rows_s] = -bar.Sv
         G[:, rows_u] = -bar.Uv[:, pieces, comps]
         G[:, rows_l] = bar.Rv
-        if B == 1:
-            if len(_g_cache) >= _G_CACHE_SIZE:
-                _g_cache.pop(next(iter(_g_cache)))
-            _g_cache[key] = (bar.Sv, bar.Uv, bar.Rv, G)
+        return G
+
+    G = per_object(_g_cache, (bar.Sv, bar.Uv, bar.Rv), make_g, _G_CACHE_SIZE) if B == 1 else make_g()
     h = np.empty((B, m))
     h[:, rows_s] = bar.s0
     h[:, rows_u] = bar.u0[:, pieces, comps]
@@ -356,9 +353,10 @@ def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
 
     Returns x0, N and whether the normalization can be met at all.
     """
-    cached = grasp.__dict__.get("_closure_basis")
-    if cached is not None:
-        return cached
+    return on_grasp(grasp, "_closure_basis", _closure_basis)
+
+
+def _closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
     m = grasp.m
     E = np.zeros(m)
     E[grasp.normal_index] = 1.0
@@ -373,18 +371,14 @@ def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
         u = a.copy()
         u[0] += math.copysign(norm_a, a[0])
         H = np.eye(a.size) - (2.0 / (u @ u)) * np.outer(u, u)
-        basis = (V @ (a / (norm_a * norm_a)), V @ H[:, 1:], True)
-        grasp.__dict__["_closure_basis"] = basis  # a Grasp is immutable: safe to memoize
-        return basis
+        return V @ (a / (norm_a * norm_a)), V @ H[:, 1:], True
     M = np.vstack([grasp.row_weights[:, None] * grasp.G, E])
     U, sv, Vt = np.linalg.svd(M)
     r = int(np.sum(sv > grasp.rank_rtol * sv[0]))
     rhs = np.zeros(7)
     rhs[-1] = 1.0
     x0 = Vt[:r].T @ ((U[:, :r].T @ rhs) / sv[:r])
-    basis = (x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8))
-    grasp.__dict__["_closure_basis"] = basis  # a Grasp is immutable: safe to memoize
-    return basis
+    return x0, Vt[r:].T, bool(np.linalg.norm(M @ x0 - rhs) < 1e-8)
 
 
 def closure_dim(grasp: Grasp) -> int:
@@ -455,20 +449,20 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
 def _existence_fixed(g: Grasp):
     """The grasp-only pieces of the existence barrier (as ``build_barrier`` makes them, margin
     column included): ``C, D, q, N, Sv, Uv, c0`` for a batch of one."""
-    cached = g.__dict__.get("_existence_fixed")
-    if cached is None:
-        C = np.stack([g.cones.C])
-        D = np.stack([g.cones.D])
-        q = g.cones.q.astype(float)
-        N = np.array([g.null_space])
-        Sv = np.einsum("bjm,bmp->bjp", C, N)
-        Uv = np.einsum("bjam,bmp->bjap", D, N)
-        Sv = np.concatenate([Sv, -np.ones(Sv.shape[:2] + (1,))], axis=2)
-        Uv = np.concatenate([Uv, np.zeros(Uv.shape[:3] + (1,))], axis=3)
-        c0 = PULL * Sv.sum(axis=1)
-        cached = (C, D, q, N, Sv, Uv, c0)
-        g.__dict__["_existence_fixed"] = cached  # a Grasp is immutable: safe to memoize
-    return cached
+    return on_grasp(g, "_existence_fixed", _make_existence_fixed)
+
+
+def _make_existence_fixed(g: Grasp):
+    C = np.stack([g.cones.C])
+    D = np.stack([g.cones.D])
+    q = g.cones.q.astype(float)
+    N = np.array([g.null_space])
+    Sv = np.einsum("bjm,bmp->bjp", C, N)
+    Uv = np.einsum("bjam,bmp->bjap", D, N)
+    Sv = np.concatenate([Sv, -np.ones(Sv.shape[:2] + (1,))], axis=2)
+    Uv = np.concatenate([Uv, np.zeros(Uv.shape[:3] + (1,))], axis=3)
+    c0 = PULL * Sv.sum(axis=1)
+    return C, D, q, N, Sv, Uv, c0
 
 
 #: Bound layouts whose ``Rv`` is kept per grasp (the oldest are dropped beyond this).
@@ -479,20 +473,15 @@ def _existence_rows(g: Grasp, fixed, A0: np.ndarray):
     """``A`` (1, nl, m) and ``Rv`` (margin column and the ``t <= t_cap`` row included) for the
     bound rows ``A0``, cached on the grasp per ``A0`` object (read-only, shared by the problems
     of one ``Bounds``); other ``A0`` arrays are built afresh."""
-    cache = g.__dict__.setdefault("_existence_rows", {})
-    entry = cache.get(id(A0))
-    if entry is not None and entry[0] is A0:
-        return entry[1], entry[2]
-    N = fixed[3]
-    A = np.array([A0]).reshape(1, -1, g.m)
-    Rv = np.einsum("bkm,bmp->bkp", A, N)
-    Rv = np.concatenate([Rv, np.ones(Rv.shape[:2] + (1,))], axis=2)
-    p1 = Rv.shape[2]
-    row = np.zeros((1, 1, p1))
-    row[:, 0, -1] = 1.0
-    Rv = np.concatenate([Rv, row], axis=1)
-    if not A0.flags.writeable:  # only arrays that cannot change under the cache
-        if len(cache) >= _ROW_CACHE_SIZE:
-            cache.pop(next(iter(cache)))
-        cache[id(A0)] = (A0, A, Rv)
-    return A, Rv
+
+    def make() -> tuple[np.ndarray, np.ndarray]:
+        A = np.array([A0]).reshape(1, -1, g.m)
+        Rv = np.einsum("bkm,bmp->bkp", A, fixed[3])
+        Rv = np.concatenate([Rv, np.ones(Rv.shape[:2] + (1,))], axis=2)
+        row = np.zeros((1, 1, Rv.shape[2]))
+        row[:, 0, -1] = 1.0
+        return A, np.concatenate([Rv, row], axis=1)
+
+    if A0.flags.writeable:  # only arrays that cannot change under the cache
+        return make()
+    return per_object(g.__dict__.setdefault("_existence_rows", {}), (A0,), make, _ROW_CACHE_SIZE)

@@ -54,6 +54,7 @@ from .constants import (
     WARM_X,
     run_in_parallel,
 )
+from .memo import on_grasp, per_object
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,18 +73,9 @@ class GraspShape:
         return len(self.models)
 
 
-def _memo(grasp: Grasp, key: str, make):
-    """``make(grasp)``, computed once per (immutable) grasp and kept on it."""
-    value = grasp.__dict__.get(key)
-    if value is None:
-        value = make(grasp)
-        grasp.__dict__[key] = value  # a Grasp is immutable: safe to memoize
-    return value
-
-
 def grasp_shape(grasp: Grasp) -> GraspShape:
     """The :class:`GraspShape` of ``grasp`` (kept on the grasp)."""
-    return _memo(grasp, "_maxdet_shape", _grasp_shape)
+    return on_grasp(grasp, "_maxdet_shape", _grasp_shape)
 
 
 def _grasp_shape(grasp: Grasp) -> GraspShape:
@@ -102,7 +94,7 @@ def _grasp_shape(grasp: Grasp) -> GraspShape:
 def piece_maps(grasp: Grasp) -> np.ndarray:
     """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components (kept
     on the grasp: do not write into it)."""
-    return _memo(grasp, "_maxdet_piece_maps", _piece_maps)
+    return on_grasp(grasp, "_maxdet_piece_maps", _piece_maps)
 
 
 def _piece_maps(grasp: Grasp) -> np.ndarray:
@@ -119,7 +111,7 @@ def _piece_maps(grasp: Grasp) -> np.ndarray:
 def reduced_equality(grasp: Grasp) -> np.ndarray:
     """``Gr = U_r^T W G`` on the padded layout, ``(r, 4k)``; ``Fr = U_r^T W F`` (kept on the
     grasp: do not write into it)."""
-    return _memo(grasp, "_maxdet_reduced_equality", _reduced_equality)
+    return on_grasp(grasp, "_maxdet_reduced_equality", _reduced_equality)
 
 
 def _reduced_equality(grasp: Grasp) -> np.ndarray:
@@ -183,7 +175,7 @@ def bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
 
 #: Bound layouts kept per read-only row array ``A`` (the oldest dropped beyond this).
 _LAYOUT_CACHE_SIZE = 32
-_layouts: dict[tuple[int, bytes, int], tuple[np.ndarray, BoundLayout]] = {}
+_layouts: dict = {}
 
 
 def cached_bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout:
@@ -191,15 +183,7 @@ def cached_bound_layout(A: np.ndarray, index: np.ndarray, n: int) -> BoundLayout
     shared by every grasp of that shape and layout); other arrays are sorted afresh."""
     if not isinstance(A, np.ndarray) or A.flags.writeable:
         return bound_layout(A, index, n)
-    key = (id(A), index.tobytes(), n)
-    entry = _layouts.get(key)
-    if entry is not None and entry[0] is A:
-        return entry[1]
-    layout = bound_layout(A, index, n)
-    if len(_layouts) >= _LAYOUT_CACHE_SIZE:
-        _layouts.pop(next(iter(_layouts)))
-    _layouts[key] = (A, layout)
-    return layout
+    return per_object(_layouts, (A,), lambda: bound_layout(A, index, n), _LAYOUT_CACHE_SIZE, (index.tobytes(), n))
 
 
 def split_bounds(A: np.ndarray, b: np.ndarray, index: np.ndarray, n: int):

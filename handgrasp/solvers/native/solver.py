@@ -58,6 +58,7 @@ from .barrier import build_barrier, newton_center
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import closure_basis, closure_dim, existence_phase1, initial_margin_point, maximize_margin
 from .maxdet import scale_of
+from .memo import on_grasp
 
 if TYPE_CHECKING:
     from .parametrized import MaxdetSolver
@@ -622,13 +623,11 @@ def _closure_arrays(grasps):
 def closure_setup(grasp):
     """:func:`_closure_arrays` of one grasp and phase I's starting point (cached on the grasp: it
     depends on the grasp alone; nothing downstream writes into these arrays)."""
-    cached = grasp.__dict__.get("_closure_setup")
-    if cached is None:
-        X0a, Na, feasible_norm, bar = _closure_arrays([grasp])
-        v0 = initial_margin_point(bar, Na.shape[2])
-        cached = (X0a, Na, feasible_norm, bar, v0)
-        grasp.__dict__["_closure_setup"] = cached  # a Grasp is immutable: safe to memoize
-    return cached
+    def make(g):
+        X0a, Na, feasible_norm, bar = _closure_arrays([g])
+        return X0a, Na, feasible_norm, bar, initial_margin_point(bar, Na.shape[2])
+
+    return on_grasp(grasp, "_closure_setup", make)
 
 
 def grouped(problems, solve_group, key):
