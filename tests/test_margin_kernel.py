@@ -172,3 +172,21 @@ def test_the_primal_dual_method_finds_the_paths_margins(seed):
             assert pd.t[0] == pytest.approx(path.t[0], abs=1e-9), name
             assert pd.converged[0] and path.converged[0], name
     assert answered == total
+
+
+def test_without_margin_equals_the_barrier_built_without_it():
+    """The capacity's phase II barrier is phase I's without the margin column
+    (``barrier.without_margin``): the same arrays, to the bit, as building it afresh."""
+    from handgrasp.solvers.native.barrier import without_margin
+
+    rng = np.random.default_rng(5)
+    for seed in range(20):
+        g = random_grasp(rng, 2 + seed % 5, MODELS[seed % 4])
+        B, p, nl = 3, 1 + seed % 6, seed % 8
+        X0, N = rng.normal(size=(B, g.m)), rng.normal(size=(B, g.m, p))
+        A, b = rng.normal(size=(B, nl, g.m)), rng.normal(size=(B, nl))
+        made = build_barrier([g] * B, X0, N, A, b, margin=False, pull=PULL)
+        derived = without_margin(build_barrier([g] * B, X0, N, A, b, margin=True, pull=PULL))
+        for name in ("s0", "Sv", "u0", "Uv", "q", "r0", "Rv", "c0"):
+            assert np.array_equal(getattr(made, name), getattr(derived, name)), name
+        assert made.pull == derived.pull

@@ -161,6 +161,38 @@ def test_bounded_maxdet_is_feasible_and_better_than_random_feasible_points():
             assert objective_value(r.problem, x) >= r.objective - 1e-9
 
 
+def test_compiled_maxdet_check_agrees_with_numpy():
+    """The compiled vouching check (used on every native MAXDET answer) accepts and rejects the
+    points the NumPy one does, and returns the same value to 1e-13 relative: optimal points,
+    points scaled toward and past the cone boundary, out of equilibrium, past a bound, NaN."""
+    pytest.importorskip("numba")
+    from handgrasp.solvers.native.solver import checked_maxdet_objective
+
+    rng = np.random.default_rng(21)
+    seen = {"accepted": 0, "rejected": 0}
+    for _ in range(12):
+        g = random_grasp(rng, int(rng.integers(2, 5)))
+        F = g.G @ random_interior_force(rng, g)
+        for bounds in (None, Bounds(-2.5, 2.5)):
+            r = optimize_forces(g, F, bounds)
+            if r.status != "optimal":
+                continue
+            x = r.force
+            V = g.null_space
+            points = [x, x * (1 + 1e-7), x + V @ rng.normal(size=V.shape[1]) * 0.05, x + 1e-3, x * np.nan]
+            points += [x + V @ rng.normal(size=V.shape[1]) * t for t in (0.5, 2.0, 10.0)]
+            for y in points:
+                a = checked_maxdet_objective(r.problem, y, compiled=True)
+                b = checked_maxdet_objective(r.problem, y, compiled=False)
+                assert (a is None) == (b is None)
+                if a is None:
+                    seen["rejected"] += 1
+                else:
+                    seen["accepted"] += 1
+                    assert abs(a - b) <= 1e-13 * max(1.0, abs(b))
+    assert seen["accepted"] >= 20 and seen["rejected"] >= 20, seen
+
+
 def test_capacity_brackets_existence():
     rng = np.random.default_rng(8)
     for _ in range(6):

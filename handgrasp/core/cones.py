@@ -9,12 +9,13 @@ The arrow pieces (``s = c^T x_i``, ``u = D x_i``) are what the native solver wor
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from .contacts import Contact
+from .contacts import MODEL_DIMS, Contact
 
 
 def _unit(n: int, rows: Sequence[int], cols: Sequence[int]) -> np.ndarray:
@@ -238,13 +239,33 @@ class ConeStructure:
 
 
 def stack_cone_pieces(contacts: Sequence[Contact], dual: bool = False) -> ConeStructure:
-    """The arrow pieces of every contact (of the dual cones with ``dual=True``), stacked."""
+    """The arrow pieces of every contact (of the dual cones with ``dual=True``), stacked.
+
+    The pieces depend on each contact's model and friction alone (they act on ``x`` in the
+    contact frames), so grasps with the same models and coefficients share one read-only
+    structure, kept for the last :data:`CONE_CACHE_SIZE` such layouts.
+    """
+    return _stacked(dual, friction_layout(contacts))
+
+
+def friction_layout(contacts: Sequence[Contact]) -> tuple[tuple[str, float, float | None], ...]:
+    """What the arrow pieces of ``contacts`` depend on: each one's model, ``mu`` and ``mu_t``."""
+    return tuple((c.model, c.mu, c.mu_t) for c in contacts)
+
+
+#: Layouts (models and friction coefficients) whose stacked cone pieces are kept.
+CONE_CACHE_SIZE = 256
+
+
+@functools.lru_cache(maxsize=CONE_CACHE_SIZE)
+def _stacked(dual: bool, layout: tuple[tuple[str, float, float | None], ...]) -> ConeStructure:
     pieces_of = dual_arrow_pieces if dual else arrow_pieces
+    contacts = [ContactFriction(*entry) for entry in layout]
     m = sum(c.dim for c in contacts)
     rows_c, rows_d, qs, owner = [], [], [], []
     at = 0
     for index, contact in enumerate(contacts):
-        for piece in pieces_of(contact):
+        for piece in pieces_of(contact):  # type: ignore[arg-type]
             c = np.zeros(m)
             c[at : at + contact.dim] = piece.c
             D = np.zeros((3, m))
@@ -254,4 +275,20 @@ def stack_cone_pieces(contacts: Sequence[Contact], dual: bool = False) -> ConeSt
             qs.append(piece.q)
             owner.append(index)
         at += contact.dim
-    return ConeStructure(np.array(rows_c), np.array(rows_d), np.array(qs), np.array(owner))
+    arrays = [np.array(rows_c), np.array(rows_d), np.array(qs), np.array(owner)]
+    for a in arrays:
+        a.setflags(write=False)
+    return ConeStructure(*arrays)
+
+
+@dataclass(frozen=True)
+class ContactFriction:
+    """What the arrow pieces read of a contact: its model and friction coefficients."""
+
+    model: str
+    mu: float
+    mu_t: float | None
+
+    @property
+    def dim(self) -> int:
+        return MODEL_DIMS[self.model]

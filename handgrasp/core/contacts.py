@@ -234,6 +234,7 @@ class ContactLayout:
                 )
         dims = [MODEL_DIMS[m] for m in models]
         offsets = np.concatenate([[0], np.cumsum(dims)]).astype(int)
+        offsets.setflags(write=False)
         self.models = tuple(models)
         self.k = len(self.models)
         self.m = int(offsets[-1])

@@ -140,7 +140,7 @@ class Grasp:
     @cached_property
     def offsets(self) -> np.ndarray:
         """Start index of each contact's components in ``x`` (length k + 1)."""
-        return np.concatenate([[0], np.cumsum([c.dim for c in self.contacts])]).astype(int)
+        return layout_of(self.models).offsets  # shared per tuple of models (read-only)
 
     @cached_property
     def normal_index(self) -> np.ndarray:
@@ -150,7 +150,8 @@ class Grasp:
     @cached_property
     def length_scale(self) -> float:
         """Largest contact distance from the reference point [m] (1 when all are at it)."""
-        scale = max(float(np.linalg.norm(c.position)) for c in self.contacts)
+        # sqrt(max p.p) is max |p| (np.linalg.norm is sqrt(p.p)), without norm's call per contact
+        scale = float(np.sqrt(max(float(c.position @ c.position) for c in self.contacts)))
         return scale if scale > 0.0 else 1.0
 
     @cached_property

@@ -20,21 +20,23 @@ from .problems import (
 )
 from .results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
 
-#: The default native backend of the one-call functions, built once (keyed by whether the numba
-#: kernels are available, which decides its ``kernel``). ``NativeSolver`` keeps only its options:
-#: sharing it between calls changes nothing.
-_DEFAULT_NATIVE: dict[bool, Solver] = {}
+#: The ``auto`` and ``native`` backends of the one-call functions without options, built once
+#: (keyed by name and by whether the numba kernels are available, which decides their
+#: ``kernel``): building one costs about 18 us, more than a small force-closure solve. Both keep
+#: only their options (``auto`` also the cvxpy backend it builds on its first fallback, which
+#: keeps only its own): sharing them between calls changes nothing.
+_DEFAULT_BACKENDS: dict[tuple[str, bool], Solver] = {}
 
 
 def _backend(solver: str | Solver, options: dict[str, Any]) -> Solver:
-    """``get_solver(solver, **options)``; without options the native backend is built once."""
-    if isinstance(solver, str) and solver == "native" and not options:
+    """``get_solver(solver, **options)``; without options ``auto`` and ``native`` are built once."""
+    if isinstance(solver, str) and solver in ("auto", "native") and not options:
         from ..solvers.native.maxdet import compiled_available
 
-        key = compiled_available()
-        backend = _DEFAULT_NATIVE.get(key)
+        key = (solver, compiled_available())
+        backend = _DEFAULT_BACKENDS.get(key)
         if backend is None:
-            backend = _DEFAULT_NATIVE[key] = get_solver("native")
+            backend = _DEFAULT_BACKENDS[key] = get_solver(solver)
         return backend
     return get_solver(solver, **options)
 

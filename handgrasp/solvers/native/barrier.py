@@ -227,6 +227,15 @@ def take(bar: Barrier, idx: np.ndarray) -> Barrier:
     )
 
 
+def without_margin(bar: Barrier) -> Barrier:
+    """The barrier of ``build_barrier(..., margin=False)`` from that of ``margin=True`` (no
+    ``t_cap`` row), with the same pull: the margin column dropped, the same numbers to the bit."""
+    Sv = np.ascontiguousarray(bar.Sv[..., :-1])
+    Uv = np.ascontiguousarray(bar.Uv[..., :-1])
+    Rv = np.ascontiguousarray(bar.Rv[..., :-1])
+    return Barrier(bar.s0, Sv, bar.u0, Uv, bar.q, bar.r0, Rv, bar.pull * Sv.sum(axis=1), bar.pull)
+
+
 def build_barrier(
     grasps: Sequence[Grasp],
     X0: np.ndarray,

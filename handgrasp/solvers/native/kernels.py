@@ -147,6 +147,63 @@ if AVAILABLE:
         return value
 
     @njit(cache=True, error_model="numpy")
+    def checked_objective(C, D, q, w, x, G, F, A, b, length_scale):
+        """``solver.checked_maxdet_objective`` compiled: ``w.x - ln det P(x)``, or NaN where ``x``
+        is not finite, not strictly inside the cones, not in equilibrium or outside the bounds
+        (the same tolerances; the sums may round differently in the last bits)."""
+        n = x.shape[0]
+        size = 0.0
+        for i in range(n):
+            if not np.isfinite(x[i]):
+                return np.nan
+            size = max(size, abs(x[i]))
+        value = 0.0
+        for i in range(n):
+            value += w[i] * x[i]
+        barrier = 0.0
+        for j in range(C.shape[0]):
+            s = 0.0
+            for i in range(n):
+                s += C[j, i] * x[i]
+            uu = 0.0
+            for a in range(D.shape[1]):
+                t = 0.0
+                for i in range(n):
+                    t += D[j, a, i] * x[i]
+                uu += t * t
+            delta = s * s - uu
+            if not (s > 0.0 and delta > 0.0 and s - math.sqrt(uu) > 0.0):
+                return np.nan
+            barrier += (q[j] - 2.0) * math.log(s) + math.log(delta)
+        value -= barrier
+        if not np.isfinite(value):
+            return np.nan
+        scale = size
+        for i in range(F.shape[0]):
+            scale = max(scale, abs(F[i]))
+        scale = max(scale, 1e-300)
+        residual = 0.0
+        for r in range(G.shape[0]):
+            t = -F[r]
+            for i in range(n):
+                t += G[r, i] * x[i]
+            residual += t * t
+        if not math.sqrt(residual) <= 1e-8 * scale * max(1.0, length_scale):
+            return np.nan
+        if A.shape[0] > 0:
+            bmax = 0.0
+            for r in range(b.shape[0]):
+                bmax = max(bmax, abs(b[r]))
+            tol = 1e-9 * max(scale, bmax)
+            for r in range(A.shape[0]):
+                t = -b[r]
+                for i in range(n):
+                    t += A[r, i] * x[i]
+                if not t <= tol:
+                    return np.nan
+        return value
+
+    @njit(cache=True, error_model="numpy")
     def maxdet_one(
         L, q, pc, pad, w, Gr, Fr, lo, hi, Ag, bg,
         x, nu, s_hi, z_hi, s_lo, z_lo, s_g, z_g,

@@ -8,7 +8,6 @@ central path also yields the dual certificate of a "no" (``certificates.py``).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -43,7 +42,6 @@ def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
         slack = np.minimum(slack, np.min(r, axis=1))
     v[:, -1] = slack - 1.0
     return v
-
 
 
 @dataclass
@@ -210,9 +208,7 @@ def _maximize_margin_primal_dual(
                 bar, v, c, tau, 1.0, polish, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
             )
         accepted &= centered | ~polish
-    out = MarginRun(
-        v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool)
-    )
+    out = MarginRun(v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool))
     return out, accepted
 
 
@@ -353,25 +349,67 @@ def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
 
     Returns x0, N and whether the normalization can be met at all.
     """
-    return on_grasp(grasp, "_closure_basis", _closure_basis)
+    return on_grasp(grasp, "_closure_basis", lambda g: _closure_bases([g])[0])
 
 
-def _closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
-    m = grasp.m
+def prime_closure_bases(grasps: Sequence[Grasp]) -> None:
+    """:func:`closure_basis` of many grasps at once, kept on each: one stacked SVD per number of
+    components and stacked reflections per (models, rank), the same numbers, to the bit, as
+    each grasp alone (the operations are the same, applied to a stack)."""
+    todo = [g for g in grasps if "_closure_basis" not in g.__dict__]
+    if len(todo) < 2:
+        return
+    prime_svds(todo)
+    groups: dict[tuple, list[Grasp]] = {}
+    for g in todo:
+        groups.setdefault((g.models, g.rank), []).append(g)
+    for group in groups.values():
+        for g, basis in zip(group, _closure_bases(group)):
+            g.__dict__["_closure_basis"] = basis
+
+
+def prime_svds(grasps: Sequence[Grasp]) -> None:
+    """Each grasp's SVD of ``W G`` (``Grasp._svd``) by one stacked SVD per number of components
+    (LAPACK runs per matrix either way: the same factors, to the bit)."""
+    groups: dict[int, list[Grasp]] = {}
+    for g in grasps:
+        if "_svd" not in g.__dict__:
+            groups.setdefault(g.m, []).append(g)
+    for group in groups.values():
+        if len(group) < 2:
+            continue
+        WG = np.array([g.row_weights[:, None] * g.G for g in group])
+        U, sv, Vt = np.linalg.svd(WG, full_matrices=True)
+        for i, g in enumerate(group):
+            g.__dict__["_svd"] = (U[i], sv[i], Vt[i])
+
+
+def _closure_bases(grasps: Sequence[Grasp]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    """The closure bases of grasps of one layout and rank, by stacked operations."""
+    g0 = grasps[0]
+    m = g0.m
     E = np.zeros(m)
-    E[grasp.normal_index] = 1.0
+    E[g0.normal_index] = 1.0
     # from the grasp's own null space V (no second SVD): the normalization restricted to it is
     # a = V^T E; x0 = V a / |a|^2 is the least-norm solution, and a Householder reflection of a
     # gives an orthonormal basis of the rest. Near a = 0 (the normalization barely reachable)
-    # the SVD of the stacked rows below decides, with its rank tolerance
-    V = grasp.null_space
-    a = V.T @ E
-    norm_a = float(np.sqrt(a @ a))
-    if norm_a > CLOSURE_NORMALIZATION_RTOL * float(np.sqrt(E @ E)):
-        u = a.copy()
-        u[0] += math.copysign(norm_a, a[0])
-        H = np.eye(a.size) - (2.0 / (u @ u)) * np.outer(u, u)
-        return V @ (a / (norm_a * norm_a)), V @ H[:, 1:], True
+    # the SVD of the stacked rows (_closure_basis_svd) decides, with its rank tolerance
+    V = np.array([g.null_space for g in grasps])  # (B, m, p)
+    if V.shape[2] == 0:  # no internal force at all: the SVD route says whether x0 exists
+        return [_closure_basis_svd(g, E) for g in grasps]
+    a = np.matmul(E, V)  # (B, p)
+    norm_a = np.sqrt(np.sum(a * a, axis=1))
+    u = a.copy()
+    u[:, 0] += np.copysign(norm_a, a[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = np.eye(a.shape[1]) - (2.0 / np.sum(u * u, axis=1))[:, None, None] * (u[:, :, None] * u[:, None, :])
+        x0 = np.matmul(V, (a / (norm_a * norm_a)[:, None])[:, :, None])[:, :, 0]
+    N = np.matmul(V, H[:, :, 1:])
+    reachable = norm_a > CLOSURE_NORMALIZATION_RTOL * float(np.sqrt(E @ E))
+    return [(x0[i], N[i], True) if reachable[i] else _closure_basis_svd(g, E) for i, g in enumerate(grasps)]
+
+
+def _closure_basis_svd(grasp: Grasp, E: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
     M = np.vstack([grasp.row_weights[:, None] * grasp.G, E])
     U, sv, Vt = np.linalg.svd(M)
     r = int(np.sum(sv > grasp.rank_rtol * sv[0]))

@@ -28,11 +28,13 @@ compiled one (``kernels.py``, numba, one problem per loop iteration, parallel ov
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.cones import arrow_margin, arrow_pieces, arrow_step
+from ...core.cones import ContactFriction, arrow_margin, arrow_pieces, arrow_step, friction_layout
+from ...core.contacts import MODEL_DIMS
 from ...core.grasp import Grasp
 from .constants import (
     CENTERING_FLOOR,
@@ -74,38 +76,43 @@ class GraspShape:
 
 
 def grasp_shape(grasp: Grasp) -> GraspShape:
-    """The :class:`GraspShape` of ``grasp`` (kept on the grasp)."""
-    return on_grasp(grasp, "_maxdet_shape", _grasp_shape)
+    """The :class:`GraspShape` of ``grasp`` (kept on the grasp; shared by the grasps of one
+    tuple of models and rank)."""
+    return on_grasp(grasp, "_maxdet_shape", lambda g: _grasp_shape(g.models, g.rank))
 
 
-def _grasp_shape(grasp: Grasp) -> GraspShape:
+@functools.lru_cache(maxsize=256)
+def _grasp_shape(models: tuple[str, ...], rank: int) -> GraspShape:
     pc, q = [], []
-    pad = np.ones((grasp.k, 4), dtype=bool)
+    pad = np.ones((len(models), 4), dtype=bool)
     index = []
-    for i, c in enumerate(grasp.contacts):
-        for piece in arrow_pieces(c):
+    for i, model in enumerate(models):
+        dim = MODEL_DIMS[model]
+        for piece in arrow_pieces(ContactFriction(model, 0.5, 0.5)):  # sizes: the model's alone
             pc.append(i)
             q.append(float(piece.q))
-        pad[i, : c.dim] = False
-        index.extend(4 * i + j for j in range(c.dim))
-    return GraspShape(grasp.models, grasp.rank, np.array(pc), np.array(q), pad, np.array(index))
+        pad[i, :dim] = False
+        index.extend(4 * i + j for j in range(dim))
+    return GraspShape(models, rank, np.array(pc), np.array(q), pad, np.array(index))
 
 
 def piece_maps(grasp: Grasp) -> np.ndarray:
     """``L (np, 4, 4)``: ``(s, u1, u2, u3) = L_j x_i`` on the padded contact components (kept
-    on the grasp: do not write into it)."""
-    return on_grasp(grasp, "_maxdet_piece_maps", _piece_maps)
+    on the grasp, shared by the grasps of one friction layout: do not write into it)."""
+    return on_grasp(grasp, "_maxdet_piece_maps", lambda g: _piece_maps(friction_layout(g.contacts)))
 
 
-def _piece_maps(grasp: Grasp) -> np.ndarray:
+@functools.lru_cache(maxsize=256)
+def _piece_maps(layout: tuple[tuple[str, float, float | None], ...]) -> np.ndarray:
     out = []
-    for c in grasp.contacts:
-        for piece in arrow_pieces(c):
+    for model, mu, mu_t in layout:
+        dim = MODEL_DIMS[model]
+        for piece in arrow_pieces(ContactFriction(model, mu, mu_t)):  # type: ignore[arg-type]
             L = np.zeros((4, 4))
-            L[0, : c.dim] = piece.c
-            L[1 : 1 + piece.D.shape[0], : c.dim] = piece.D
+            L[0, :dim] = piece.c
+            L[1 : 1 + piece.D.shape[0], :dim] = piece.D
             out.append(L)
-    return np.array(out)  # kept on the grasp: never written (writeable for the numba kernels' types)
+    return np.array(out)  # shared: never written (writeable for the numba kernels' types)
 
 
 def reduced_equality(grasp: Grasp) -> np.ndarray:
@@ -123,7 +130,7 @@ def _reduced_equality(grasp: Grasp) -> np.ndarray:
 
 
 def grasp_shape_index(grasp: Grasp) -> np.ndarray:
-    return np.concatenate([4 * i + np.arange(c.dim) for i, c in enumerate(grasp.contacts)])
+    return grasp_shape(grasp).index
 
 
 def reduced_wrench(grasp: Grasp, wrench: np.ndarray) -> np.ndarray:

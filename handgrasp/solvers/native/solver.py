@@ -29,6 +29,7 @@ decides what to do about it.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -54,9 +55,17 @@ from ...core.results import (
 )
 from . import certificates
 from . import maxdet as _maxdet
-from .barrier import build_barrier, newton_center
+from .barrier import build_barrier, newton_center, without_margin
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
-from .margins import closure_basis, closure_dim, existence_phase1, initial_margin_point, maximize_margin
+from .margins import (
+    closure_basis,
+    closure_dim,
+    existence_phase1,
+    initial_margin_point,
+    maximize_margin,
+    prime_closure_bases,
+    prime_svds,
+)
 from .maxdet import scale_of
 from .memo import on_grasp
 
@@ -120,9 +129,11 @@ class NativeSolver:
     # ---------------------------------------------------------------- batches
     def force_closure_batch(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
         """Force closure of many grasps; grasps of one shape are solved together."""
+        prime_closure_bases([p.grasp for p in problems])
         return grouped(problems, self._force_closure_group, lambda p: (p.grasp.models, closure_dim(p.grasp)))
 
     def existence_batch(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
+        prime_svds([p.grasp for p in problems])
         return grouped(
             problems, self._existence_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]))
         )
@@ -135,6 +146,7 @@ class NativeSolver:
     ) -> list[OptimizationResult]:
         """Force optimization of many grasps; ``warm_start``: one previous force (or None) per
         problem."""
+        prime_svds([p.grasp for p in problems])
         if warm_start is None:
             return grouped(
                 problems,
@@ -151,6 +163,7 @@ class NativeSolver:
         )
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+        prime_svds([p.grasp for p in problems])
         return grouped(problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1])))
 
     # ---------------------------------------------------------------- force closure
@@ -276,7 +289,8 @@ class NativeSolver:
         B = len(problems)
         results: list[OptimizationResult | None] = [None] * B
         todo = [i for i, p in enumerate(problems) if p.grasp.in_range(p.wrench)]
-        rest = [i for i in range(B) if i not in set(todo)]
+        solvable = set(todo)
+        rest = [i for i in range(B) if i not in solvable]
         if todo:
             warm = None if warm_start is None else [warm_start[i] for i in todo]
             if len(todo) == 1 and self.kernel == "numba":  # the single question's lean path
@@ -428,9 +442,7 @@ class NativeSolver:
     # ---------------------------------------------------------------- capacity
     def _capacity_group(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
         start = time.perf_counter()
-        out: list[CapacityResult] = []
         B = len(problems)
-        inside = [p for p in problems if p.grasp.in_range(p.direction)]
         results: dict[int, CapacityResult] = {}
         for i, prob in enumerate(problems):
             if not prob.grasp.in_range(prob.direction):
@@ -461,7 +473,7 @@ class NativeSolver:
                 primal_dual=True,  # its optimum is as good a strictly feasible start as any
             )
             interior = run.t > 0
-            bar = build_barrier(grasps, Xb, N, A, b, margin=False, pull=PULL)
+            bar = without_margin(bar1)
             # phase II: max s by the same path following as phase I (tau c.v with c = -e_s),
             # from phase I's strictly feasible point, on the problems with an interior
             v = run.v[:, :p].copy()
@@ -530,7 +542,6 @@ class NativeSolver:
                     capacity=s_value,
                     force=x,
                 )
-        del inside, out
         return [results[i] for i in range(B)]
 
     def _capacity_off_range(self, prob: CapacityProblem) -> CapacityResult:
@@ -578,24 +589,40 @@ def _log_barrier(problem: OptimizationProblem, s: np.ndarray, u: np.ndarray) -> 
     return float(np.sum((problem.grasp.cones.q - 2) * np.log(s) + np.log(delta)))
 
 
-def checked_maxdet_objective(problem: OptimizationProblem, x: np.ndarray) -> float | None:
+def checked_maxdet_objective(
+    problem: OptimizationProblem, x: np.ndarray, compiled: bool | None = None
+) -> float | None:
     """``objective_value(problem, x)``, or None where the answer cannot be vouched for: not
     finite, not strictly inside the cones, not in equilibrium or outside the bounds (tolerances
     relative to the force scale)."""
+    g = problem.grasp
+    A, b, _ = problem.inequalities
+    if _compiled_check() if compiled is None else compiled:
+        from . import kernels as _kernels
+
+        cones = g.cones
+        value = _kernels.checked_objective(
+            cones.C, cones.D, cones.q, problem.weight_vector, x, g.G, problem.wrench, A, b, float(g.length_scale)
+        )
+        return None if math.isnan(value) else float(value)
     if not np.all(np.isfinite(x)):
         return None
     s, u = _cone_terms(problem, x)
     value = float(problem.weight_vector @ x) - _log_barrier(problem, s, u)
     if not np.isfinite(value) or np.any(arrow_margin(s, u) <= 0):
         return None
-    g = problem.grasp
     scale = max(float(np.abs(x).max()), float(np.abs(problem.wrench).max()), 1e-300)
     if np.linalg.norm(g.G @ x - problem.wrench) > 1e-8 * scale * max(1.0, g.length_scale):
         return None
-    A, b, _ = problem.inequalities
     if A.size and not bool(np.all(A @ x - b <= 1e-9 * max(scale, float(np.abs(b).max())))):
         return None
     return value
+
+
+def _compiled_check() -> bool:
+    from .maxdet import compiled_available
+
+    return compiled_available()
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
