@@ -190,3 +190,29 @@ def test_without_margin_equals_the_barrier_built_without_it():
         for name in ("s0", "Sv", "u0", "Uv", "q", "r0", "Rv", "c0"):
             assert np.array_equal(getattr(made, name), getattr(derived, name)), name
         assert made.pull == derived.pull
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_compiled_existence_start_equals_numpy(seed):
+    """A single existence problem's barrier offsets and starting point, compiled
+    (``barrier_kernels.existence_start_one``), equal the NumPy lines they replace, to the bit."""
+    from handgrasp.solvers.native import barrier_kernels as _kernels
+
+    rng = np.random.default_rng(100 + seed)
+    g = random_grasp(rng, 2 + seed % 11, MODELS[seed % 4])
+    for kind in ("none", "box", "effort"):
+        F = g.G @ random_interior_force(rng, g) * (50.0 if seed % 3 == 0 else 1.0)
+        prob = ExistenceProblem(g, bounds_for(rng, g, kind), F)
+        C, D, _, N, _, _, _ = _margins._existence_fixed(g)
+        A0, b0, _ = prob.inequalities
+        A, _ = _margins._existence_rows(g, _margins._existence_fixed(g), A0)
+        x0 = g.particular_force(F)
+        scale = scale_of(x0, b0)
+        X0, b = (x0 / scale)[None], (b0 / scale).reshape(1, -1)
+        s0, u0, r0, v = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+        assert np.array_equal(s0, np.einsum("bjm,bm->bj", C, X0))
+        assert np.array_equal(u0, np.einsum("bjam,bm->bja", D, X0))
+        r0_numpy = np.concatenate([b - np.einsum("bkm,bm->bk", A, X0), np.array([[1.0 / scale]])], axis=1)
+        assert np.array_equal(r0, r0_numpy)
+        bar = build_barrier([g], X0, N, A[:, :, :], b, margin=True, t_cap=np.array([1.0 / scale]), pull=PULL)
+        assert np.array_equal(v, _margins.initial_margin_point(bar, N.shape[2]))

@@ -330,6 +330,36 @@ if AVAILABLE:
         return np.nan if nan else best
 
     @njit(cache=True, error_model="numpy")
+    def existence_start_one(C, D, A, X0, b, t_cap, p):
+        """The barrier offsets of one existence problem at ``x = X0`` and phase I's starting
+        point, with the roundings of the NumPy code (``margins._existence_phase1_one``'s einsums,
+        then ``margins.initial_margin_point``): ``s0 (1, np)``, ``u0 (1, np, 3)``, ``r0 (1, nl + 1)``
+        (the cap row ``t <= t_cap`` last) and ``v (1, p + 1)``."""
+        m = X0.shape[0]
+        npc = C.shape[0]
+        nl = A.shape[0]
+        s0 = np.empty((1, npc))
+        u0 = np.empty((1, npc, 3))
+        r0 = np.empty((1, nl + 1))
+        slack = np.inf
+        for j in range(npc):
+            s0[0, j] = _einsum_dot(C[j], X0, m)
+            uu = 0.0
+            for a in range(3):
+                u = _einsum_dot(D[j, a], X0, m)
+                u0[0, j, a] = u
+                uu += u * u
+            slack = min(slack, s0[0, j] - math.sqrt(uu))
+        for k in range(nl):
+            r0[0, k] = b[k] - _einsum_dot(A[k], X0, m)
+        r0[0, nl] = t_cap
+        for k in range(nl + 1):
+            slack = min(slack, r0[0, k])
+        v = np.zeros((1, p + 1))
+        v[0, p] = slack - 1.0
+        return s0, u0, r0, v
+
+    @njit(cache=True, error_model="numpy")
     def reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v):
         """``margins.reaches_cap`` of one problem, with the roundings of the NumPy code."""
         p = v.shape[0]

@@ -170,16 +170,11 @@ def _maximize_margin_primal_dual(
     run = _pd.solve_conic_batch if run_in_parallel(B) else _pd.solve_conic_serial
     limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
     run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, bool(capped), codes, its)
+    if B == 1:  # on scalars, with the compiled twins of the cap check and the polish
+        return _primal_dual_one(bar, v, codes[0] == _pd.CONVERGED, int(its[0]), gap_tol, capped, positive, max_iter)
     accepted = codes == _pd.CONVERGED
     if capped:  # first the cap: a point that reaches it proves t* = cap, however low its own t
-        if B == 1:  # the compiled twin (the same roundings) spares the single question NumPy's calls
-            from . import barrier_kernels as _kernels
-
-            at_cap = accepted & _kernels.reaches_cap_one(
-                bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.r0[0], bar.Rv[0], v[0]
-            )
-        else:
-            at_cap = accepted & reaches_cap(bar, v)
+        at_cap = accepted & reaches_cap(bar, v)
         v[at_cap, -1] = bar.r0[at_cap, -1]
         accepted &= v[:, -1] >= 0
     if positive:
@@ -195,21 +190,43 @@ def _maximize_margin_primal_dual(
             tau *= PATH_MU
         c = np.zeros_like(v)
         c[:, -1] = -1.0
-        if B == 1:
-            from . import barrier_kernels as _kernels
-
-            _, ok = _kernels.newton_center_one(
-                bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0], c[0],
-                tau, 1.0, NEWTON_TOL, int(max_iter), True,
-            )  # fmt: skip
-            centered = np.array([ok])
-        else:
-            v, _, centered = newton_center(
-                bar, v, c, tau, 1.0, polish, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
-            )
+        v, _, centered = newton_center(
+            bar, v, c, tau, 1.0, polish, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
+        )
         accepted &= centered | ~polish
     out = MarginRun(v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool))
     return out, accepted
+
+
+def _primal_dual_one(bar, v, accepted: bool, iterations: int, gap_tol, capped: bool, positive: bool, max_iter):
+    """The end of :func:`_maximize_margin_primal_dual` for one problem, on scalars (the same
+    decisions, the same compiled cap check and polish)."""
+    from . import barrier_kernels as _kernels
+
+    at_cap = False
+    if capped:
+        at_cap = accepted and bool(
+            _kernels.reaches_cap_one(bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.r0[0], bar.Rv[0], v[0])
+        )
+        if at_cap:
+            v[0, -1] = bar.r0[0, -1]
+        accepted = accepted and v[0, -1] >= 0
+    if positive:
+        accepted = accepted and v[0, -1] > 0
+    if accepted and not at_cap and not positive:  # the polish (see _maximize_margin_primal_dual)
+        tau = 1.0
+        while bar.degree / tau > gap_tol:
+            tau *= PATH_MU
+        c = np.zeros(v.shape[1])
+        c[-1] = -1.0
+        _, accepted = _kernels.newton_center_one(
+            bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0], c,
+            tau, 1.0, NEWTON_TOL, int(max_iter), True,
+        )  # fmt: skip
+    out = MarginRun(
+        v, v[:, -1].copy(), np.full(1, np.nan), np.array([iterations]), np.array([accepted]), np.zeros(1, dtype=bool)
+    )
+    return out, np.array([accepted])
 
 
 def reaches_cap(bar: Barrier, v: np.ndarray) -> np.ndarray:
@@ -461,15 +478,21 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
     fixed = _existence_fixed(g)
     C, D, q, N, Sv, Uv, c0 = fixed
     A, Rv = _existence_rows(g, fixed, A0)
-    X0 = np.array([g.particular_force(problem.wrench)])
-    scales = np.array([scale_of(X0[0], b0)])
-    X0 = X0 / scales[:, None]
-    b = np.array([b0]).reshape(1, -1) / scales[:, None]
-    t_cap = 1.0 / scales
-    s0 = np.einsum("bjm,bm->bj", C, X0)
-    u0 = np.einsum("bjam,bm->bja", D, X0)
-    r0 = b - np.einsum("bkm,bm->bk", A, X0)
-    r0 = np.concatenate([r0, t_cap[:, None]], axis=1)
+    x0 = g.particular_force(problem.wrench)
+    scale = scale_of(x0, b0)
+    X0 = (x0 / scale)[None]
+    b = (b0 / scale).reshape(1, -1)
+    scales = np.array([scale])
+    start = None
+    if opts.kernel == "numba":  # the compiled twin of the NumPy lines below (the same roundings)
+        from . import barrier_kernels as _kernels
+
+        s0, u0, r0, start = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+    else:
+        s0 = np.einsum("bjm,bm->bj", C, X0)
+        u0 = np.einsum("bjam,bm->bja", D, X0)
+        r0 = b - np.einsum("bkm,bm->bk", A, X0)
+        r0 = np.concatenate([r0, np.array([[1.0 / scale]])], axis=1)
     bar = Barrier(s0, Sv, u0, Uv, q, r0, Rv, c0, PULL)
     run = maximize_margin(
         bar,
@@ -478,6 +501,7 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
         max_iter=opts.max_iter,
+        start=start,
         capped=not stop_when_positive,
     )
     run.bar = bar  # type: ignore[attr-defined]
