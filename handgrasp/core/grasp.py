@@ -234,9 +234,16 @@ class Grasp:
     def in_range(self, wrench: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
         """Is ``F`` in range(G)? The verdict of every backend: ``range_residual(F) <= rtol``."""
         F = np.asarray(wrench, dtype=float)
-        W = self.row_weights / self.row_weights.max()  # the same verdict; no overflow for tiny grasps
-        size = float(np.linalg.norm(W * F))
-        return float(np.linalg.norm(W * self.wrench_residual(F))) <= rtol * max(size, 1e-300)
+        W = self._balanced_weights  # the same verdict; no overflow for tiny grasps
+        WF = W * F
+        Wr = W * (F - self.G @ (self.pseudo_inverse @ F))
+        # sqrt(v.v) is np.linalg.norm(v), without its call overhead
+        return float(np.sqrt(Wr @ Wr)) <= rtol * max(float(np.sqrt(WF @ WF)), 1e-300)
+
+    @cached_property
+    def _balanced_weights(self) -> np.ndarray:
+        """``row_weights`` over their largest (the unit-free weights of the range checks)."""
+        return self.row_weights / self.row_weights.max()
 
     def split(self, x: np.ndarray) -> list[np.ndarray]:
         """Per-contact slices of ``x``."""

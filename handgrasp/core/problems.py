@@ -26,7 +26,7 @@ def _array(name: str, value: object, shape: tuple[int, ...] | None = None) -> np
         raise InvalidInputError(name, value, "must be numbers") from err
     if shape is not None and array.shape != shape:
         raise InvalidInputError(name, value, f"must have shape {shape}, got {array.shape}")
-    if np.any(np.isnan(array)):
+    if np.isnan(array).any():
         raise InvalidInputError(name, value, "must not contain NaN")
     array.setflags(write=False)
     return array
@@ -34,9 +34,14 @@ def _array(name: str, value: object, shape: tuple[int, ...] | None = None) -> np
 
 def as_wrench(value: object, name: str = "wrench") -> np.ndarray:
     """A finite 6-vector ``(f, tau)`` [N, N m]."""
-    F = _array(name, value, (6,))
-    if not np.all(np.isfinite(F)):
+    try:
+        F = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        F = None
+    if F is None or F.shape != (6,) or not np.isfinite(F).all():  # the messages of the checks below
+        F = _array(name, value, (6,))
         raise InvalidInputError(name, value, "must be finite")
+    F.setflags(write=False)
     return F
 
 
@@ -257,7 +262,14 @@ class OptimizationProblem(_Problem):
     def __post_init__(self) -> None:
         object.__setattr__(self, "wrench", as_wrench(self.wrench))
         k = self.grasp.k
-        d = np.ones(k) if self.weights is None else _array("weights", self.weights)
+        if self.weights is None:  # the default: 1 per contact, valid as it is
+            d = np.ones(k)
+            d.setflags(write=False)
+            object.__setattr__(self, "weights", d)
+            if self.objective not in ("maxdet", "linear"):
+                raise InvalidInputError("objective", self.objective, "must be 'maxdet' or 'linear'")
+            return
+        d = _array("weights", self.weights)
         if d.ndim == 0:
             d = np.full(k, float(d))
         if d.shape != (k,):

@@ -11,6 +11,7 @@ damped Newton steps, vectorized over a batch of problems of the same shape (or c
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -41,9 +42,10 @@ class Barrier:
     c0: np.ndarray
     pull: float = 0.0
 
-    @property
+    @functools.cached_property
     def degree(self) -> float:
-        """Barrier degree ``nu``: size of P plus the number of linear rows."""
+        """Barrier degree ``nu``: size of P plus the number of linear rows (fields are never
+        reassigned: a barrier is built whole)."""
         return float(self.q.sum() + self.r0.shape[1])
 
     def take(self, rows: np.ndarray) -> Barrier:

@@ -620,9 +620,16 @@ def checked_maxdet_objective(
 
 
 def _compiled_check() -> bool:
-    from .maxdet import compiled_available
+    """Whether the compiled vouching check can run (numba importable; asked once)."""
+    global _COMPILED_CHECK
+    if _COMPILED_CHECK is None:
+        from .maxdet import compiled_available
 
-    return compiled_available()
+        _COMPILED_CHECK = compiled_available()
+    return _COMPILED_CHECK
+
+
+_COMPILED_CHECK: bool | None = None
 
 
 def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
