@@ -169,7 +169,8 @@ def _maximize_margin_primal_dual(
     its = np.zeros(B, dtype=np.int64)
     run = _pd.solve_conic_batch if run_in_parallel(B) else _pd.solve_conic_serial
     limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
-    run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, bool(capped), codes, its)
+    stop = _pd.STOP_CAP if capped else (_pd.STOP_POSITIVE if positive else _pd.STOP_OPTIMUM)
+    run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, stop, codes, its)
     if B == 1:  # on scalars, with the compiled twins of the cap check and the polish
         return _primal_dual_one(bar, v, codes[0] == _pd.CONVERGED, int(its[0]), gap_tol, capped, positive, max_iter)
     accepted = codes == _pd.CONVERGED

@@ -26,6 +26,10 @@ from .linalg_kernels import AVAILABLE
 
 #: Outcome codes of :func:`solve_conic`.
 CONVERGED, MAX_ITER, NUMERICAL, DIVERGED = 0, 1, 2, 3
+#: When :func:`solve_conic` stops: at the optimum; also at a point that proves a margin's cap
+#: (``_reaches_cap``); at the first strictly feasible point with a positive margin
+#: (``_positive_inside``: all a phase I needs).
+STOP_OPTIMUM, STOP_CAP, STOP_POSITIVE = 0, 1, 2
 
 if AVAILABLE:
     from numba import njit, prange
@@ -195,13 +199,30 @@ if AVAILABLE:
         return own >= cap
 
     @njit(cache=True, error_model="numpy")
-    def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped):
+    def _positive_inside(G, h, off, dim, n, v, tmp):
+        """For a margin program (``t = v[-1]``): is ``t > 0`` and the slack ``h - G v``, computed
+        afresh from ``v``, strictly inside every cone? Then ``v`` is a strictly feasible point
+        with a positive margin."""
+        m, p = G.shape
+        if not v[p - 1] > 0.0:
+            return False
+        for r in range(m):
+            t = h[r]
+            for k in range(p):
+                t -= G[r, k] * v[k]
+            tmp[r] = t
+        return _inside(tmp, off, dim, n) > 0.0
+
+    @njit(cache=True, error_model="numpy")
+    def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, stop):
         """The primal-dual method from ``v`` (updated in place; ``s``, ``z`` receive the final
         slacks and duals) until the gap is below ``tol`` relative to ``max(1, |c.v|)`` and the
         residuals below ``PD_FEASIBILITY_TOL`` relative to the data; a run that stops improving
         for ``PD_STALL`` iterations ends with its best iterate (``_best``). Returns (code,
-        iterations). ``capped``: the last cone is the cap row of a margin ``t = v[-1]``; a point
-        that reaches the cap (``_reaches_cap``) ends the run too."""
+        iterations). ``stop``: ``STOP_CAP``, the last cone is the cap row of a margin
+        ``t = v[-1]``, and a point that reaches the cap (``_reaches_cap``) ends the run too;
+        ``STOP_POSITIVE``, the first strictly feasible point with ``t > 0`` ends it (from a strictly
+        feasible ``v`` every iterate is feasible: the steps keep ``G v + s = h``)."""
         m, p = G.shape
         n = off.shape[0]
         eta = np.empty(n)
@@ -283,7 +304,9 @@ if AVAILABLE:
                 res_x / (PD_FEASIBILITY_TOL * (1.0 + cn)),
                 res_s / (PD_FEASIBILITY_TOL * (1.0 + hn)),
             )
-            if merit <= 1.0 or (capped and _reaches_cap(G, h, off, dim, n, v)):
+            if merit <= 1.0 or (stop == STOP_CAP and _reaches_cap(G, h, off, dim, n, v)):
+                return CONVERGED, it
+            if stop == STOP_POSITIVE and _positive_inside(G, h, off, dim, n, v, tmp):
                 return CONVERGED, it
             if merit < best:
                 best = merit
@@ -388,18 +411,18 @@ if AVAILABLE:
         return code, it
 
     @njit(cache=True, error_model="numpy")
-    def solve_conic_serial(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
+    def solve_conic_serial(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, stop, codes, iterations):
         """:func:`solve_conic` on every problem of a batch (``G (B, m, p)``, ``h (B, m)``,
         ``v (B, p)``, ...), one after the other."""
         for b in range(v.shape[0]):
-            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, capped)
+            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, stop)
             codes[b] = code
             iterations[b] = it
 
     @njit(cache=True, error_model="numpy", parallel=True)
-    def solve_conic_batch(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, capped, codes, iterations):
+    def solve_conic_batch(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, stop, codes, iterations):
         """:func:`solve_conic_serial`, the problems in parallel."""
         for b in prange(v.shape[0]):
-            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, capped)
+            code, it = solve_conic(G[b], h[b], c, off, dim, v[b], s[b], z[b], tol, max_iter, divergence, stop)
             codes[b] = code
             iterations[b] = it
