@@ -167,7 +167,13 @@ class Bounds:
                 raise InvalidInputError(
                     tag.replace("x_", "force_"), value.tolist(), f"must be a scalar or {m} numbers"
                 )
-            keep = np.flatnonzero(np.isfinite(v))
+            finite = np.isfinite(v)
+            if finite.all():  # the common case: every row kept, no fancy indexing
+                blocks.append(sign * eye)
+                rhs.append(sign * v)
+                labels += _row_labels(tag, m)
+                continue
+            keep = np.flatnonzero(finite)
             blocks.append(sign * eye[keep])
             rhs.append(sign * v[keep])
             names = _row_labels(tag, m)
@@ -188,11 +194,16 @@ class Bounds:
             b[1::2] = self.gravity - self.effort_lower
             finite = np.empty(2 * n, dtype=bool)
             finite[0::2], finite[1::2] = np.isfinite(self.effort_upper), np.isfinite(self.effort_lower)
-            keep = np.flatnonzero(finite)
-            blocks.append(A[keep])
-            rhs.append(b[keep])
-            names = _row_labels("tau", n)
-            labels += [names[k] for k in keep]
+            if finite.all():
+                blocks.append(A)
+                rhs.append(b)
+                labels += _row_labels("tau", n)
+            else:
+                keep = np.flatnonzero(finite)
+                blocks.append(A[keep])
+                rhs.append(b[keep])
+                names = _row_labels("tau", n)
+                labels += [names[k] for k in keep]
         if not labels:
             return np.zeros((0, m)), np.zeros(0), []
         return np.concatenate(blocks), np.concatenate(rhs), labels
