@@ -55,6 +55,7 @@ from .core.results import (
     OptimizationResult,
     check_force,
 )
+from .core.loop import GraspLoop
 from .core.solve import check_existence, check_force_closure, optimize_forces, wrench_capacity
 from .solvers import get_solver
 
@@ -116,6 +117,7 @@ __all__ = [*_LAZY,
     "ForceClosureResult",
     "Grasp",
     "GraspFileError",
+    "GraspLoop",
     "HandgraspError",
     "InvalidInputError",
     "OptimizationProblem",

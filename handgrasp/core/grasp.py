@@ -116,10 +116,27 @@ class Grasp:
                 T[i] = tangents[i]
                 if not np.all(np.isfinite(T[i])):
                     raise InvalidInputError(f"contacts[{i}].t1", list(tangents[i]), "must be 3 finite numbers")
-        n, F = contact_frames(N, T)
         given = [None if t is None else T[i].copy() for i, t in enumerate(tangents)]
-        contacts = layout.contacts(P, n, F, mus, mu_ts, given)
-        return cls.trusted(contacts, grasp_maps(P, F, layout))
+        return cls.assemble(P, N, layout, mus, mu_ts, T, given)
+
+    @classmethod
+    def assemble(
+        cls,
+        positions: np.ndarray,
+        normals: np.ndarray,
+        layout: ContactLayout,
+        mu: Sequence[float],
+        mu_t: Sequence[float | None],
+        t1: np.ndarray | None = None,
+        given: Sequence[np.ndarray | None] | None = None,
+    ) -> Grasp:
+        """The grasp of checked arrays, as :meth:`from_arrays` builds it after its checks:
+        positions ``(k, 3)`` [m], finite non-zero normals ``(k, 3)``, the models of ``layout``,
+        checked ``mu``/``mu_t`` (:func:`friction_parameters`), ``t1`` ``(k, 3)`` with NaN rows for
+        "none given" (None: none) and ``given``, the tangents as the user gave them."""
+        n, F = contact_frames(normals, t1)
+        contacts = layout.contacts(positions, n, F, mu, mu_t, given)
+        return cls.trusted(contacts, grasp_maps(positions, F, layout))
 
     def with_friction(self, mu: float) -> Grasp:
         """The same grasp with friction coefficient ``mu`` at every contact (``G`` shared)."""

@@ -1,0 +1,112 @@
+"""GraspLoop (arrays in, arrays out) gives the answers of the one-call functions on the grasps
+that Grasp.from_arrays builds from the same arrays: to the bit, one grasp at a time and in
+batches; NaN where the solver does not decide; errors that name the field."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handgrasp import (
+    Bounds,
+    Grasp,
+    GraspLoop,
+    InvalidInputError,
+    check_existence,
+    check_force_closure,
+    optimize_forces,
+    wrench_capacity,
+)
+from handgrasp.files.examples import example_grasp_path
+from handgrasp.files.grasp_file import load_grasp_file
+
+
+def box_grasp():
+    spec = load_grasp_file(example_grasp_path("four_finger_box"))
+    g = spec.grasp
+    P = np.array([c.position for c in g.contacts])
+    N = np.array([c.normal for c in g.contacts])
+    return g, P, N, np.asarray(spec.wrench, dtype=float), spec.bounds
+
+
+def moved(P, N, count, seed=0):
+    rng = np.random.default_rng(seed)
+    return P + rng.normal(size=(count,) + P.shape) * 2e-3, N + rng.normal(size=(count,) + N.shape) * 5e-2
+
+
+@pytest.mark.parametrize("models", [("pcwf",) * 4, ("sfce", "pcwf", "sfce", "sfcl")])
+def test_loop_equals_the_one_call_functions_to_the_bit(models):
+    _, P, N, F, B = box_grasp()
+    mu_t = None if set(models) == {"pcwf"} else 0.01
+    loop = GraspLoop(models, 0.5, mu_t, bounds=B)
+    PB, NB = moved(P, N, 6)
+    d = np.array([0, 0, -1.0, 0, 0, 0])
+    fc, ex, cap = loop.force_closure(PB, NB), loop.existence(PB, NB, F), loop.capacity(PB, NB, d)
+    forces = loop.optimal_forces(PB, NB, F)
+    assert fc.shape == ex.shape == cap.shape == (6,) and forces.shape == (6, loop.m)
+    for i in range(6):
+        g = Grasp.from_arrays(PB[i], NB[i], models, 0.5, mu_t)
+        assert loop.grasp(PB[i], NB[i]).G.tobytes() == g.G.tobytes()
+        assert loop.force_closure(PB[i], NB[i]) == fc[i] == check_force_closure(g).margin
+        assert loop.existence(PB[i], NB[i], F) == ex[i] == check_existence(g, F, B).margin
+        assert loop.capacity(PB[i], NB[i], d) == cap[i] == wrench_capacity(g, d, B).capacity
+        r = optimize_forces(g, F, B)
+        assert r.status == "optimal"
+        assert np.array_equal(loop.optimal_forces(PB[i], NB[i], F, warm_start=False), r.force)
+        assert np.array_equal(forces[i], r.force)
+
+
+def test_warm_started_forces_are_the_same_optimum():
+    """A warm start (the last call's answer) changes the path, not the optimum: the forces
+    agree with a cold solve to 1e-6 of the force scale over a drifting control loop."""
+    _, P, N, F, B = box_grasp()
+    loop = GraspLoop(("pcwf",) * 4, 0.5, bounds=B)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        P = P + rng.normal(size=P.shape) * 2e-5
+        N = N + rng.normal(size=N.shape) * 2e-4
+        x = loop.optimal_forces(P, N, F, warm_start=True)
+        cold = optimize_forces(Grasp.from_arrays(P, N, loop.models, 0.5), F, B)
+        assert np.abs(x - cold.force).max() <= 1e-6 * np.abs(cold.force).max()
+
+
+def test_per_grasp_wrenches_and_bounds():
+    g, P, N, F, B = box_grasp()
+    loop = GraspLoop(g.models, 0.5)
+    PB, NB = moved(P, N, 3, seed=1)
+    W = np.array([F, 2 * F, 40 * F])
+    tight = [B, B, Bounds(-1.0, 1.0)]
+    ex = loop.existence(PB, NB, W, bounds=tight)
+    for i in range(3):
+        gi = Grasp.from_arrays(PB[i], NB[i], g.models, 0.5)
+        assert ex[i] == check_existence(gi, W[i], tight[i]).margin
+    assert ex[2] < 0  # forty times the wrench under a 1 N box: no force
+    assert loop.last_results[2].status == "infeasible" and loop.last_results[2].certificate is not None
+    assert np.all(np.isnan(loop.optimal_forces(PB, NB, W, bounds=tight)[2]))
+
+
+def test_undecided_answers_are_nan():
+    g, P, N, F, B = box_grasp()
+    loop = GraspLoop(g.models, 0.5, bounds=B, solver="native", max_iter=1)
+    assert np.isnan(loop.force_closure(P, N))
+    assert loop.last_results[0].status == "max_iterations"
+
+
+def test_errors_name_the_field():
+    g, P, N, F, B = box_grasp()
+    with pytest.raises(InvalidInputError, match="positions"):
+        GraspLoop(g.models).force_closure(P[:3], N[:3])
+    with pytest.raises(InvalidInputError, match="normals"):
+        GraspLoop(g.models).force_closure(P, np.vstack([N[:3], np.zeros(3)]))
+    with pytest.raises(InvalidInputError, match="normals"):
+        GraspLoop(g.models).force_closure(P, np.full_like(N, np.nan))
+    with pytest.raises(InvalidInputError, match=r"contacts\[1\].mu"):
+        GraspLoop(g.models, [0.5, -1.0, 0.5, 0.5])
+    with pytest.raises(InvalidInputError, match="mu_t"):
+        GraspLoop(("sfce",), 0.5)
+    with pytest.raises(InvalidInputError, match="model"):
+        GraspLoop(("pcwf", "hard"))
+    with pytest.raises(InvalidInputError, match="wrench"):
+        GraspLoop(g.models).existence(P, N, F[:5])
+    with pytest.raises(InvalidInputError, match="bounds"):
+        GraspLoop(g.models).existence(*moved(P, N, 2), F, bounds=[B])
