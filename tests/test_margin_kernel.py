@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handgrasp import Bounds
+from handgrasp import Bounds, check_force_closure
 from handgrasp.core.problems import ExistenceProblem
 from handgrasp.solvers.native import NativeSolver
 from handgrasp.solvers.native import margins as _margins
@@ -216,3 +216,29 @@ def test_compiled_existence_start_equals_numpy(seed):
         assert np.array_equal(r0, r0_numpy)
         bar = build_barrier([g], X0, N, A[:, :, :], b, margin=True, t_cap=np.array([1.0 / scale]), pull=PULL)
         assert np.array_equal(v, _margins.initial_margin_point(bar, N.shape[2]))
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_compiled_closure_setup_agrees_with_numpy(seed):
+    """The compiled closure set-up (``setup_kernels``: basis, barrier, starting point) and the
+    NumPy one (stacked bases, ``build_barrier``, ``initial_margin_point``) are two roundings of
+    the same formulas: they agree to 1e-13 of the arrays' size, and the margins solved from
+    either agree to 1e-10."""
+    from handgrasp.solvers.native import setup_kernels as _setup
+
+    rng = np.random.default_rng(300 + seed)
+    g = random_grasp(rng, 2 + seed % 11, MODELS[seed % 4])
+    x0, N, _ = _margins._closure_bases([g])[0]
+    cx0, cN, norm_a = _setup.closure_basis_one(g.null_space, g.normal_index)
+    if norm_a <= _margins.CLOSURE_NORMALIZATION_RTOL * np.sqrt(g.k):
+        pytest.skip("normalization barely reachable: the SVD route, the same in both")
+    assert np.abs(cx0 - x0).max() <= 1e-13 * max(1.0, np.abs(x0).max())
+    assert cN.shape == N.shape and np.abs(cN - N).max(initial=0.0) <= 1e-13
+    bar = build_barrier([g], x0[None], N[None], np.zeros((1, 0, g.m)), np.zeros((1, 0)), margin=True)
+    s0, Sv, u0, Uv, v = _setup.closure_barrier_one(cx0, cN, g.cones.C, g.cones.D)
+    for mine, theirs in ((s0, bar.s0[0]), (Sv, bar.Sv[0]), (u0, bar.u0[0]), (Uv, bar.Uv[0])):
+        assert mine.shape == theirs.shape
+        assert np.abs(mine - theirs).max(initial=0.0) <= 1e-13 * max(1.0, np.abs(theirs).max(initial=0.0))
+    assert abs(v[-1] - _margins.initial_margin_point(bar, N.shape[1])[0, -1]) <= 1e-13 * max(1.0, abs(v[-1]))
+    numpy_margin = _margins.maximize_margin(bar, N.shape[1], kernel="numba").t[0]
+    assert abs(check_force_closure(g, solver="native").margin - numpy_margin) <= 1e-10

@@ -57,7 +57,9 @@ class GraspLoop:
         mu_ts = [mu_t] * k if mu_t is None or np.ndim(mu_t) == 0 else list(mu_t)  # type: ignore[arg-type]
         if not len(mus) == len(mu_ts) == k:
             raise InvalidInputError("mu", mu, f"needs one value for all contacts or one per contact ({k})")
-        checked = [friction_parameters(m, a, b, f"contacts[{i}].") for i, (m, a, b) in enumerate(zip(models, mus, mu_ts))]
+        checked = [
+            friction_parameters(m, a, b, f"contacts[{i}].") for i, (m, a, b) in enumerate(zip(models, mus, mu_ts))
+        ]
         self.mu = tuple(a for a, _ in checked)
         self.mu_t = tuple(b for _, b in checked)
         if bounds is not None and not isinstance(bounds, Bounds):
@@ -112,7 +114,9 @@ class GraspLoop:
         lengths = np.einsum("...i,...i->...", N, N)
         if not (lengths >= 1e-24).all():
             where = np.argwhere(~(lengths >= 1e-24))[0]
-            raise InvalidInputError(f"normals[{', '.join(map(str, where))}]", N[tuple(where)].tolist(), "must be non-zero")
+            raise InvalidInputError(
+                f"normals[{', '.join(map(str, where))}]", N[tuple(where)].tolist(), "must be non-zero"
+            )
         return P, N
 
     # ---------------------------------------------------------------- the questions

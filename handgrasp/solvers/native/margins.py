@@ -8,6 +8,7 @@ central path also yields the dual certificate of a "no" (``certificates.py``).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -28,7 +29,7 @@ from .constants import (
     UNBOUNDED_LIMIT,
     run_in_parallel,
 )
-from .maxdet import scale_of
+from .maxdet import compiled_available, scale_of
 from .memo import on_grasp, per_object
 
 
@@ -367,7 +368,24 @@ def closure_basis(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
 
     Returns x0, N and whether the normalization can be met at all.
     """
-    return on_grasp(grasp, "_closure_basis", lambda g: _closure_bases([g])[0])
+    return on_grasp(grasp, "_closure_basis", _closure_basis_one)
+
+
+def _closure_basis_one(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
+    """One grasp's basis: compiled (``setup_kernels.closure_basis_one``) where numba is
+    installed, else the stacked NumPy of :func:`_closure_bases`; the SVD route where the
+    normalization is barely reachable."""
+    if not compiled_available():
+        return _closure_bases([grasp])[0]
+    from . import setup_kernels as _setup
+
+    normal = grasp.normal_index
+    x0, N, norm_a = _setup.closure_basis_one(grasp.null_space, normal)
+    if norm_a > CLOSURE_NORMALIZATION_RTOL * math.sqrt(normal.size):
+        return x0, N, True
+    E = np.zeros(grasp.m)
+    E[normal] = 1.0
+    return _closure_basis_svd(grasp, E)
 
 
 def prime_closure_bases(grasps: Sequence[Grasp]) -> None:
@@ -378,6 +396,8 @@ def prime_closure_bases(grasps: Sequence[Grasp]) -> None:
     if len(todo) < 2:
         return
     prime_svds(todo)
+    if compiled_available():  # one compiled call per grasp (closure_basis) costs less than stacking
+        return
     groups: dict[tuple, list[Grasp]] = {}
     for g in todo:
         groups.setdefault((g.models, g.rank), []).append(g)

@@ -55,7 +55,7 @@ from ...core.results import (
 )
 from . import certificates
 from . import maxdet as _maxdet
-from .barrier import build_barrier, newton_center, without_margin
+from .barrier import Barrier, build_barrier, newton_center, without_margin
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import (
     closure_basis,
@@ -174,8 +174,7 @@ class NativeSolver:
         if B == 1:
             X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
         else:
-            X0a, Na, feasible_norm, bar = _closure_arrays(grasps)
-            v0 = None
+            X0a, Na, feasible_norm, bar, v0 = _closure_arrays(grasps)
         p = Na.shape[2]
         run = maximize_margin(bar, p, gap_tol=self.gap_tol, kernel=self.kernel, max_iter=self.max_iter, start=v0)
         elapsed = (time.perf_counter() - start) / B
@@ -641,27 +640,32 @@ def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
 
 
 def _closure_arrays(grasps):
-    """``X0`` (B, m), ``N`` (B, m, p), normalization flags and the phase I barrier of force closure."""
+    """``X0`` (B, m), ``N`` (B, m, p), normalization flags, the phase I barrier of force closure
+    and its starting points ``(B, p + 1)``: per grasp compiled (``setup_kernels``) where numba is
+    installed (the same arrays for a grasp alone or in a batch), else by ``build_barrier``."""
     m = grasps[0].m
     bases = [closure_basis(g) for g in grasps]
     X0a = np.array([basis[0] for basis in bases])
     Na = np.array([basis[1] for basis in bases])
     feasible_norm = [basis[2] for basis in bases]
     B = len(grasps)
-    A = np.zeros((B, 0, m))
-    b = np.zeros((B, 0))
-    bar = build_barrier(grasps, X0a, Na, A, b, margin=True)
-    return X0a, Na, feasible_norm, bar
+    if not _maxdet.compiled_available():
+        bar = build_barrier(grasps, X0a, Na, np.zeros((B, 0, m)), np.zeros((B, 0)), margin=True)
+        return X0a, Na, feasible_norm, bar, initial_margin_point(bar, Na.shape[2])
+    from . import setup_kernels as _setup
+
+    parts = [_setup.closure_barrier_one(b[0], b[1], g.cones.C, g.cones.D) for g, b in zip(grasps, bases)]
+    s0, Sv, u0, Uv, v0 = (np.array([part[i] for part in parts]) for i in range(5))
+    p = Sv.shape[2]
+    q = grasps[0].cones.q.astype(float)
+    bar = Barrier(s0, Sv, u0, Uv, q, np.zeros((B, 0)), np.zeros((B, 0, p)), np.zeros((B, p)), 0.0)
+    return X0a, Na, feasible_norm, bar, v0
 
 
 def closure_setup(grasp):
-    """:func:`_closure_arrays` of one grasp and phase I's starting point (cached on the grasp: it
-    depends on the grasp alone; nothing downstream writes into these arrays)."""
-    def make(g):
-        X0a, Na, feasible_norm, bar = _closure_arrays([g])
-        return X0a, Na, feasible_norm, bar, initial_margin_point(bar, Na.shape[2])
-
-    return on_grasp(grasp, "_closure_setup", make)
+    """:func:`_closure_arrays` of one grasp (cached on the grasp: it depends on the grasp alone;
+    nothing downstream writes into these arrays)."""
+    return on_grasp(grasp, "_closure_setup", lambda g: _closure_arrays([g]))
 
 
 def grouped(problems, solve_group, key):
