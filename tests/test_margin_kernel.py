@@ -242,3 +242,32 @@ def test_compiled_closure_setup_agrees_with_numpy(seed):
     assert abs(v[-1] - _margins.initial_margin_point(bar, N.shape[1])[0, -1]) <= 1e-13 * max(1.0, abs(v[-1]))
     numpy_margin = _margins.maximize_margin(bar, N.shape[1], kernel="numba").t[0]
     assert abs(check_force_closure(g, solver="native").margin - numpy_margin) <= 1e-10
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_compiled_existence_maps_agree_and_a_batch_answers_as_one(seed):
+    """The compiled maps of the existence barrier (``setup_kernels.margin_maps_one``,
+    ``rows_map_one``) agree with ``build_barrier``'s to 1e-13; a problem gets the same margin,
+    to the bit, alone and in a batch (a sweep's chunk)."""
+    rng = np.random.default_rng(500 + seed)
+    g = random_grasp(rng, 2 + seed % 11, MODELS[seed % 4])
+    problems = []
+    for kind in ("none", "box", "effort"):
+        bounds = bounds_for(rng, g, kind)
+        F = g.G @ random_interior_force(rng, g) * (30.0 if seed % 2 else 1.0)
+        problems.append(ExistenceProblem(g, bounds, F))
+        _, _, _, N, Sv, Uv, c0 = _margins._existence_fixed(g)
+        A0, b0, _ = problems[-1].inequalities
+        _, Rv = _margins._existence_rows(g, _margins._existence_fixed(g), A0)
+        x0 = g.particular_force(F)
+        bar = build_barrier(
+            [g], x0[None], N, A0.reshape(1, -1, g.m), b0.reshape(1, -1), margin=True, t_cap=np.ones(1), pull=PULL
+        )
+        for mine, theirs in ((Sv, bar.Sv), (Uv, bar.Uv), (c0, bar.c0), (Rv, bar.Rv)):
+            assert mine.shape == theirs.shape
+            assert np.abs(mine - theirs).max(initial=0.0) <= 1e-13 * max(1.0, np.abs(theirs).max(initial=0.0))
+    solver = NativeSolver()
+    for prob in problems:
+        alone = solver.existence(prob)
+        batch = solver.existence_batch([prob] * 3 + [ExistenceProblem(g, prob.bounds, 0.5 * prob.wrench)])
+        assert all(r.margin == alone.margin and r.status == alone.status for r in batch[:3])

@@ -476,6 +476,25 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
     N = np.array([g.null_space for g in grasps])
     A = np.array([q[0] for q in ineq]).reshape(len(problems), -1, grasps[0].m)
     b = np.array([q[1] for q in ineq]).reshape(len(problems), -1) / scales[:, None]
+    if opts.kernel == "numba":  # each problem by the compiled functions of a single question
+        from . import setup_kernels as _setup
+
+        C = np.stack([g.cones.C for g in grasps])
+        D = np.stack([g.cones.D for g in grasps])
+        s0, Sv, u0, Uv, r0, Rv, c0, start = _setup.existence_setup_batch(C, D, N, A, X0, b, 1.0 / scales, PULL)
+        bar = Barrier(s0, Sv, u0, Uv, grasps[0].cones.q.astype(float), r0, Rv, c0, PULL)
+        run = maximize_margin(
+            bar,
+            N.shape[2],
+            stop_when_positive=stop_when_positive,
+            gap_tol=opts.gap_tol,
+            kernel=opts.kernel,
+            max_iter=opts.max_iter,
+            start=start,
+            capped=not stop_when_positive,
+        )
+        run.bar = bar  # type: ignore[attr-defined]
+        return run, scales, X0, N, A, b
     bar = build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=PULL)
     run = maximize_margin(
         bar,
@@ -490,10 +509,13 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
     return run, scales, X0, N, A, b
 
 
-def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: bool):
-    """:func:`existence_phase1` of one problem: the same arrays by the same operations, with what
-    depends on the grasp alone (``N``, the cone maps, ``c0``) or on the grasp and the bound rows
-    ``A`` (``Rv``) built once and cached on the (immutable) grasp."""
+def _existence_parts(problem: ExistenceProblem):
+    """One problem's phase I arrays, each with a batch axis of one, compiled (numba): ``s0, Sv,
+    u0, Uv, r0, Rv, c0``, the start ``v``, ``X0, N, A, b``, then the scale and ``q``. What
+    depends on the grasp alone, or on the grasp and the bound rows, is kept on the grasp; the
+    functions are those ``setup_kernels.existence_setup_batch`` runs per problem (the same bits)."""
+    from . import barrier_kernels as _kernels
+
     g = problem.grasp
     A0, b0, _ = problem.inequalities
     fixed = _existence_fixed(g)
@@ -503,13 +525,28 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
     scale = scale_of(x0, b0)
     X0 = (x0 / scale)[None]
     b = (b0 / scale).reshape(1, -1)
-    scales = np.array([scale])
-    start = None
-    if opts.kernel == "numba":  # the compiled twin of the NumPy lines below (the same roundings)
-        from . import barrier_kernels as _kernels
+    s0, u0, r0, start = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+    return s0, Sv, u0, Uv, r0, Rv, c0, start, X0, N, A, b, scale, q
 
-        s0, u0, r0, start = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+
+def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: bool):
+    """:func:`existence_phase1` of one problem: with numba the arrays of :func:`_existence_parts`
+    (those a batch stacks), else the NumPy lines of the batch for one problem."""
+    start = None
+    if opts.kernel == "numba":
+        s0, Sv, u0, Uv, r0, Rv, c0, start, X0, N, A, b, scale, q = _existence_parts(problem)
+        scales = np.array([scale])
     else:
+        g = problem.grasp
+        A0, b0, _ = problem.inequalities
+        fixed = _existence_fixed(g)
+        C, D, q, N, Sv, Uv, c0 = fixed
+        A, Rv = _existence_rows(g, fixed, A0)
+        x0 = g.particular_force(problem.wrench)
+        scale = scale_of(x0, b0)
+        X0 = (x0 / scale)[None]
+        b = (b0 / scale).reshape(1, -1)
+        scales = np.array([scale])
         s0 = np.einsum("bjm,bm->bj", C, X0)
         u0 = np.einsum("bjam,bm->bja", D, X0)
         r0 = b - np.einsum("bkm,bm->bk", A, X0)
@@ -540,6 +577,11 @@ def _make_existence_fixed(g: Grasp):
     D = np.stack([g.cones.D])
     q = g.cones.q.astype(float)
     N = np.array([g.null_space])
+    if compiled_available():
+        from . import setup_kernels as _setup
+
+        Sv, Uv, c0 = _setup.margin_maps_one(N[0], C[0], D[0], PULL)
+        return C, D, q, N, Sv[None], Uv[None], c0[None]
     Sv = np.einsum("bjm,bmp->bjp", C, N)
     Uv = np.einsum("bjam,bmp->bjap", D, N)
     Sv = np.concatenate([Sv, -np.ones(Sv.shape[:2] + (1,))], axis=2)
@@ -559,6 +601,10 @@ def _existence_rows(g: Grasp, fixed, A0: np.ndarray):
 
     def make() -> tuple[np.ndarray, np.ndarray]:
         A = np.array([A0]).reshape(1, -1, g.m)
+        if compiled_available():
+            from . import setup_kernels as _setup
+
+            return A, _setup.rows_map_one(A[0], fixed[3][0])[None]
         Rv = np.einsum("bkm,bmp->bkp", A, fixed[3])
         Rv = np.concatenate([Rv, np.ones(Rv.shape[:2] + (1,))], axis=2)
         row = np.zeros((1, 1, Rv.shape[2]))

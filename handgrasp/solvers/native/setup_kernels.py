@@ -20,6 +20,8 @@ from .linalg_kernels import AVAILABLE
 if AVAILABLE:
     from numba import njit
 
+    from .barrier_kernels import existence_start_one
+
     @njit(cache=True, error_model="numpy")
     def closure_basis_one(V, normal_index):
         """``x0 (m,)``, ``N (m, p - 1)`` and ``|a|`` for the null-space basis ``V (m, p)``:
@@ -98,3 +100,78 @@ if AVAILABLE:
         v = np.zeros(p)
         v[pz] = slack - 1.0
         return s0, Sv, u0, Uv, v
+
+    @njit(cache=True, error_model="numpy")
+    def margin_maps_one(N, C, D, pull):
+        """The maps of a margin barrier on ``x = X0 + N z`` (``v = (z, t)``): ``Sv (np, p)``,
+        ``Uv (np, 3, p)`` (``p = N.shape[1] + 1``; the margin column -1 in ``Sv``, 0 in ``Uv``)
+        and the pull term ``c0 = pull sum_j Sv[j] (p,)``."""
+        m, pz = N.shape
+        npc = C.shape[0]
+        p = pz + 1
+        Sv = np.empty((npc, p))
+        Uv = np.empty((npc, 3, p))
+        c0 = np.zeros(p)
+        for j in range(npc):
+            for k in range(pz):
+                t = 0.0
+                for i in range(m):
+                    t += C[j, i] * N[i, k]
+                Sv[j, k] = t
+                for a in range(3):
+                    t = 0.0
+                    for i in range(m):
+                        t += D[j, a, i] * N[i, k]
+                    Uv[j, a, k] = t
+            Sv[j, pz] = -1.0
+            for a in range(3):
+                Uv[j, a, pz] = 0.0
+            for k in range(p):
+                c0[k] += Sv[j, k]
+        for k in range(p):
+            c0[k] *= pull
+        return Sv, Uv, c0
+
+    @njit(cache=True, error_model="numpy")
+    def rows_map_one(A, N):
+        """``Rv (nl + 1, p)`` of the bound rows ``A (nl, m)`` on ``x = X0 + N z``: ``A N``, the
+        margin column of ones, and a last row ``t <= cap`` (0 but 1 in the margin column)."""
+        nl, m = A.shape
+        pz = N.shape[1]
+        p = pz + 1
+        Rv = np.zeros((nl + 1, p))
+        for r in range(nl):
+            for k in range(pz):
+                t = 0.0
+                for i in range(m):
+                    t += A[r, i] * N[i, k]
+                Rv[r, k] = t
+            Rv[r, pz] = 1.0
+        Rv[nl, pz] = 1.0
+        return Rv
+
+    @njit(cache=True, error_model="numpy")
+    def existence_setup_batch(C, D, N, A, X0, b, t_cap, pull):
+        """The phase I barriers of existence problems of one shape (``C (B, np, m)``, ``D``,
+        ``N (B, m, p)``, ``A (B, nl, m)``, scaled ``X0 (B, m)``, ``b (B, nl)``, ``t_cap (B,)``):
+        ``s0, Sv, u0, Uv, r0, Rv, c0`` and the starts ``v``, each problem by the very functions
+        of a single question (:func:`margin_maps_one`, :func:`rows_map_one`,
+        ``barrier_kernels.existence_start_one``): the same arrays, to the bit."""
+        B, npc, m = C.shape
+        pz = N.shape[2]
+        p = pz + 1
+        nl = A.shape[1]
+        s0 = np.empty((B, npc))
+        Sv = np.empty((B, npc, p))
+        u0 = np.empty((B, npc, 3))
+        Uv = np.empty((B, npc, 3, p))
+        r0 = np.empty((B, nl + 1))
+        Rv = np.empty((B, nl + 1, p))
+        c0 = np.empty((B, p))
+        v = np.empty((B, p))
+        for i in range(B):
+            Sv[i], Uv[i], c0[i] = margin_maps_one(N[i], C[i], D[i], pull)
+            Rv[i] = rows_map_one(A[i], N[i])
+            s, u, r, start = existence_start_one(C[i], D[i], A[i], X0[i], b[i], t_cap[i], pz)
+            s0[i], u0[i], r0[i], v[i] = s[0], u[0], r[0], start[0]
+        return s0, Sv, u0, Uv, r0, Rv, c0, v
