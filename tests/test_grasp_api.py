@@ -47,3 +47,30 @@ def test_tiny_grasps_decide_range_without_overflow() -> None:
     assert not grasp.in_range(F) and grasp.range_residual(F) > 0.5
     result = check_existence(grasp, F)
     assert result.status == "infeasible" and result.verify_certificate()
+
+
+def test_frames_and_grasp_maps_of_few_contacts_equal_the_vectorized_ones():
+    """A grasp of a few contacts takes its frames and G on plain floats (contacts._frames_scalar,
+    grasp._grasp_map_scalar); many at once take NumPy. The same operations in the same order:
+    equal to the bit, given tangents, ties of the canonical tangent and soft contacts included."""
+    from handgrasp.core.contacts import SCALAR_CONTACTS, contact_frames, layout_of
+    from handgrasp.core.grasp import grasp_maps
+
+    rng = np.random.default_rng(17)
+    kinds = ("pcwf", "sfce", "sfcl")
+    for trial in range(400):
+        k = int(rng.integers(1, SCALAR_CONTACTS + 1))
+        N = rng.normal(size=(k, 3)) * 10.0 ** rng.uniform(-3, 3)
+        if trial % 5 == 0:
+            N[0] = [1.0, -1.0, 0.0]  # a tie in |n_k|: the first index wins in both
+        T = np.full((k, 3), np.nan)
+        if trial % 3 == 0:
+            T[-1] = rng.normal(size=3)
+        n1, F1 = contact_frames(N, T)
+        n2, F2 = contact_frames(N[None], T[None])
+        assert np.array_equal(n1, n2[0]) and np.array_equal(F1, F2[0])
+        layout = layout_of(tuple(kinds[i] for i in rng.integers(0, 3, size=k)))
+        P = rng.normal(size=(k, 3))
+        assert np.array_equal(grasp_maps(P, F1, layout), grasp_maps(P[None], F1[None], layout)[0])
+    with pytest.raises(InvalidInputError, match=r"contacts\[0\].t1"):
+        contact_frames(np.array([[0, 0, 1.0]]), np.array([[0, 0, 2.0]]))

@@ -190,9 +190,16 @@ def contact_frames(normals: np.ndarray, t1: np.ndarray | None = None) -> tuple[n
     (:func:`canonical_tangent`) unless ``t1`` gives one, projected onto the tangent plane and
     normalized. ``t1``: None, or an array shaped like ``normals`` whose rows of NaN mean "none
     given". The normals must be finite and non-zero (not checked); a given ``t1`` along its
-    normal raises :class:`InvalidInputError` naming ``contacts[i].t1``."""
+    normal raises :class:`InvalidInputError` naming ``contacts[i].t1``.
+
+    Every sum is written out in one order (``(a0 b0 + a1 b1) + a2 b2``), so a few contacts
+    (:data:`SCALAR_CONTACTS` or fewer, one grasp) go through plain floats, without NumPy's
+    per-call costs, and give the same numbers, to the bit, as many contacts at once."""
     normals = np.asarray(normals, dtype=float)
-    n = normals / np.sqrt(np.einsum("...i,...i->...", normals, normals))[..., None]
+    if normals.ndim == 2 and normals.shape[0] <= SCALAR_CONTACTS:
+        return _frames_scalar(normals, None if t1 is None else np.asarray(t1, dtype=float))
+    x, y, z = normals[..., 0], normals[..., 1], normals[..., 2]
+    n = normals / np.sqrt(x * x + y * y + z * z)[..., None]
     e = _EYE[np.argmin(np.abs(n), axis=-1)]  # e_k, k = argmin |n_k| (the first on ties)
     given = None
     if t1 is not None:
@@ -201,16 +208,57 @@ def contact_frames(normals: np.ndarray, t1: np.ndarray | None = None) -> tuple[n
         if mask.any():
             given = np.argwhere(mask)
             e[mask] = t1[mask]
-    t = e - np.einsum("...i,...i->...", e, n)[..., None] * n
-    length = np.sqrt(np.einsum("...i,...i->...", t, t))
+    dot = e[..., 0] * n[..., 0] + e[..., 1] * n[..., 1] + e[..., 2] * n[..., 2]
+    t = e - dot[..., None] * n
+    length = np.sqrt(t[..., 0] * t[..., 0] + t[..., 1] * t[..., 1] + t[..., 2] * t[..., 2])
     if given is not None:
         assert t1 is not None
         for where in given:
             w = tuple(where)
-            if length[w] < 1e-9 * max(1.0, float(np.linalg.norm(t1[w]))):
-                raise InvalidInputError(f"contacts[{w[-1]}].t1", t1[w].tolist(), "must not be parallel to the normal")
+            _check_tangent(float(length[w]), t1[w], w[-1])
     t = t / length[..., None]
     return n, np.stack([t, cross(n, t), n], axis=-1)
+
+
+#: Contacts of one grasp up to which :func:`contact_frames` (and ``grasp.grasp_maps``) work on
+#: plain floats: below this, NumPy's per-call costs exceed the arithmetic.
+SCALAR_CONTACTS = 8
+
+
+def _check_tangent(length: float, given: np.ndarray, i: int) -> None:
+    if length < 1e-9 * max(1.0, float(np.linalg.norm(given))):
+        raise InvalidInputError(f"contacts[{i}].t1", given.tolist(), "must not be parallel to the normal")
+
+
+def _frames_scalar(normals: np.ndarray, t1: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`contact_frames` of ``(k, 3)`` normals on floats: the same operations in the same
+    order, one contact at a time."""
+    ns, frames = [], []
+    has = [False] * len(normals) if t1 is None else (~np.isnan(t1).any(axis=-1)).tolist()
+    for i, (x, y, z) in enumerate(normals.tolist()):
+        length = math.sqrt(x * x + y * y + z * z)
+        n0, n1, n2 = x / length, y / length, z / length
+        given = has[i]
+        if given:
+            e0, e1, e2 = t1[i].tolist()  # type: ignore[index]
+        else:  # e_k, k = argmin |n_k| (the first on ties)
+            a0, a1, a2 = abs(n0), abs(n1), abs(n2)
+            k = 0
+            if a1 < a0:
+                k = 1
+            if a2 < (a0, a1)[k]:
+                k = 2
+            e0, e1, e2 = float(k == 0), float(k == 1), float(k == 2)
+        dot = e0 * n0 + e1 * n1 + e2 * n2
+        t0, t1_, t2 = e0 - dot * n0, e1 - dot * n1, e2 - dot * n2
+        tl = math.sqrt(t0 * t0 + t1_ * t1_ + t2 * t2)
+        if given:
+            _check_tangent(tl, t1[i], i)  # type: ignore[index]
+        t0, t1_, t2 = t0 / tl, t1_ / tl, t2 / tl
+        b0, b1, b2 = n1 * t2 - n2 * t1_, n2 * t0 - n0 * t2, n0 * t1_ - n1 * t0  # n x t, as vectors.cross
+        ns.append((n0, n1, n2))
+        frames.append(((t0, b0, n0), (t1_, b1, n1), (t2, b2, n2)))
+    return np.array(ns), np.array(frames)
 
 
 @functools.lru_cache(maxsize=256)

@@ -9,7 +9,7 @@ from functools import cached_property
 import numpy as np
 
 from .cones import ConeStructure, stack_cone_pieces
-from .contacts import Contact, ContactLayout, contact_frames, friction_parameters, layout_of
+from .contacts import SCALAR_CONTACTS, Contact, ContactLayout, contact_frames, friction_parameters, layout_of
 from .exceptions import InvalidInputError
 from .vectors import cross
 
@@ -29,6 +29,8 @@ def grasp_maps(positions: np.ndarray, frames: np.ndarray, layout: ContactLayout)
     F = np.asarray(frames, dtype=float)
     lead = P.shape[:-2]
     k = layout.k
+    if not lead and k <= SCALAR_CONTACTS:
+        return _grasp_map_scalar(P, F, layout)
     D = np.swapaxes(F, -1, -2)  # (..., k, axis, xyz)
     G = np.zeros(lead + (6, layout.m))
     cols = layout.trans.reshape(-1)
@@ -36,6 +38,24 @@ def grasp_maps(positions: np.ndarray, frames: np.ndarray, layout: ContactLayout)
     G[..., 3:, cols] = np.swapaxes(cross(P[..., :, None, :], D).reshape(lead + (3 * k, 3)), -1, -2)
     G[..., 3:, layout.torsion] = np.swapaxes(F[..., 2][..., layout.soft, :], -1, -2)  # the soft normals
     return G
+
+
+def _grasp_map_scalar(P: np.ndarray, F: np.ndarray, layout: ContactLayout) -> np.ndarray:
+    """:func:`grasp_maps` of one grasp of a few contacts on floats: the same products and
+    differences (``vectors.cross``), so the same numbers to the bit."""
+    G = [[0.0] * layout.m for _ in range(6)]
+    trans = layout.trans.tolist()
+    torsion = iter(layout.torsion.tolist())
+    for i, ((p0, p1, p2), frame, soft) in enumerate(zip(P.tolist(), F.tolist(), layout.soft.tolist())):
+        for a in range(3):
+            d0, d1, d2 = frame[0][a], frame[1][a], frame[2][a]
+            col = trans[i][a]
+            G[0][col], G[1][col], G[2][col] = d0, d1, d2
+            G[3][col], G[4][col], G[5][col] = p1 * d2 - p2 * d1, p2 * d0 - p0 * d2, p0 * d1 - p1 * d0
+        if soft:
+            col = next(torsion)
+            G[3][col], G[4][col], G[5][col] = frame[0][2], frame[1][2], frame[2][2]
+    return np.array(G)
 
 
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
@@ -98,7 +118,7 @@ class Grasp:
         if k == 0:
             raise InvalidInputError("contacts", [], "a grasp needs at least one contact")
         for name, a in (("position", P), ("normal", N)):
-            if a.shape != (k, 3) or not np.all(np.isfinite(a)):
+            if a.shape != (k, 3) or not np.isfinite(a).all():
                 raise InvalidInputError(f"contacts.{name}", a.tolist(), f"must be {k} rows of 3 finite numbers")
         layout = layout_of(tuple(models))
         mus = [mu] * k if np.ndim(mu) == 0 else list(mu)  # type: ignore[arg-type]
@@ -106,17 +126,19 @@ class Grasp:
         tangents = [None] * k if t1 is None else list(t1)
         if not len(mus) == len(mu_ts) == len(tangents) == k:
             raise InvalidInputError("contacts", k, "mu, mu_t and t1 need one entry per contact")
-        lengths = np.sqrt(np.einsum("ki,ki->k", N, N))
-        T = np.full((k, 3), np.nan)
+        lengths = np.einsum("ki,ki->k", N, N).tolist()  # squared: |n| < 1e-12 is |n|^2 < 1e-24
+        any_tangent = any(t is not None for t in tangents)
+        T = np.full((k, 3), np.nan) if any_tangent else None
         for i in range(k):  # the parameters, as the constructor checks them
-            if lengths[i] < 1e-12:
+            if not lengths[i] >= 1e-24:
                 raise InvalidInputError(f"contacts[{i}].normal", N[i].tolist(), "must be non-zero")
             mus[i], mu_ts[i] = friction_parameters(models[i], mus[i], mu_ts[i], f"contacts[{i}].")
             if tangents[i] is not None:
+                assert T is not None
                 T[i] = tangents[i]
-                if not np.all(np.isfinite(T[i])):
+                if not np.isfinite(T[i]).all():
                     raise InvalidInputError(f"contacts[{i}].t1", list(tangents[i]), "must be 3 finite numbers")
-        given = [None if t is None else T[i].copy() for i, t in enumerate(tangents)]
+        given = [None if t is None else T[i].copy() for i, t in enumerate(tangents)] if T is not None else None
         return cls.assemble(P, N, layout, mus, mu_ts, T, given)
 
     @classmethod
