@@ -271,3 +271,41 @@ def test_compiled_existence_maps_agree_and_a_batch_answers_as_one(seed):
         alone = solver.existence(prob)
         batch = solver.existence_batch([prob] * 3 + [ExistenceProblem(g, prob.bounds, 0.5 * prob.wrench)])
         assert all(r.margin == alone.margin and r.status == alone.status for r in batch[:3])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_compiled_capacity_setup_and_conic_form(seed):
+    """The capacity's compiled phase I set-up (``setup_kernels.capacity_setup_batch``) agrees
+    with ``build_barrier`` to 1e-13, a problem gets the same capacity alone and in a batch, and
+    the compiled conic form of one barrier (``conic_form_one``) equals NumPy's to the bit."""
+    from handgrasp import CapacityProblem
+    from handgrasp.solvers.native import setup_kernels as _setup
+
+    rng = np.random.default_rng(700 + seed)
+    g = random_grasp(rng, 2 + seed % 11, MODELS[seed % 4])
+    for kind in ("none", "box", "effort"):
+        bounds = bounds_for(rng, g, kind)
+        A0, b0, _ = ExistenceProblem(g, bounds, np.zeros(6)).inequalities
+        Xb = g.particular_force(g.G @ random_interior_force(rng, g, fill=0.2, normal_range=(0.1, 0.3)))
+        d = g.G @ rng.normal(size=g.m)
+        N = np.concatenate([g.null_space, g.particular_force(d)[:, None]], axis=1)[None]
+        A, b = A0.reshape(1, -1, g.m), b0.reshape(1, -1)
+        ref = build_barrier([g], Xb[None], N, A, b, margin=True, pull=PULL)
+        C, D = g.cones.C[None], g.cones.D[None]
+        s0, Sv, u0, Uv, r0, Rv, c0, v = _setup.capacity_setup_batch(C, D, N, A, Xb[None], b, PULL)
+        pairs = ((s0, ref.s0), (Sv, ref.Sv), (u0, ref.u0), (Uv, ref.Uv), (r0, ref.r0), (Rv, ref.Rv), (c0, ref.c0))
+        for mine, theirs in pairs:
+            assert mine.shape == theirs.shape
+            assert np.abs(mine - theirs).max(initial=0.0) <= 1e-13 * max(1.0, np.abs(theirs).max(initial=0.0))
+        t0 = _margins.initial_margin_point(ref, N.shape[2] + 1)[0, -1]
+        assert abs(v[0, -1] - t0) <= 1e-12 * max(1.0, abs(t0))
+        # the conic form: compiled for one barrier, NumPy's batch of two
+        G1, h1, off1, dim1 = _margins.conic_form(ref)
+        two = ref.take(np.array([0, 0]))
+        G2, h2, off2, dim2 = _margins.conic_form(two)
+        assert np.array_equal(G1[0], G2[0]) and np.array_equal(h1[0], h2[0])
+        assert np.array_equal(off1, off2) and np.array_equal(dim1, dim2)
+        prob = CapacityProblem(g, bounds, d, g.G @ Xb)
+        alone = NativeSolver().capacity(prob)
+        batch = NativeSolver().capacity_batch([prob, CapacityProblem(g, bounds, 2 * d, g.G @ Xb), prob])
+        assert batch[0].capacity == alone.capacity == batch[2].capacity and batch[0].status == alone.status

@@ -129,10 +129,19 @@ def conic_form(bar: Barrier) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     each arrow piece of size ``q`` a second-order cone of dimension ``q`` (``(s, u_1..u_{q-1})``;
     a 1 x 1 piece the half-line ``s >= 0``), then one half-line per linear row. Returns
     ``G (B, m, p)``, ``h (B, m)`` and the cones' offsets and dimensions."""
+    B, _, p = bar.Sv.shape
+    if B == 1 and compiled_available():  # one compiled call: the same copies and negations
+        from . import setup_kernels as _setup
+
+        args = (bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0])
+        _, h1, off1, dim1 = _setup.conic_form_one(*args, False)
+        G1 = per_object(
+            _g_cache, (bar.Sv, bar.Uv, bar.Rv), lambda: _setup.conic_form_one(*args, True)[0][None], _G_CACHE_SIZE
+        )
+        return G1, h1[None], off1, dim1
     dim, off, rows_s, pieces, comps, rows_u, rows_l, m = _conic_layout(
         np.ascontiguousarray(bar.q, dtype=float).tobytes(), bar.r0.shape[1]
     )
-    B, _, p = bar.Sv.shape
 
     def make_g() -> np.ndarray:
         G = np.empty((B, m, p))
@@ -187,9 +196,7 @@ def _maximize_margin_primal_dual(
     # A run for a first positive t (the capacity's phase I) needs only its strictly feasible point
     polish = accepted & ~at_cap if capped else (np.zeros(B, dtype=bool) if positive else accepted.copy())
     if np.any(polish):
-        tau, nu = 1.0, bar.degree
-        while nu / tau > gap_tol:  # the path's taus: 1, mu, mu^2, ...
-            tau *= PATH_MU
+        tau = last_tau(bar.degree, gap_tol)
         c = np.zeros_like(v)
         c[:, -1] = -1.0
         v, _, centered = newton_center(
@@ -198,6 +205,15 @@ def _maximize_margin_primal_dual(
         accepted &= centered | ~polish
     out = MarginRun(v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool))
     return out, accepted
+
+
+@functools.lru_cache(maxsize=256)
+def last_tau(degree: float, gap_tol: float) -> float:
+    """The path's last ``tau`` (``1, mu, mu^2, ...`` until ``degree / tau <= gap_tol``)."""
+    tau = 1.0
+    while degree / tau > gap_tol:
+        tau *= PATH_MU
+    return tau
 
 
 def _primal_dual_one(bar, v, accepted: bool, iterations: int, gap_tol, capped: bool, positive: bool, max_iter):
@@ -216,9 +232,7 @@ def _primal_dual_one(bar, v, accepted: bool, iterations: int, gap_tol, capped: b
     if positive:
         accepted = accepted and v[0, -1] > 0
     if accepted and not at_cap and not positive:  # the polish (see _maximize_margin_primal_dual)
-        tau = 1.0
-        while bar.degree / tau > gap_tol:
-            tau *= PATH_MU
+        tau = last_tau(bar.degree, gap_tol)
         c = np.zeros(v.shape[1])
         c[-1] = -1.0
         _, accepted = _kernels.newton_center_one(

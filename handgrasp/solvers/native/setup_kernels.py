@@ -175,3 +175,98 @@ if AVAILABLE:
             s, u, r, start = existence_start_one(C[i], D[i], A[i], X0[i], b[i], t_cap[i], pz)
             s0[i], u0[i], r0[i], v[i] = s[0], u[0], r[0], start[0]
         return s0, Sv, u0, Uv, r0, Rv, c0, v
+
+    @njit(cache=True, error_model="numpy")
+    def margin_start_one(C, D, A, X0, b, pz):
+        """The offsets of a margin barrier at ``x = X0`` without a cap row (the capacity's phase
+        I): ``s0 (np,)``, ``u0 (np, 3)``, ``r0 = b - A X0 (nl,)``, and the start ``v (pz + 1,)``:
+        ``z = 0``, ``t`` one unit below the smallest slack."""
+        m = X0.shape[0]
+        npc = C.shape[0]
+        nl = A.shape[0]
+        s0 = np.empty(npc)
+        u0 = np.empty((npc, 3))
+        r0 = np.empty(nl)
+        slack = np.inf
+        for j in range(npc):
+            t = 0.0
+            for i in range(m):
+                t += C[j, i] * X0[i]
+            s0[j] = t
+            uu = 0.0
+            for a in range(3):
+                t = 0.0
+                for i in range(m):
+                    t += D[j, a, i] * X0[i]
+                u0[j, a] = t
+                uu += t * t
+            slack = min(slack, s0[j] - math.sqrt(uu))
+        for r in range(nl):
+            t = b[r]
+            for i in range(m):
+                t -= A[r, i] * X0[i]
+            r0[r] = t
+            slack = min(slack, t)
+        v = np.zeros(pz + 1)
+        v[pz] = slack - 1.0
+        return s0, u0, r0, v
+
+    @njit(cache=True, error_model="numpy")
+    def capacity_setup_batch(C, D, N, A, X0, b, pull):
+        """The phase I barriers of capacity problems of one shape (``N (B, m, pz)`` with the
+        direction as its last column, scaled base forces ``X0``): ``s0, Sv, u0, Uv, r0, Rv, c0``
+        and the starts ``v``; one problem alone gets the same arrays (a batch of one)."""
+        B, npc, m = C.shape
+        pz = N.shape[2]
+        p = pz + 1
+        nl = A.shape[1]
+        s0 = np.empty((B, npc))
+        Sv = np.empty((B, npc, p))
+        u0 = np.empty((B, npc, 3))
+        Uv = np.empty((B, npc, 3, p))
+        r0 = np.empty((B, nl))
+        Rv = np.empty((B, nl, p))
+        c0 = np.empty((B, p))
+        v = np.empty((B, p))
+        for i in range(B):
+            Sv[i], Uv[i], c0[i] = margin_maps_one(N[i], C[i], D[i], pull)
+            rows = rows_map_one(A[i], N[i])
+            Rv[i] = rows[:nl]
+            s0[i], u0[i], r0[i], v[i] = margin_start_one(C[i], D[i], A[i], X0[i], b[i], pz)
+        return s0, Sv, u0, Uv, r0, Rv, c0, v
+
+    @njit(cache=True, error_model="numpy")
+    def conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, with_g):
+        """One barrier as the conic program ``h - G v in K`` of ``margins.conic_form`` (its
+        entries copied or negated: the same numbers): ``G (m, p)`` (only with ``with_g``; else
+        ``(0, p)``), ``h (m,)``, the cones' offsets and dimensions."""
+        npc = s0.shape[0]
+        nl = r0.shape[0]
+        p = Sv.shape[1]
+        n = npc + nl
+        dim = np.empty(n, dtype=np.int64)
+        off = np.empty(n, dtype=np.int64)
+        m = 0
+        for j in range(n):
+            dim[j] = int(q[j]) if j < npc else 1
+            off[j] = m
+            m += dim[j]
+        h = np.empty(m)
+        G = np.empty((m if with_g else 0, p))
+        for j in range(npc):
+            o = off[j]
+            h[o] = s0[j]
+            for c in range(dim[j] - 1):
+                h[o + 1 + c] = u0[j, c]
+            if with_g:
+                for k in range(p):
+                    G[o, k] = -Sv[j, k]
+                    for c in range(dim[j] - 1):
+                        G[o + 1 + c, k] = -Uv[j, c, k]
+        for r in range(nl):
+            o = off[npc + r]
+            h[o] = r0[r]
+            if with_g:
+                for k in range(p):
+                    G[o, k] = Rv[r, k]
+        return G, h, off, dim

@@ -461,7 +461,16 @@ class NativeSolver:
             A = np.array([q[0] for q in ineq]).reshape(len(sub), -1, m)
             b = np.array([q[1] for q in ineq]).reshape(len(sub), -1) / scales[:, None]
             p = N.shape[2]
-            bar1 = build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
+            v_start = None
+            if self.kernel == "numba":  # every problem by the compiled set-up (alone: a batch of one)
+                from . import setup_kernels as _setup
+
+                C = np.stack([g.cones.C for g in grasps])
+                D = np.stack([g.cones.D for g in grasps])
+                s0, Sv, u0, Uv, r0, Rv, c0, v_start = _setup.capacity_setup_batch(C, D, N, A, Xb, b, PULL)
+                bar1 = Barrier(s0, Sv, u0, Uv, grasps[0].cones.q.astype(float), r0, Rv, c0, PULL)
+            else:
+                bar1 = build_barrier(grasps, Xb, N, A, b, margin=True, pull=PULL)
             run = maximize_margin(
                 bar1,
                 p,
@@ -469,7 +478,8 @@ class NativeSolver:
                 gap_tol=self.gap_tol,
                 kernel=self.kernel,
                 max_iter=self.max_iter,
-                primal_dual=True,  # its optimum is as good a strictly feasible start as any
+                start=v_start,
+                primal_dual=True,  # its first strictly feasible point with t > 0 is the start of phase II
             )
             interior = run.t > 0
             bar = without_margin(bar1)
