@@ -20,7 +20,9 @@ from .linalg_kernels import AVAILABLE
 if AVAILABLE:
     from numba import njit
 
-    from .barrier_kernels import existence_start_one
+    from .barrier_kernels import existence_start_one, newton_center_one
+    from .pd_kernels import CONVERGED as PD_CONVERGED
+    from .pd_kernels import STOP_OPTIMUM, STOP_POSITIVE, solve_conic
 
     @njit(cache=True, error_model="numpy")
     def closure_basis_one(V, normal_index):
@@ -270,3 +272,47 @@ if AVAILABLE:
                 for k in range(p):
                     G[o, k] = Rv[r, k]
         return G, h, off, dim
+
+    @njit(cache=True, error_model="numpy")
+    def capacity_one(C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
+        """Both phases of one capacity problem as ``solver._capacity_group`` runs them where the
+        primal-dual method answers, in one call: phase I's set-up (the functions of
+        :func:`capacity_setup_batch`), its first strictly feasible point with ``t > 0``
+        (``STOP_POSITIVE``), phase II without the margin column to its optimum, and the polish
+        into the path's central point at ``tau2``. Returns ``(code, v, iterations)``: code 0
+        where all of it succeeded (``v``: phase II's ``(z, s)``), else 1 and the caller runs the
+        general path, which also classifies the failure."""
+        pz = N.shape[1]
+        p = pz + 1
+        nl = A.shape[0]
+        Sv, Uv, c0 = margin_maps_one(N, C, D, pull)
+        Rv = rows_map_one(A, N)[:nl]
+        s0, u0, r0, v = margin_start_one(C, D, A, Xb, b, pz)
+        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
+        m = h.shape[0]
+        s = np.empty(m)
+        z = np.empty(m)
+        c = np.zeros(p)
+        c[p - 1] = -1.0
+        code, it1 = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, STOP_POSITIVE)
+        v2 = v[:pz].copy()
+        if code != PD_CONVERGED or not v[p - 1] > 0.0:
+            return 1, v2, it1
+        # phase II: the barrier without the margin column (barrier.without_margin)
+        Sv2 = Sv[:, :pz].copy()
+        Uv2 = Uv[:, :, :pz].copy()
+        Rv2 = Rv[:, :pz].copy()
+        c02 = np.zeros(pz)
+        for j in range(Sv2.shape[0]):
+            for k in range(pz):
+                c02[k] += Sv2[j, k]
+        for k in range(pz):
+            c02[k] = pull * c02[k]
+        G2, h2, off2, dim2 = conic_form_one(s0, Sv2, u0, Uv2, q, r0, Rv2, True)
+        c2 = np.zeros(pz)
+        c2[pz - 1] = -1.0
+        code, it2 = solve_conic(G2, h2, c2, off2, dim2, v2, s, z, gap_tol, limit, divergence, STOP_OPTIMUM)
+        if code != PD_CONVERGED:
+            return 1, v2, it1 + it2
+        _, ok = newton_center_one(s0, Sv2, u0, Uv2, q, r0, Rv2, c02, v2, c2, tau2, 1.0, newton_tol, max_iter, True)
+        return (0 if ok else 1), v2, it1 + it2

@@ -105,20 +105,21 @@ class NativeSolver:
         self.maxdet = maxdet
 
     # ---------------------------------------------------------------- single problems
+    # a single problem is a group of one: the group methods directly, without the grouping
     def force_closure(self, problem: ForceClosureProblem) -> ForceClosureResult:
-        return self.force_closure_batch([problem])[0]
+        return self._force_closure_group([problem])[0]
 
     def existence(self, problem: ExistenceProblem) -> ExistenceResult:
-        return self.existence_batch([problem])[0]
+        return self._existence_group([problem])[0]
 
     def optimization(self, problem: OptimizationProblem, warm_start: np.ndarray | None = None) -> OptimizationResult:
         """MAXDET (or the linear objective); ``warm_start``: a previous force ``x`` to start from
         (used when strictly inside the cones, e.g. the last answer of a control loop)."""
         warm = None if warm_start is None else [warm_start]
-        return self.optimization_batch([problem], record_history=True, warm_start=warm)[0]
+        return self._optimization_group([problem], True, warm)[0]
 
     def capacity(self, problem: CapacityProblem) -> CapacityResult:
-        return self.capacity_batch([problem])[0]
+        return self._capacity_group([problem])[0]
 
     def parametrized_maxdet(self, problem: OptimizationProblem, warm_start: bool = True) -> MaxdetSolver:
         """A reusable MAXDET model for ``problem``'s grasp, rows and weights (``MaxdetSolver``)."""
@@ -441,6 +442,10 @@ class NativeSolver:
     # ---------------------------------------------------------------- capacity
     def _capacity_group(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
         start = time.perf_counter()
+        if len(problems) == 1 and self.kernel == "numba":
+            quick = self._capacity_one(problems[0], start)
+            if quick is not None:
+                return [quick]
         B = len(problems)
         results: dict[int, CapacityResult] = {}
         for i, prob in enumerate(problems):
@@ -552,6 +557,42 @@ class NativeSolver:
                     force=x,
                 )
         return [results[i] for i in range(B)]
+
+    def _capacity_one(self, prob: CapacityProblem, start: float) -> CapacityResult | None:
+        """One capacity problem in one compiled call (``setup_kernels.capacity_one``): the
+        arithmetic of the general path below where the primal-dual method answers both phases
+        (the same numbers, to the bit); None where it does not (the general path then runs and
+        classifies) or where ``d`` is not in range(G)."""
+        from . import margins as _margins
+        from . import setup_kernels as _setup
+
+        g = prob.grasp
+        if not _margins.PRIMAL_DUAL or not g.in_range(prob.direction):
+            return None
+        A0, b0, _ = prob.inequalities
+        xb = g.particular_force(prob.base_wrench)
+        xd = g.particular_force(prob.direction)
+        scale = scale_of(xb, xd, b0)
+        xb, xd = xb / scale, xd / scale
+        N = np.concatenate([g.null_space, xd[:, None]], axis=1)
+        q = g.cones.q.astype(float)
+        tau2 = _margins.last_tau(float(q.sum() + A0.shape[0]), self.gap_tol)  # phase II's last tau
+        limit = min(_margins.PRIMAL_DUAL_MAX_ITER, int(self.max_iter))
+        code, v, iterations = _setup.capacity_one(
+            g.cones.C, g.cones.D, q, N, np.ascontiguousarray(A0), xb, b0 / scale, PULL, float(self.gap_tol),
+            limit, UNBOUNDED_LIMIT, tau2, NEWTON_TOL, int(self.max_iter),
+        )  # fmt: skip
+        if code != 0:
+            return None
+        return CapacityResult(
+            status=OPTIMAL,
+            solver=self.name,
+            iterations=int(iterations),
+            solve_time=time.perf_counter() - start,
+            problem=prob,
+            capacity=float(v[-1]),
+            force=scale * (xb + N @ v),
+        )
 
     def _capacity_off_range(self, prob: CapacityProblem) -> CapacityResult:
         """``d`` not in range(G): only the ``s`` that cancels ``F0``'s off-range part can work."""
