@@ -123,7 +123,8 @@ class GraspLoop:
     def force_closure(self, positions: np.ndarray, normals: np.ndarray) -> float | np.ndarray:
         """Force-closure margin ``t*`` (``> 0``: force closure) per grasp."""
         grasps, single = self._grasps(positions, normals)
-        results = self.solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+        problems = [ForceClosureProblem(g) for g in grasps]
+        results = [self.solver.force_closure(problems[0])] if single else self.solver.force_closure_batch(problems)
         return self._out(results, single, lambda r: r.margin, (OPTIMAL,))
 
     def existence(
@@ -134,7 +135,8 @@ class GraspLoop:
         grasps, single = self._grasps(positions, normals)
         W = self._per_grasp(wrench, len(grasps), "wrench")
         Bs = self._bounds(bounds, len(grasps))
-        results = self.solver.existence_batch([ExistenceProblem(g, b, w) for g, b, w in zip(grasps, Bs, W)])
+        problems = [ExistenceProblem(g, b, w) for g, b, w in zip(grasps, Bs, W)]
+        results = [self.solver.existence(problems[0])] if single else self.solver.existence_batch(problems)
         return self._out(results, single, lambda r: r.margin, (OPTIMAL, INFEASIBLE))
 
     def optimal_forces(
@@ -183,7 +185,7 @@ class GraspLoop:
         F0 = self._per_grasp(np.zeros(6) if base_wrench is None else base_wrench, len(grasps), "base_wrench")
         Bs = self._bounds(bounds, len(grasps))
         problems = [CapacityProblem(g, b, d, f) for g, b, d, f in zip(grasps, Bs, D, F0)]
-        results = self.solver.capacity_batch(problems)
+        results = [self.solver.capacity(problems[0])] if single else self.solver.capacity_batch(problems)
         return self._out(results, single, lambda r: r.capacity, (OPTIMAL, INFEASIBLE, UNBOUNDED))
 
     # ---------------------------------------------------------------- helpers
