@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from handgrasp import Bounds, check_force_closure
-from handgrasp.core.problems import ExistenceProblem
+from handgrasp.core.problems import ExistenceProblem, ForceClosureProblem
 from handgrasp.solvers.native import NativeSolver
 from handgrasp.solvers.native import margins as _margins
 from handgrasp.solvers.native.barrier import build_barrier
@@ -309,3 +309,42 @@ def test_compiled_capacity_setup_and_conic_form(seed):
         alone = NativeSolver().capacity(prob)
         batch = NativeSolver().capacity_batch([prob, CapacityProblem(g, bounds, 2 * d, g.G @ Xb), prob])
         assert batch[0].capacity == alone.capacity == batch[2].capacity and batch[0].status == alone.status
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_force_closure_alone_equals_the_batch(seed):
+    """A grasp's force closure alone (one compiled call, ``setup_kernels.closure_solve_one``)
+    and in a batch (the general path): the same margin, internal force and iterations, to the
+    bit."""
+    rng = np.random.default_rng(900 + seed)
+    grasps = [random_grasp(rng, 2 + (seed + i) % 9, MODELS[(seed + i) % 4]) for i in range(4)]
+    solver = NativeSolver()
+    for g in grasps:
+        alone = solver.force_closure(ForceClosureProblem(g))
+        others = [ForceClosureProblem(h) for h in grasps if h.models == g.models]
+        batch = solver.force_closure_batch([ForceClosureProblem(g)] + others)
+        assert batch[0].margin == alone.margin and batch[0].iterations == alone.iterations
+        assert batch[0].status == alone.status and batch[0].has_force_closure == alone.has_force_closure
+        if alone.internal_force is not None:
+            assert np.array_equal(batch[0].internal_force, alone.internal_force)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_existence_alone_equals_the_batch(seed):
+    """An existence question alone (a "yes" in one compiled call,
+    ``setup_kernels.existence_solve_one``; a "no" by the general path) and in a batch: the same
+    margin, force, status and iterations, to the bit."""
+    rng = np.random.default_rng(1100 + seed)
+    g = random_grasp(rng, 2 + seed % 9, MODELS[seed % 4])
+    solver = NativeSolver()
+    for kind in ("none", "box", "effort"):
+        bounds = bounds_for(rng, g, kind)
+        F = g.G @ random_interior_force(rng, g)
+        for scale in (1.0, 0.3, 40.0):  # at the cap, below it, beyond the bounds ("no")
+            prob = ExistenceProblem(g, bounds, scale * F)
+            alone = solver.existence(prob)
+            batch = solver.existence_batch([prob, ExistenceProblem(g, bounds, 0.5 * F)])
+            assert batch[0].margin == alone.margin and batch[0].iterations == alone.iterations
+            assert batch[0].status == alone.status and batch[0].feasible == alone.feasible
+            if alone.force is not None:
+                assert np.array_equal(batch[0].force, alone.force)

@@ -20,9 +20,9 @@ from .linalg_kernels import AVAILABLE
 if AVAILABLE:
     from numba import njit
 
-    from .barrier_kernels import existence_start_one, newton_center_one
+    from .barrier_kernels import existence_start_one, newton_center_one, reaches_cap_one
     from .pd_kernels import CONVERGED as PD_CONVERGED
-    from .pd_kernels import STOP_OPTIMUM, STOP_POSITIVE, solve_conic
+    from .pd_kernels import STOP_CAP, STOP_OPTIMUM, STOP_POSITIVE, solve_conic
 
     @njit(cache=True, error_model="numpy")
     def closure_basis_one(V, normal_index):
@@ -316,3 +316,57 @@ if AVAILABLE:
             return 1, v2, it1 + it2
         _, ok = newton_center_one(s0, Sv2, u0, Uv2, q, r0, Rv2, c02, v2, c2, tau2, 1.0, newton_tol, max_iter, True)
         return (0 if ok else 1), v2, it1 + it2
+
+    @njit(cache=True, error_model="numpy")
+    def closure_solve_one(s0, Sv, u0, Uv, q, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter):
+        """The force-closure margin of one barrier (``closure_barrier_one``'s arrays, start
+        ``v0``) as ``margins.maximize_margin`` runs it where the primal-dual method converges: the
+        method to the optimum, then the polish into the path's central point at ``tau``.
+        Returns ``(code, v, iterations)``: code 0 where both succeeded, else 1 (the caller runs
+        the general path)."""
+        p = v0.shape[0]
+        r0 = np.zeros(0)
+        Rv = np.zeros((0, p))
+        c0 = np.zeros(p)
+        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
+        m = h.shape[0]
+        s = np.empty(m)
+        z = np.empty(m)
+        c = np.zeros(p)
+        c[p - 1] = -1.0
+        v = v0.copy()
+        code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, STOP_OPTIMUM)
+        if code != PD_CONVERGED:
+            return 1, v, it
+        _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
+        return (0 if ok else 1), v, it
+
+    @njit(cache=True, error_model="numpy")
+    def existence_solve_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter):
+        """The existence margin of one barrier (cap row last) as ``margins.maximize_margin``
+        runs it where the primal-dual method answers a "yes": the method (``STOP_CAP``), the cap
+        proof (``reaches_cap_one``: then ``t`` is the cap), else the polish at ``tau``. Returns
+        ``(code, v, iterations)``: code 0 for a margin ``t >= 0`` so found, else 1 (the caller
+        runs the general path, which also proves a "no")."""
+        p = v0.shape[0]
+        nl = r0.shape[0]
+        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
+        m = h.shape[0]
+        s = np.empty(m)
+        z = np.empty(m)
+        c = np.zeros(p)
+        c[p - 1] = -1.0
+        v = v0.copy()
+        code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, STOP_CAP)
+        if code != PD_CONVERGED:
+            return 1, v, it
+        at_cap = reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v)
+        if at_cap:
+            v[p - 1] = r0[nl - 1]
+        if not v[p - 1] >= 0.0:
+            return 1, v, it
+        if not at_cap:
+            _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
+            if not ok:
+                return 1, v, it
+        return 0, v, it

@@ -55,6 +55,7 @@ from ...core.results import (
 )
 from . import certificates
 from . import maxdet as _maxdet
+from . import single as _single
 from .barrier import Barrier, build_barrier, newton_center, without_margin
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import (
@@ -174,6 +175,10 @@ class NativeSolver:
         B = len(problems)
         if B == 1:
             X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
+            if feasible_norm[0] and self.kernel == "numba":
+                quick = _single.force_closure_one(self, problems[0], X0a, Na, bar, v0, start)
+                if quick is not None:
+                    return [quick]
         else:
             X0a, Na, feasible_norm, bar, v0 = _closure_arrays(grasps)
         p = Na.shape[2]
@@ -221,6 +226,10 @@ class NativeSolver:
     # ---------------------------------------------------------------- existence
     def _existence_group(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
         start = time.perf_counter()
+        if len(problems) == 1 and self.kernel == "numba":
+            quick = _single.existence_one(self, problems[0], start)
+            if quick is not None:
+                return [quick]
         B = len(problems)
         results: list[ExistenceResult | None] = [None] * B
         solvable = []
@@ -443,7 +452,7 @@ class NativeSolver:
     def _capacity_group(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
         start = time.perf_counter()
         if len(problems) == 1 and self.kernel == "numba":
-            quick = self._capacity_one(problems[0], start)
+            quick = _single.capacity_one(self, problems[0], start)
             if quick is not None:
                 return [quick]
         B = len(problems)
@@ -557,42 +566,6 @@ class NativeSolver:
                     force=x,
                 )
         return [results[i] for i in range(B)]
-
-    def _capacity_one(self, prob: CapacityProblem, start: float) -> CapacityResult | None:
-        """One capacity problem in one compiled call (``setup_kernels.capacity_one``): the
-        arithmetic of the general path below where the primal-dual method answers both phases
-        (the same numbers, to the bit); None where it does not (the general path then runs and
-        classifies) or where ``d`` is not in range(G)."""
-        from . import margins as _margins
-        from . import setup_kernels as _setup
-
-        g = prob.grasp
-        if not _margins.PRIMAL_DUAL or not g.in_range(prob.direction):
-            return None
-        A0, b0, _ = prob.inequalities
-        xb = g.particular_force(prob.base_wrench)
-        xd = g.particular_force(prob.direction)
-        scale = scale_of(xb, xd, b0)
-        xb, xd = xb / scale, xd / scale
-        N = np.concatenate([g.null_space, xd[:, None]], axis=1)
-        q = g.cones.q.astype(float)
-        tau2 = _margins.last_tau(float(q.sum() + A0.shape[0]), self.gap_tol)  # phase II's last tau
-        limit = min(_margins.PRIMAL_DUAL_MAX_ITER, int(self.max_iter))
-        code, v, iterations = _setup.capacity_one(
-            g.cones.C, g.cones.D, q, N, np.ascontiguousarray(A0), xb, b0 / scale, PULL, float(self.gap_tol),
-            limit, UNBOUNDED_LIMIT, tau2, NEWTON_TOL, int(self.max_iter),
-        )  # fmt: skip
-        if code != 0:
-            return None
-        return CapacityResult(
-            status=OPTIMAL,
-            solver=self.name,
-            iterations=int(iterations),
-            solve_time=time.perf_counter() - start,
-            problem=prob,
-            capacity=float(v[-1]),
-            force=scale * (xb + N @ v),
-        )
 
     def _capacity_off_range(self, prob: CapacityProblem) -> CapacityResult:
         """``d`` not in range(G): only the ``s`` that cancels ``F0``'s off-range part can work."""

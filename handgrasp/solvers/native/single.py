@@ -1,0 +1,128 @@
+"""One question in one compiled call: the native solver's path for a single force-closure,
+existence or capacity problem where the primal-dual method answers (``setup_kernels``'s
+``closure_solve_one``, ``existence_solve_one``, ``capacity_one``). Each is the arithmetic of the
+general path of ``solver.py`` (the same numbers, to the bit, tested against a batch) without
+its Python between the steps; each returns None where it does not answer, and the general path
+then runs and classifies (iteration limits, a "no" with its certificate, no interior).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...core.problems import CapacityProblem, ExistenceProblem
+from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
+from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT
+from .maxdet import scale_of
+
+if TYPE_CHECKING:
+    from .solver import NativeSolver
+
+
+def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float) -> ForceClosureResult | None:
+    """One grasp's margin in one compiled call (``setup_kernels.closure_solve_one``): the
+    arithmetic of ``maximize_margin`` where the primal-dual method converges (the same
+    numbers, to the bit); None elsewhere (the general path then answers)."""
+    from . import margins as _margins
+    from . import setup_kernels as _setup
+
+    if not _margins.PRIMAL_DUAL or bar.r0.shape[1]:
+        return None
+    code, v, iterations = _setup.closure_solve_one(
+        bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, v0[0], float(solver.gap_tol),
+        min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
+        _margins.last_tau(bar.degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
+    )  # fmt: skip
+    if code != 0:
+        return None
+    g = prob.grasp
+    p = Na.shape[2]
+    margin = float(v[-1])
+    return ForceClosureResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        has_force_closure=g.rank == 6 and margin > solver.gap_tol * 10,
+        rank=g.rank,
+        margin=margin,
+        internal_force=X0a[0] + Na[0] @ v[:p],
+        message="" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted",
+    )
+
+
+def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
+    """One existence "yes" in one compiled call (``setup_kernels.existence_solve_one``) on the
+    arrays of ``margins._existence_parts``: the arithmetic of the general path (the same
+    numbers, to the bit); None for anything else (a "no" needs the path's certificate)."""
+    from . import margins as _margins
+    from . import setup_kernels as _setup
+
+    if not _margins.PRIMAL_DUAL or not prob.grasp.in_range(prob.wrench):
+        return None
+    s0, Sv, u0, Uv, r0, Rv, c0, v0, X0, N, _, _, scale, q = _margins._existence_parts(prob)
+    degree = float(q.sum() + r0.shape[1])
+    code, v, iterations = _setup.existence_solve_one(
+        s0[0], Sv[0], u0[0], Uv[0], q, r0[0], Rv[0], c0[0], v0[0], float(solver.gap_tol),
+        min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
+        _margins.last_tau(degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
+    )  # fmt: skip
+    if code != 0:
+        return None
+    p = N.shape[2]
+    t = float(v[-1] * scale)
+    if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
+        return None
+    return ExistenceResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        feasible=True,
+        margin=min(t, 1.0),
+        force=scale * (X0[0] + N[0] @ v[:p]),
+        certificate=None,
+        message="",
+    )
+
+
+def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> CapacityResult | None:
+    """One capacity problem in one compiled call (``setup_kernels.capacity_one``): the
+    arithmetic of the general path below where the primal-dual method answers both phases
+    (the same numbers, to the bit); None where it does not (the general path then runs and
+    classifies) or where ``d`` is not in range(G)."""
+    from . import margins as _margins
+    from . import setup_kernels as _setup
+
+    g = prob.grasp
+    if not _margins.PRIMAL_DUAL or not g.in_range(prob.direction):
+        return None
+    A0, b0, _ = prob.inequalities
+    xb = g.particular_force(prob.base_wrench)
+    xd = g.particular_force(prob.direction)
+    scale = scale_of(xb, xd, b0)
+    xb, xd = xb / scale, xd / scale
+    N = np.concatenate([g.null_space, xd[:, None]], axis=1)
+    q = g.cones.q.astype(float)
+    tau2 = _margins.last_tau(float(q.sum() + A0.shape[0]), solver.gap_tol)  # phase II's last tau
+    limit = min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter))
+    code, v, iterations = _setup.capacity_one(
+        g.cones.C, g.cones.D, q, N, np.ascontiguousarray(A0), xb, b0 / scale, PULL, float(solver.gap_tol),
+        limit, UNBOUNDED_LIMIT, tau2, NEWTON_TOL, int(solver.max_iter),
+    )  # fmt: skip
+    if code != 0:
+        return None
+    return CapacityResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        capacity=float(v[-1]),
+        force=scale * (xb + N @ v),
+    )
