@@ -65,42 +65,11 @@ if AVAILABLE:
         """The margin barrier of ``x = x0 + N z`` (``v = (z, t)``): ``s0 (np,)``, ``Sv (np, p)``,
         ``u0 (np, 3)``, ``Uv (np, 3, p)`` with ``p = N.shape[1] + 1`` (the margin column: -1 in
         ``Sv``, 0 in ``Uv``), and phase I's start ``v (p,)``: ``z = 0``, ``t`` one unit below the
-        smallest piece margin ``s0 - |u0|``."""
-        m, pz = N.shape
-        npc = C.shape[0]
-        p = pz + 1
-        s0 = np.empty(npc)
-        Sv = np.empty((npc, p))
-        u0 = np.empty((npc, 3))
-        Uv = np.empty((npc, 3, p))
-        slack = np.inf
-        for j in range(npc):
-            t = 0.0
-            for i in range(m):
-                t += C[j, i] * x0[i]
-            s0[j] = t
-            for k in range(pz):
-                t = 0.0
-                for i in range(m):
-                    t += C[j, i] * N[i, k]
-                Sv[j, k] = t
-            Sv[j, pz] = -1.0
-            uu = 0.0
-            for a in range(3):
-                t = 0.0
-                for i in range(m):
-                    t += D[j, a, i] * x0[i]
-                u0[j, a] = t
-                uu += t * t
-                for k in range(pz):
-                    t = 0.0
-                    for i in range(m):
-                        t += D[j, a, i] * N[i, k]
-                    Uv[j, a, k] = t
-                Uv[j, a, pz] = 0.0
-            slack = min(slack, s0[j] - math.sqrt(uu))
-        v = np.zeros(p)
-        v[pz] = slack - 1.0
+        smallest piece margin ``s0 - |u0|`` (:func:`margin_maps_one`, :func:`margin_start_one`
+        without bound rows)."""
+        m = x0.shape[0]
+        Sv, Uv, _ = margin_maps_one(N, C, D, 0.0)
+        s0, u0, _, v = margin_start_one(C, D, np.zeros((0, m)), x0, np.zeros(0), N.shape[1])
         return s0, Sv, u0, Uv, v
 
     @njit(cache=True, error_model="numpy")
@@ -274,6 +243,37 @@ if AVAILABLE:
         return G, h, off, dim
 
     @njit(cache=True, error_model="numpy")
+    def _margin_solve(s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, capped):
+        """``margins.maximize_margin`` on one barrier where the primal-dual method answers, with
+        ``v`` (strictly feasible, updated in place): the method to the optimum (``capped``: the
+        cap row last, ``STOP_CAP``, then the cap proof ``reaches_cap_one`` sets ``t`` to the cap,
+        and a negative ``t`` is not answered here), then, unless at the cap, the polish into the
+        path's central point at ``tau``. Returns ``(code, iterations)``: 0 where it answered."""
+        p = v.shape[0]
+        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
+        m = h.shape[0]
+        s = np.empty(m)
+        z = np.empty(m)
+        c = np.zeros(p)
+        c[p - 1] = -1.0
+        stop = STOP_CAP if capped else STOP_OPTIMUM
+        code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, stop)
+        if code != PD_CONVERGED:
+            return 1, it
+        at_cap = False
+        if capped:
+            at_cap = reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v)
+            if at_cap:
+                v[p - 1] = r0[r0.shape[0] - 1]
+            if not v[p - 1] >= 0.0:
+                return 1, it
+        if not at_cap:
+            _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
+            if not ok:
+                return 1, it
+        return 0, it
+
+    @njit(cache=True, error_model="numpy")
     def capacity_one(C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
         """Both phases of one capacity problem as ``solver._capacity_group`` runs them where the
         primal-dual method answers, in one call: phase I's set-up (the functions of
@@ -308,65 +308,33 @@ if AVAILABLE:
                 c02[k] += Sv2[j, k]
         for k in range(pz):
             c02[k] = pull * c02[k]
-        G2, h2, off2, dim2 = conic_form_one(s0, Sv2, u0, Uv2, q, r0, Rv2, True)
-        c2 = np.zeros(pz)
-        c2[pz - 1] = -1.0
-        code, it2 = solve_conic(G2, h2, c2, off2, dim2, v2, s, z, gap_tol, limit, divergence, STOP_OPTIMUM)
-        if code != PD_CONVERGED:
-            return 1, v2, it1 + it2
-        _, ok = newton_center_one(s0, Sv2, u0, Uv2, q, r0, Rv2, c02, v2, c2, tau2, 1.0, newton_tol, max_iter, True)
-        return (0 if ok else 1), v2, it1 + it2
+        code, it2 = _margin_solve(
+            s0, Sv2, u0, Uv2, q, r0, Rv2, c02, v2, gap_tol, limit, divergence, tau2, newton_tol, max_iter, False
+        )
+        return code, v2, it1 + it2
 
     @njit(cache=True, error_model="numpy")
     def closure_solve_one(s0, Sv, u0, Uv, q, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter):
         """The force-closure margin of one barrier (``closure_barrier_one``'s arrays, start
-        ``v0``) as ``margins.maximize_margin`` runs it where the primal-dual method converges: the
-        method to the optimum, then the polish into the path's central point at ``tau``.
-        Returns ``(code, v, iterations)``: code 0 where both succeeded, else 1 (the caller runs
-        the general path)."""
+        ``v0``) as ``margins.maximize_margin`` runs it where the primal-dual method converges
+        (:func:`_margin_solve`). Returns ``(code, v, iterations)``: code 0 where it answered,
+        else 1 (the caller runs the general path)."""
         p = v0.shape[0]
-        r0 = np.zeros(0)
-        Rv = np.zeros((0, p))
-        c0 = np.zeros(p)
-        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
-        m = h.shape[0]
-        s = np.empty(m)
-        z = np.empty(m)
-        c = np.zeros(p)
-        c[p - 1] = -1.0
         v = v0.copy()
-        code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, STOP_OPTIMUM)
-        if code != PD_CONVERGED:
-            return 1, v, it
-        _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
-        return (0 if ok else 1), v, it
+        r0, Rv, c0 = np.zeros(0), np.zeros((0, p)), np.zeros(p)  # no bound rows, no pull
+        code, it = _margin_solve(
+            s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, False
+        )
+        return code, v, it
 
     @njit(cache=True, error_model="numpy")
     def existence_solve_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter):
         """The existence margin of one barrier (cap row last) as ``margins.maximize_margin``
-        runs it where the primal-dual method answers a "yes": the method (``STOP_CAP``), the cap
-        proof (``reaches_cap_one``: then ``t`` is the cap), else the polish at ``tau``. Returns
-        ``(code, v, iterations)``: code 0 for a margin ``t >= 0`` so found, else 1 (the caller
-        runs the general path, which also proves a "no")."""
-        p = v0.shape[0]
-        nl = r0.shape[0]
-        G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
-        m = h.shape[0]
-        s = np.empty(m)
-        z = np.empty(m)
-        c = np.zeros(p)
-        c[p - 1] = -1.0
+        runs it where the primal-dual method answers a "yes" (:func:`_margin_solve`, capped).
+        Returns ``(code, v, iterations)``: code 0 for a margin ``t >= 0`` so found, else 1 (the
+        caller runs the general path, which also proves a "no")."""
         v = v0.copy()
-        code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, STOP_CAP)
-        if code != PD_CONVERGED:
-            return 1, v, it
-        at_cap = reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v)
-        if at_cap:
-            v[p - 1] = r0[nl - 1]
-        if not v[p - 1] >= 0.0:
-            return 1, v, it
-        if not at_cap:
-            _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
-            if not ok:
-                return 1, v, it
-        return 0, v, it
+        code, it = _margin_solve(
+            s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, True
+        )
+        return code, v, it
