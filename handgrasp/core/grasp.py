@@ -258,7 +258,7 @@ class Grasp:
     def separating_wrench(self, wrench: np.ndarray) -> np.ndarray:
         """A unit ``y`` with ``G^T y = 0`` and ``y.F > 0`` when ``F`` is not in range(G):
         ``W^2 (F - G x0)``, orthogonal to range(G) because ``W r`` is orthogonal to range(W G)."""
-        W = self.row_weights / self.row_weights.max()  # the same direction, no overflow for tiny grasps
+        W = self._balanced_weights  # the same direction, no overflow for tiny grasps
         y = W**2 * self.wrench_residual(wrench)
         y = y / np.abs(y).max()
         return y / np.linalg.norm(y)
@@ -266,7 +266,7 @@ class Grasp:
     def range_residual(self, wrench: np.ndarray) -> float:
         """The relative row-balanced part of ``F`` outside range(G): ``|W r| / |W F|`` (0 for ``F = 0``)."""
         F = np.asarray(wrench, dtype=float)
-        W = self.row_weights / self.row_weights.max()  # the same ratio; no overflow for tiny grasps
+        W = self._balanced_weights  # the same ratio; no overflow for tiny grasps
         size = float(np.linalg.norm(W * F))
         return float(np.linalg.norm(W * self.wrench_residual(F))) / max(size, 1e-300)
 
