@@ -110,3 +110,39 @@ def test_errors_name_the_field():
         GraspLoop(g.models).existence(P, N, F[:5])
     with pytest.raises(InvalidInputError, match="bounds"):
         GraspLoop(g.models).existence(*moved(P, N, 2), F, bounds=[B])
+
+
+def test_batches_on_arrays_give_the_results_of_the_one_call_function():
+    """A batch of force-closure questions goes through stacked arrays (no Grasp objects) and
+    comes back with the one-call function's results: the same margins, internal forces, ranks
+    and verdicts, to the bit; a layout that path does not answer (two pinching contacts: a
+    null space of one dimension) goes the general way with the same outcome."""
+    from handgrasp.solvers.native.arrays import force_closure_arrays
+
+    _, P, N, _, _ = box_grasp()
+    for models in (("pcwf",) * 4, ("sfce", "pcwf", "sfce", "sfcl")):
+        mu_t = None if set(models) == {"pcwf"} else 0.01
+        loop = GraspLoop(models, 0.5, mu_t)
+        PB, NB = moved(P, N, 12, seed=4)
+        NB[3, :2] = -NB[3, :2]  # two contacts pushing the wrong way: no force closure
+        margins = loop.force_closure(PB, NB)
+        direct = force_closure_arrays(PB, NB, loop.layout, loop.mu, loop.mu_t, 1e-9, 100)
+        assert direct.answered.sum() >= 11  # the arrays path answered (nearly) all of them
+        for i, r in enumerate(loop.last_results):
+            ref = check_force_closure(Grasp.from_arrays(PB[i], NB[i], models, 0.5, mu_t))
+            assert margins[i] == r.margin == ref.margin
+            assert (r.status, r.rank, r.has_force_closure, r.iterations) == (
+                ref.status, ref.rank, ref.has_force_closure, ref.iterations
+            )
+            assert np.array_equal(r.internal_force, ref.internal_force)
+        assert not loop.last_results[3].has_force_closure
+    pinch = GraspLoop(("pcwf", "pcwf"), 0.5)
+    P2 = np.array([[[0.05, 0, 0], [-0.05, 0, 0]]] * 3) + np.arange(3)[:, None, None] * 1e-3
+    N2 = np.array([[[-1.0, 0, 0], [1.0, 0, 0]]] * 3)
+    out = force_closure_arrays(P2, N2, pinch.layout, pinch.mu, pinch.mu_t, 1e-9, 100)
+    assert not out.answered.any()
+    got = pinch.force_closure(P2, N2)
+    for i in range(3):
+        ref = check_force_closure(Grasp.from_arrays(P2[i], N2[i], ("pcwf", "pcwf"), 0.5))
+        assert (got[i] == ref.margin) or (np.isnan(got[i]) and ref.status != "optimal")
+        assert pinch.last_results[i].status == ref.status and not ref.has_force_closure

@@ -248,6 +248,11 @@ def stack_cone_pieces(contacts: Sequence[Contact], dual: bool = False) -> ConeSt
     return _stacked(dual, friction_layout(contacts))
 
 
+def stack_friction_layout(friction: tuple[tuple[str, float, float | None], ...], dual: bool = False) -> ConeStructure:
+    """:func:`stack_cone_pieces` of contacts given by their ``(model, mu, mu_t)`` alone."""
+    return _stacked(dual, friction)
+
+
 def friction_layout(contacts: Sequence[Contact]) -> tuple[tuple[str, float, float | None], ...]:
     """What the arrow pieces of ``contacts`` depend on: each one's model, ``mu`` and ``mu_t``."""
     return tuple((c.model, c.mu, c.mu_t) for c in contacts)

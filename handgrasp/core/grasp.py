@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -189,8 +190,8 @@ class Grasp:
     @cached_property
     def length_scale(self) -> float:
         """Largest contact distance from the reference point [m] (1 when all are at it)."""
-        # sqrt(max p.p) is max |p| (np.linalg.norm is sqrt(p.p)), without norm's call per contact
-        scale = float(np.sqrt(max(float(c.position @ c.position) for c in self.contacts)))
+        # max |p| as sqrt(max (x x + y y) + z z), the sum in this order (as arrays.length_scales)
+        scale = math.sqrt(max(x * x + y * y + z * z for x, y, z in (c.position.tolist() for c in self.contacts)))
         return scale if scale > 0.0 else 1.0
 
     @cached_property

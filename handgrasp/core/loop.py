@@ -16,6 +16,7 @@ compiled call for all problems.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -67,7 +68,9 @@ class GraspLoop:
         self.bounds = bounds or NO_BOUNDS
         self.solver = _backend(solver, options)
         self._warm = getattr(self.solver, "name", "") in ("auto", "native")  # backends that take warm starts
-        self.last_results: list[Any] = []
+        self._pending: Any = None
+        self._elapsed = 0.0
+        self._results: list[Any] = []
         self._last_force: dict[int, np.ndarray] = {}
 
     @property
@@ -122,6 +125,8 @@ class GraspLoop:
     # ---------------------------------------------------------------- the questions
     def force_closure(self, positions: np.ndarray, normals: np.ndarray) -> float | np.ndarray:
         """Force-closure margin ``t*`` (``> 0``: force closure) per grasp."""
+        if np.ndim(positions) == 3 and self._arrays_path():
+            return self._force_closure_arrays(positions, normals)
         grasps, single = self._grasps(positions, normals)
         problems = [ForceClosureProblem(g) for g in grasps]
         results = [self.solver.force_closure(problems[0])] if single else self.solver.force_closure_batch(problems)
@@ -187,6 +192,77 @@ class GraspLoop:
         problems = [CapacityProblem(g, b, d, f) for g, b, d, f in zip(grasps, Bs, D, F0)]
         results = [self.solver.capacity(problems[0])] if single else self.solver.capacity_batch(problems)
         return self._out(results, single, lambda r: r.capacity, (OPTIMAL, INFEASIBLE, UNBOUNDED))
+
+    # ---------------------------------------------------------------- batches on arrays
+    def _arrays_path(self) -> bool:
+        """Whether batches go to ``solvers.native.arrays`` (the native kernels, numba)."""
+        native = getattr(self.solver, "native", self.solver)
+        if getattr(native, "name", "") != "native" or getattr(native, "kernel", "") != "numba":
+            return False
+        from ..solvers.native import margins
+
+        return margins.PRIMAL_DUAL
+
+    def _force_closure_arrays(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Force closure of a batch without ``Grasp`` objects (``solvers.native.arrays``); the
+        grasps it does not answer go the general way. ``last_results`` are built when read."""
+        from ..solvers.native.arrays import force_closure_arrays
+
+        P, N = self._arrays(positions, normals)
+        native = getattr(self.solver, "native", self.solver)
+        start = time.perf_counter()
+        out = force_closure_arrays(P, N, self.layout, self.mu, self.mu_t, native.gap_tol, native.max_iter)
+        self._elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
+        margins = out.margin.copy()
+        rest = np.flatnonzero(~out.answered)
+        general: dict[int, Any] = {}
+        if rest.size:
+            problems = [ForceClosureProblem(g) for g in self.grasps(P[rest], N[rest])]
+            for i, r in zip(rest.tolist(), self.solver.force_closure_batch(problems)):
+                general[i] = r
+                margins[i] = float(r.margin) if r.status == OPTIMAL else np.nan
+        self._pending = (P, N, out, general)
+        return margins
+
+    @property
+    def last_results(self) -> list[Any]:
+        """The result objects of the last call (built on first read after a batch on arrays)."""
+        if self._pending is not None:
+            self._results = self._arrays_results(*self._pending)
+            self._pending = None
+        return self._results
+
+    @last_results.setter
+    def last_results(self, value: list[Any]) -> None:
+        self._pending = None
+        self._results = value
+
+    def _arrays_results(self, P: np.ndarray, N: np.ndarray, out: Any, general: dict[int, Any]) -> list[Any]:
+        from .results import ForceClosureResult
+
+        native = getattr(self.solver, "native", self.solver)
+        results: list[Any] = []
+        for i in range(P.shape[0]):
+            if i in general:
+                results.append(general[i])
+                continue
+            g = self.grasp(P[i], N[i])
+            rank, margin = int(out.rank[i]), float(out.margin[i])
+            results.append(
+                ForceClosureResult(
+                    status=OPTIMAL,
+                    solver="native",
+                    iterations=int(out.iterations[i]),
+                    solve_time=self._elapsed,
+                    problem=ForceClosureProblem(g),
+                    has_force_closure=rank == 6 and margin > native.gap_tol * 10,
+                    rank=rank,
+                    margin=margin,
+                    internal_force=out.internal_force[i],
+                    message="" if rank == 6 else f"rank(G) = {rank} < 6: some wrenches cannot be resisted",
+                )
+            )
+        return results
 
     # ---------------------------------------------------------------- helpers
     def _grasps(self, positions: np.ndarray, normals: np.ndarray) -> tuple[list[Grasp], bool]:

@@ -18,7 +18,7 @@ import numpy as np
 from .linalg_kernels import AVAILABLE
 
 if AVAILABLE:
-    from numba import njit
+    from numba import njit, prange
 
     from .barrier_kernels import existence_start_one, newton_center_one, reaches_cap_one
     from .pd_kernels import CONVERGED as PD_CONVERGED
@@ -338,3 +338,55 @@ if AVAILABLE:
             s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, True
         )
         return code, v, it
+
+    @njit(cache=True, error_model="numpy")
+    def closure_basis_batch(V, normal_index):
+        """:func:`closure_basis_one` of a stack of null-space bases ``V (B, m, p)``: ``x0 (B, m)``,
+        ``N (B, m, p - 1)``, ``|a| (B,)``."""
+        B, m, p = V.shape
+        x0 = np.empty((B, m))
+        N = np.empty((B, m, max(p - 1, 0)))
+        norm_a = np.empty(B)
+        for i in range(B):
+            x0[i], N[i], norm_a[i] = closure_basis_one(V[i], normal_index)
+        return x0, N, norm_a
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _closure_solve_at(i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its):
+        s0, Sv, u0, Uv, v0 = closure_barrier_one(x0[i], N[i], C, D)
+        code, vi, it = closure_solve_one(s0, Sv, u0, Uv, q, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter)
+        codes[i] = code
+        v[i] = vi
+        its[i] = it
+
+    @njit(cache=True, error_model="numpy")
+    def closure_solve_serial(x0, N, C, D, q, ok, gap_tol, limit, divergence, tau, newton_tol, max_iter):
+        """The single question's barrier and solve (:func:`closure_barrier_one`,
+        :func:`closure_solve_one`) for every basis of a stack with ``ok``, one after the other:
+        ``codes (B,)`` (1 where not ``ok``), ``v (B, p)``, ``iterations (B,)``."""
+        B = x0.shape[0]
+        p = N.shape[2] + 1
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, p), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in range(B):
+            if ok[i]:
+                _closure_solve_at(
+                    i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its
+                )
+        return codes, v, its
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def closure_solve_parallel(x0, N, C, D, q, ok, gap_tol, limit, divergence, tau, newton_tol, max_iter):
+        """:func:`closure_solve_serial`, the grasps in parallel."""
+        B = x0.shape[0]
+        p = N.shape[2] + 1
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, p), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in prange(B):
+            if ok[i]:
+                _closure_solve_at(
+                    i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its
+                )
+        return codes, v, its
