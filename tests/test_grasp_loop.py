@@ -146,3 +146,24 @@ def test_batches_on_arrays_give_the_results_of_the_one_call_function():
         ref = check_force_closure(Grasp.from_arrays(P2[i], N2[i], ("pcwf", "pcwf"), 0.5))
         assert (got[i] == ref.margin) or (np.isnan(got[i]) and ref.status != "optimal")
         assert pinch.last_results[i].status == ref.status and not ref.has_force_closure
+
+
+def test_existence_batches_on_arrays_give_the_results_of_the_one_call_function():
+    """Existence batches on arrays answer their "yes" questions there and pass the "no"s (with
+    their certificates) to the general path: every result equals the one-call function's, to
+    the bit."""
+    _, P, N, F, B = box_grasp()
+    loop = GraspLoop(("pcwf",) * 4, 0.5, bounds=B)
+    PB, NB = moved(P, N, 10, seed=6)
+    W = np.array([F * s for s in (1.0, 0.5, 3.0, 40.0, 1.0, 60.0, 0.2, 1.0, 2.0, 1.0)])
+    margins = loop.existence(PB, NB, W)
+    statuses = set()
+    for i, r in enumerate(loop.last_results):
+        ref = check_existence(Grasp.from_arrays(PB[i], NB[i], loop.models, 0.5), W[i], B)
+        assert margins[i] == r.margin == ref.margin
+        assert (r.status, r.feasible, r.iterations) == (ref.status, ref.feasible, ref.iterations)
+        assert (r.force is None) == (ref.force is None) and (r.certificate is None) == (ref.certificate is None)
+        if ref.force is not None:
+            assert np.array_equal(r.force, ref.force)
+        statuses.add(r.status)
+    assert statuses == {"optimal", "infeasible"}  # both ways were taken

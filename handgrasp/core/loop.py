@@ -69,7 +69,6 @@ class GraspLoop:
         self.solver = _backend(solver, options)
         self._warm = getattr(self.solver, "name", "") in ("auto", "native")  # backends that take warm starts
         self._pending: Any = None
-        self._elapsed = 0.0
         self._results: list[Any] = []
         self._last_force: dict[int, np.ndarray] = {}
 
@@ -137,6 +136,8 @@ class GraspLoop:
     ) -> float | np.ndarray:
         """Existence margin ``t*`` (``>= 0``: the contacts can apply ``wrench`` [N, N m] within the
         cones and bounds; capped at 1) per grasp; ``wrench`` ``(6,)`` or one per grasp ``(B, 6)``."""
+        if np.ndim(positions) == 3 and (bounds is None or isinstance(bounds, Bounds)) and self._arrays_path():
+            return self._existence_arrays(positions, normals, wrench, bounds or self.bounds)
         grasps, single = self._grasps(positions, normals)
         W = self._per_grasp(wrench, len(grasps), "wrench")
         Bs = self._bounds(bounds, len(grasps))
@@ -212,7 +213,7 @@ class GraspLoop:
         native = getattr(self.solver, "native", self.solver)
         start = time.perf_counter()
         out = force_closure_arrays(P, N, self.layout, self.mu, self.mu_t, native.gap_tol, native.max_iter)
-        self._elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
+        elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
         margins = out.margin.copy()
         rest = np.flatnonzero(~out.answered)
         general: dict[int, Any] = {}
@@ -221,14 +222,37 @@ class GraspLoop:
             for i, r in zip(rest.tolist(), self.solver.force_closure_batch(problems)):
                 general[i] = r
                 margins[i] = float(r.margin) if r.status == OPTIMAL else np.nan
-        self._pending = (P, N, out, general)
+        self._pending = lambda: self._closure_results(P, N, out, general, elapsed)
+        return margins
+
+    def _existence_arrays(self, positions: np.ndarray, normals: np.ndarray, wrench: Any, bounds: Bounds) -> np.ndarray:
+        """Existence of a batch without ``Grasp`` objects (``solvers.native.arrays``): its "yes"
+        answers; a "no" (with its certificate) and what it does not answer go the general way."""
+        from ..solvers.native.arrays import existence_arrays
+
+        P, N = self._arrays(positions, normals)
+        W = np.ascontiguousarray(self._per_grasp(wrench, P.shape[0], "wrench"))
+        native = getattr(self.solver, "native", self.solver)
+        start = time.perf_counter()
+        out = existence_arrays(P, N, W, self.layout, self.mu, self.mu_t, bounds, native.gap_tol, native.max_iter)
+        elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
+        margins = out.margin.copy()
+        rest = np.flatnonzero(~out.answered)
+        general: dict[int, Any] = {}
+        if rest.size:
+            grasps = self.grasps(P[rest], N[rest])
+            problems = [ExistenceProblem(g, bounds, W[i]) for g, i in zip(grasps, rest.tolist())]
+            for i, r in zip(rest.tolist(), self.solver.existence_batch(problems)):
+                general[i] = r
+                margins[i] = float(r.margin) if r.status in (OPTIMAL, INFEASIBLE) else np.nan
+        self._pending = lambda: self._existence_results(P, N, W, bounds, out, general, elapsed)
         return margins
 
     @property
     def last_results(self) -> list[Any]:
         """The result objects of the last call (built on first read after a batch on arrays)."""
         if self._pending is not None:
-            self._results = self._arrays_results(*self._pending)
+            self._results = self._pending()
             self._pending = None
         return self._results
 
@@ -237,7 +261,33 @@ class GraspLoop:
         self._pending = None
         self._results = value
 
-    def _arrays_results(self, P: np.ndarray, N: np.ndarray, out: Any, general: dict[int, Any]) -> list[Any]:
+    def _existence_results(
+        self, P: np.ndarray, N: np.ndarray, W: np.ndarray, bounds: Bounds, out: Any, general: dict, elapsed: float
+    ) -> list[Any]:
+        from .results import ExistenceResult
+
+        results: list[Any] = []
+        for i in range(P.shape[0]):
+            if i in general:
+                results.append(general[i])
+                continue
+            results.append(
+                ExistenceResult(
+                    status=OPTIMAL,
+                    solver="native",
+                    iterations=int(out.iterations[i]),
+                    solve_time=elapsed,
+                    problem=ExistenceProblem(self.grasp(P[i], N[i]), bounds, W[i]),
+                    feasible=True,
+                    margin=float(out.margin[i]),
+                    force=out.force[i],
+                    certificate=None,
+                    message="",
+                )
+            )
+        return results
+
+    def _closure_results(self, P: np.ndarray, N: np.ndarray, out: Any, general: dict, elapsed: float) -> list[Any]:
         from .results import ForceClosureResult
 
         native = getattr(self.solver, "native", self.solver)
@@ -253,7 +303,7 @@ class GraspLoop:
                     status=OPTIMAL,
                     solver="native",
                     iterations=int(out.iterations[i]),
-                    solve_time=self._elapsed,
+                    solve_time=elapsed,
                     problem=ForceClosureProblem(g),
                     has_force_closure=rank == 6 and margin > native.gap_tol * 10,
                     rank=rank,

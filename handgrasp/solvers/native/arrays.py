@@ -1,12 +1,13 @@
-"""Force closure of many grasps of one layout on stacked arrays, without ``Grasp`` objects.
+"""Force closure and existence of many grasps of one layout on stacked arrays, without
+``Grasp`` objects.
 
-``GraspLoop.force_closure`` with ``(B, k, 3)`` arrays comes here (numba installed): the frames
-and grasp maps of all grasps at once, one stacked SVD, then per grasp the compiled basis,
-barrier and solve of a single question (``setup_kernels``), the grasps in parallel. Every step
-is the arithmetic a ``Grasp`` and ``NativeSolver.force_closure`` use, so the margins are theirs
-to the bit (``tests/test_grasp_loop.py``). A grasp this path does not answer (its normalization
-barely reachable, or the primal-dual method not converging) is marked, and the caller asks the
-general path for it.
+``GraspLoop.force_closure`` and ``GraspLoop.existence`` with ``(B, k, 3)`` arrays come here
+(numba installed): the frames and grasp maps of all grasps at once, one stacked SVD, then per
+grasp the compiled set-up and solve of a single question (``setup_kernels``), the grasps in
+parallel. Every step is the arithmetic a ``Grasp`` and ``NativeSolver`` use, so the answers are
+theirs to the bit (``tests/test_grasp_loop.py``). A grasp this path does not answer (a
+normalization barely reachable, a wrench outside range(G), an existence "no", the primal-dual
+method not converging) is marked, and the caller asks the general path for it.
 """
 
 from __future__ import annotations
@@ -42,6 +43,110 @@ def length_scales(P: np.ndarray) -> np.ndarray:
     return np.where(scale > 0.0, scale, 1.0)
 
 
+@dataclass(frozen=True)
+class Factored:
+    """The grasps of stacked arrays as far as the questions need them: ``G (B, 6, m)``, the row
+    weights ``W (B, 6)``, the SVD of ``W G`` (``U, sv, Vt``) and the rank per grasp."""
+
+    G: np.ndarray
+    W: np.ndarray
+    U: np.ndarray
+    sv: np.ndarray
+    Vt: np.ndarray
+    rank: np.ndarray
+
+
+def factor(P: np.ndarray, N: np.ndarray, layout: ContactLayout) -> Factored:
+    """``Grasp``'s ``G``, row weights, SVD and rank of each grasp of ``P``, ``N`` ``(B, k, 3)``."""
+    B = P.shape[0]
+    _, F = contact_frames(N)
+    G = grasp_maps(P, F, layout)
+    L = length_scales(P)
+    W = np.ones((B, 6))
+    W[:, 3:] = (1.0 / L)[:, None]
+    U, sv, Vt = np.linalg.svd(W[:, :, None] * G, full_matrices=True)
+    first = sv[:, 0]
+    rank = np.where(first == 0.0, 0, np.sum(sv > RANK_RTOL * first[:, None], axis=1))
+    return Factored(G, W, U, sv, Vt, rank)
+
+
+@dataclass(frozen=True)
+class ExistenceArrays:
+    """Existence of ``B`` grasps: ``margin (B,)`` (capped at 1; NaN where not answered here),
+    ``answered (B,)``, ``iterations (B,)``, ``force (B, m)`` (NaN rows where not answered)."""
+
+    margin: np.ndarray
+    answered: np.ndarray
+    iterations: np.ndarray
+    force: np.ndarray
+
+
+def existence_arrays(
+    P: np.ndarray,
+    N: np.ndarray,
+    wrenches: np.ndarray,
+    layout: ContactLayout,
+    mu: tuple[float, ...],
+    mu_t: tuple[float | None, ...],
+    bounds,
+    gap_tol: float,
+    max_iter: int,
+) -> ExistenceArrays:
+    """Existence of ``wrenches (B, 6)`` [N, N m] on the grasps of ``P``, ``N`` under one
+    ``bounds`` for all: the "yes" answers (a "no" needs the general path's certificate)."""
+    from ...core.grasp import RANGE_RTOL
+    from . import setup_kernels as _setup
+    from .constants import PULL
+    from .maxdet import scale_of
+
+    B, m = P.shape[0], layout.m
+    f = factor(P, N, layout)
+    cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
+    q = cones.q.astype(float)
+    A0, b0, _ = bounds.inequalities(m)
+    A = np.ascontiguousarray(A0)
+    margin = np.full(B, np.nan)
+    answered = np.zeros(B, dtype=bool)
+    iterations = np.zeros(B, dtype=np.int64)
+    force = np.full((B, m), np.nan)
+    limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
+    tau = last_tau(float(q.sum() + A0.shape[0] + 1), gap_tol)
+    for r in np.unique(f.rank):
+        idx = np.flatnonzero(f.rank == r)
+        X0 = np.empty((idx.size, m))
+        scales = np.empty(idx.size)
+        ok = np.zeros(idx.size, dtype=bool)
+        for j, i in enumerate(idx):
+            # Grasp.pseudo_inverse, in_range and particular_force of grasp i: the same expressions
+            U, s, Vt, W = f.U[i], f.sv[i], f.Vt[i], f.W[i]
+            pinv = ((Vt[:r].T / s[:r]) @ U[:, :r].T) * W[None, :]
+            F = wrenches[i]
+            Wb = W / W.max()
+            WF = Wb * F
+            Wr = Wb * (F - f.G[i] @ (pinv @ F))
+            ok[j] = float(np.sqrt(Wr @ Wr)) <= RANGE_RTOL * max(float(np.sqrt(WF @ WF)), 1e-300)
+            x0 = pinv @ F
+            scales[j] = scale_of(x0, b0)
+            X0[j] = x0 / scales[j]
+        V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
+        b = b0[None, :] / scales[:, None]
+        solve = _setup.existence_solve_parallel if run_in_parallel(idx.size) else _setup.existence_solve_serial
+        codes, v, its = solve(
+            cones.C, cones.D, q, V, A, X0, np.ascontiguousarray(b), 1.0 / scales, ok, PULL, float(gap_tol), limit,
+            UNBOUNDED_LIMIT, tau, NEWTON_TOL, int(max_iter),
+        )  # fmt: skip
+        for j in np.flatnonzero(ok & (codes == 0)):
+            i = idx[j]
+            t = float(v[j, -1] * scales[j])
+            if not t >= -gap_tol * 10 * scales[j]:
+                continue
+            margin[i] = min(t, 1.0)
+            answered[i] = True
+            iterations[i] = its[j]
+            force[i] = scales[j] * (X0[j] + V[j] @ v[j, :-1])  # as single.existence_one computes it
+    return ExistenceArrays(margin, answered, iterations, force)
+
+
 def force_closure_arrays(
     P: np.ndarray,
     N: np.ndarray,
@@ -57,14 +162,8 @@ def force_closure_arrays(
     from . import setup_kernels as _setup
 
     B = P.shape[0]
-    _, F = contact_frames(N)
-    G = grasp_maps(P, F, layout)
-    L = length_scales(P)
-    W = np.ones((B, 6))
-    W[:, 3:] = (1.0 / L)[:, None]
-    U, sv, Vt = np.linalg.svd(W[:, :, None] * G, full_matrices=True)
-    first = sv[:, 0]
-    rank = np.where(first == 0.0, 0, np.sum(sv > RANK_RTOL * first[:, None], axis=1))
+    f = factor(P, N, layout)
+    rank, Vt = f.rank, f.Vt
     cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
     normal = layout.offsets[:-1] + 2
     margin = np.full(B, np.nan)

@@ -390,3 +390,48 @@ if AVAILABLE:
                     i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its
                 )
         return codes, v, its
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol, max_iter,
+                            codes, v, its):  # fmt: skip
+        pz = V.shape[2]
+        Sv, Uv, c0 = margin_maps_one(V[i], C, D, pull)
+        Rv = rows_map_one(A, V[i])
+        s, u, r, start = existence_start_one(C, D, A, X0[i], b[i], t_cap[i], pz)
+        code, vi, it = existence_solve_one(
+            s[0], Sv, u[0], Uv, q, r[0], Rv, c0, start[0], gap_tol, limit, divergence, tau, newton_tol, max_iter
+        )
+        codes[i] = code
+        v[i] = vi
+        its[i] = it
+
+    @njit(cache=True, error_model="numpy")
+    def existence_solve_serial(C, D, q, V, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
+                               max_iter):  # fmt: skip
+        """A single existence question's set-up and solve (``margins._existence_parts``'s kernels,
+        :func:`existence_solve_one`) for every problem of a stack with ``ok`` (null spaces
+        ``V (B, m, pz)``, one set of bound rows ``A``, scaled ``X0``, ``b``, caps): ``codes``
+        (1 where not answered), ``v (B, pz + 1)``, ``iterations``."""
+        B = X0.shape[0]
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, V.shape[2] + 1), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in range(B):
+            if ok[i]:
+                _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
+                                    max_iter, codes, v, its)  # fmt: skip
+        return codes, v, its
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def existence_solve_parallel(C, D, q, V, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
+                                 max_iter):  # fmt: skip
+        """:func:`existence_solve_serial`, the problems in parallel."""
+        B = X0.shape[0]
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, V.shape[2] + 1), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in prange(B):
+            if ok[i]:
+                _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
+                                    max_iter, codes, v, its)  # fmt: skip
+        return codes, v, its
