@@ -14,7 +14,7 @@ from handgrasp.core.exceptions import InvalidInputError
 from handgrasp.files.outputs import check_output_folder, checkout_results_folder, output_folder
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPTS = ["agreement", "stress", "paper_section5", "sweep_bench", "allegro_sphere_study"]
+SCRIPTS = ["agreement", "stress", "paper_section5", "sweep_bench", "allegro_sphere_study", "api_speed"]
 
 
 @pytest.fixture
