@@ -497,39 +497,18 @@ def existence_phase1(opts, problems: Sequence[ExistenceProblem], stop_when_posit
         D = np.stack([g.cones.D for g in grasps])
         s0, Sv, u0, Uv, r0, Rv, c0, start = _setup.existence_setup_batch(C, D, N, A, X0, b, 1.0 / scales, PULL)
         bar = Barrier(s0, Sv, u0, Uv, grasps[0].cones.q.astype(float), r0, Rv, c0, PULL)
-        run = maximize_margin(
-            bar,
-            N.shape[2],
-            stop_when_positive=stop_when_positive,
-            gap_tol=opts.gap_tol,
-            kernel=opts.kernel,
-            max_iter=opts.max_iter,
-            start=start,
-            capped=not stop_when_positive,
-        )
-        run.bar = bar  # type: ignore[attr-defined]
-        return run, scales, X0, N, A, b
+        return _phase1(opts, bar, N.shape[2], stop_when_positive, start), scales, X0, N, A, b
     bar = build_barrier(grasps, X0, N, A, b, margin=True, t_cap=1.0 / scales, pull=PULL)
-    run = maximize_margin(
-        bar,
-        N.shape[2],
-        stop_when_positive=stop_when_positive,
-        gap_tol=opts.gap_tol,
-        kernel=opts.kernel,
-        max_iter=opts.max_iter,
-        capped=not stop_when_positive,
-    )
-    run.bar = bar  # type: ignore[attr-defined]
-    return run, scales, X0, N, A, b
+    return _phase1(opts, bar, N.shape[2], stop_when_positive, None), scales, X0, N, A, b
 
 
-def _existence_parts(problem: ExistenceProblem):
-    """One problem's phase I arrays, each with a batch axis of one, compiled (numba): ``s0, Sv,
-    u0, Uv, r0, Rv, c0``, the start ``v``, ``X0, N, A, b``, then the scale and ``q``. What
-    depends on the grasp alone, or on the grasp and the bound rows, is kept on the grasp; the
-    functions are those ``setup_kernels.existence_setup_batch`` runs per problem (the same bits)."""
-    from . import barrier_kernels as _kernels
-
+def _existence_parts(problem: ExistenceProblem, compiled: bool = True):
+    """One problem's phase I arrays, each with a batch axis of one: ``s0, Sv, u0, Uv, r0, Rv,
+    c0``, the start ``v`` (None without ``compiled``), ``X0, N, A, b``, then the scale and ``q``.
+    What depends on the grasp alone, or on the grasp and the bound rows, is kept on the grasp.
+    ``compiled``: the offsets and start by ``barrier_kernels.existence_start_one``, the function
+    ``setup_kernels.existence_setup_batch`` runs per problem (the same bits); else by the NumPy
+    lines of ``build_barrier`` (the same roundings, tested)."""
     g = problem.grasp
     A0, b0, _ = problem.inequalities
     fixed = _existence_fixed(g)
@@ -539,36 +518,32 @@ def _existence_parts(problem: ExistenceProblem):
     scale = scale_of(x0, b0)
     X0 = (x0 / scale)[None]
     b = (b0 / scale).reshape(1, -1)
-    s0, u0, r0, start = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+    if compiled:
+        from . import barrier_kernels as _kernels
+
+        s0, u0, r0, start = _kernels.existence_start_one(C[0], D[0], A[0], X0[0], b[0], 1.0 / scale, N.shape[2])
+    else:
+        start = None
+        s0 = np.einsum("bjm,bm->bj", C, X0)
+        u0 = np.einsum("bjam,bm->bja", D, X0)
+        r0 = np.concatenate([b - np.einsum("bkm,bm->bk", A, X0), np.array([[1.0 / scale]])], axis=1)
     return s0, Sv, u0, Uv, r0, Rv, c0, start, X0, N, A, b, scale, q
 
 
 def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: bool):
-    """:func:`existence_phase1` of one problem: with numba the arrays of :func:`_existence_parts`
-    (those a batch stacks), else the NumPy lines of the batch for one problem."""
-    start = None
-    if opts.kernel == "numba":
-        s0, Sv, u0, Uv, r0, Rv, c0, start, X0, N, A, b, scale, q = _existence_parts(problem)
-        scales = np.array([scale])
-    else:
-        g = problem.grasp
-        A0, b0, _ = problem.inequalities
-        fixed = _existence_fixed(g)
-        C, D, q, N, Sv, Uv, c0 = fixed
-        A, Rv = _existence_rows(g, fixed, A0)
-        x0 = g.particular_force(problem.wrench)
-        scale = scale_of(x0, b0)
-        X0 = (x0 / scale)[None]
-        b = (b0 / scale).reshape(1, -1)
-        scales = np.array([scale])
-        s0 = np.einsum("bjm,bm->bj", C, X0)
-        u0 = np.einsum("bjam,bm->bja", D, X0)
-        r0 = b - np.einsum("bkm,bm->bk", A, X0)
-        r0 = np.concatenate([r0, np.array([[1.0 / scale]])], axis=1)
+    """:func:`existence_phase1` of one problem, on the arrays of :func:`_existence_parts` (those a
+    batch stacks)."""
+    s0, Sv, u0, Uv, r0, Rv, c0, start, X0, N, A, b, scale, q = _existence_parts(problem, opts.kernel == "numba")
     bar = Barrier(s0, Sv, u0, Uv, q, r0, Rv, c0, PULL)
+    return _phase1(opts, bar, N.shape[2], stop_when_positive, start), np.array([scale]), X0, N, A, b
+
+
+def _phase1(opts, bar: Barrier, p: int, stop_when_positive: bool, start) -> MarginRun:
+    """Phase I of existence barriers (the cap row last unless ``stop_when_positive``), the
+    barrier kept on the run for the certificates."""
     run = maximize_margin(
         bar,
-        N.shape[2],
+        p,
         stop_when_positive=stop_when_positive,
         gap_tol=opts.gap_tol,
         kernel=opts.kernel,
@@ -577,7 +552,7 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
         capped=not stop_when_positive,
     )
     run.bar = bar  # type: ignore[attr-defined]
-    return run, scales, X0, N, A, b
+    return run
 
 
 def _existence_fixed(g: Grasp):
