@@ -41,6 +41,22 @@ def grasp_maps(positions: np.ndarray, frames: np.ndarray, layout: ContactLayout)
     return G
 
 
+def pseudo_inverse_of(U: np.ndarray, s: np.ndarray, Vt: np.ndarray, rank: int, W: np.ndarray) -> np.ndarray:
+    """``(W G)^+ W`` at ``rank`` from the SVD ``U, s, Vt`` of ``W G`` (``W``: the row weights):
+    :attr:`Grasp.pseudo_inverse`, also for grasps kept as stacked arrays."""
+    return ((Vt[:rank].T / s[:rank]) @ U[:, :rank].T) * W[None, :]
+
+
+def range_verdict(G: np.ndarray, pinv: np.ndarray, W: np.ndarray, F: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
+    """:meth:`Grasp.in_range` of ``F`` from ``G``, its pseudo-inverse and the row weights ``W``:
+    ``|B (F - G G^+ F)| <= rtol |B F|`` with ``B = W / max W`` (no overflow for tiny grasps)."""
+    B = W / W.max()
+    BF = B * F
+    Br = B * (F - G @ (pinv @ F))
+    # sqrt(v.v) is np.linalg.norm(v), without its call overhead
+    return float(np.sqrt(Br @ Br)) <= rtol * max(float(np.sqrt(BF @ BF)), 1e-300)
+
+
 def _grasp_map_scalar(P: np.ndarray, F: np.ndarray, layout: ContactLayout) -> np.ndarray:
     """:func:`grasp_maps` of one grasp of a few contacts on floats: the same products and
     differences (``vectors.cross``), so the same numbers to the bit."""
@@ -235,9 +251,7 @@ class Grasp:
 
         ``G (G^+ F) = F`` whenever ``F`` is in range(G); the minimum-norm solution.
         """
-        U, s, Vt = self._svd
-        r = self.rank
-        return ((Vt[:r].T / s[:r]) @ U[:, :r].T) * self.row_weights[None, :]
+        return pseudo_inverse_of(*self._svd, self.rank, self.row_weights)
 
     @cached_property
     def cones(self) -> ConeStructure:
@@ -273,12 +287,7 @@ class Grasp:
 
     def in_range(self, wrench: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
         """Is ``F`` in range(G)? The verdict of every backend: ``range_residual(F) <= rtol``."""
-        F = np.asarray(wrench, dtype=float)
-        W = self._balanced_weights  # the same verdict; no overflow for tiny grasps
-        WF = W * F
-        Wr = W * (F - self.G @ (self.pseudo_inverse @ F))
-        # sqrt(v.v) is np.linalg.norm(v), without its call overhead
-        return float(np.sqrt(Wr @ Wr)) <= rtol * max(float(np.sqrt(WF @ WF)), 1e-300)
+        return range_verdict(self.G, self.pseudo_inverse, self.row_weights, np.asarray(wrench, dtype=float), rtol)
 
     @cached_property
     def _balanced_weights(self) -> np.ndarray:

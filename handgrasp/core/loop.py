@@ -214,14 +214,9 @@ class GraspLoop:
         start = time.perf_counter()
         out = force_closure_arrays(P, N, self.layout, self.mu, self.mu_t, native.gap_tol, native.max_iter)
         elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
-        margins = out.margin.copy()
-        rest = np.flatnonzero(~out.answered)
-        general: dict[int, Any] = {}
-        if rest.size:
-            problems = [ForceClosureProblem(g) for g in self.grasps(P[rest], N[rest])]
-            for i, r in zip(rest.tolist(), self.solver.force_closure_batch(problems)):
-                general[i] = r
-                margins[i] = float(r.margin) if r.status == OPTIMAL else np.nan
+        margins, general = self._answer_rest(
+            out, P, N, lambda g, i: ForceClosureProblem(g), self.solver.force_closure_batch, (OPTIMAL,)
+        )
         self._pending = lambda: self._closure_results(P, N, out, general, elapsed)
         return margins
 
@@ -236,17 +231,32 @@ class GraspLoop:
         start = time.perf_counter()
         out = existence_arrays(P, N, W, self.layout, self.mu, self.mu_t, bounds, native.gap_tol, native.max_iter)
         elapsed = (time.perf_counter() - start) / max(P.shape[0], 1)
+        margins, general = self._answer_rest(
+            out,
+            P,
+            N,
+            lambda g, i: ExistenceProblem(g, bounds, W[i]),
+            self.solver.existence_batch,
+            (OPTIMAL, INFEASIBLE),
+        )
+        self._pending = lambda: self._existence_results(P, N, W, bounds, out, general, elapsed)
+        return margins
+
+    def _answer_rest(
+        self, out: Any, P: np.ndarray, N: np.ndarray, make: Any, run: Any, decided: tuple[str, ...]
+    ) -> tuple[np.ndarray, dict[int, Any]]:
+        """The grasps a batch on arrays did not answer (``out.answered`` False), by the general
+        path (``make(grasp, i)`` their problems, ``run`` the batch method): every margin (NaN
+        where not ``decided``) and those grasps' results by index."""
         margins = out.margin.copy()
         rest = np.flatnonzero(~out.answered)
         general: dict[int, Any] = {}
         if rest.size:
-            grasps = self.grasps(P[rest], N[rest])
-            problems = [ExistenceProblem(g, bounds, W[i]) for g, i in zip(grasps, rest.tolist())]
-            for i, r in zip(rest.tolist(), self.solver.existence_batch(problems)):
+            problems = [make(g, i) for g, i in zip(self.grasps(P[rest], N[rest]), rest.tolist())]
+            for i, r in zip(rest.tolist(), run(problems)):
                 general[i] = r
-                margins[i] = float(r.margin) if r.status in (OPTIMAL, INFEASIBLE) else np.nan
-        self._pending = lambda: self._existence_results(P, N, W, bounds, out, general, elapsed)
-        return margins
+                margins[i] = float(r.margin) if r.status in decided else np.nan
+        return margins, general
 
     @property
     def last_results(self) -> list[Any]:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ...core.cones import stack_friction_layout
 from ...core.contacts import ContactLayout, contact_frames
-from ...core.grasp import RANK_RTOL, grasp_maps
+from ...core.grasp import RANK_RTOL, grasp_maps, pseudo_inverse_of, range_verdict
 from .constants import NEWTON_TOL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
 
@@ -94,7 +94,6 @@ def existence_arrays(
 ) -> ExistenceArrays:
     """Existence of ``wrenches (B, 6)`` [N, N m] on the grasps of ``P``, ``N`` under one
     ``bounds`` for all: the "yes" answers (a "no" needs the general path's certificate)."""
-    from ...core.grasp import RANGE_RTOL
     from . import setup_kernels as _setup
     from .constants import PULL
     from .maxdet import scale_of
@@ -117,14 +116,10 @@ def existence_arrays(
         scales = np.empty(idx.size)
         ok = np.zeros(idx.size, dtype=bool)
         for j, i in enumerate(idx):
-            # Grasp.pseudo_inverse, in_range and particular_force of grasp i: the same expressions
-            U, s, Vt, W = f.U[i], f.sv[i], f.Vt[i], f.W[i]
-            pinv = ((Vt[:r].T / s[:r]) @ U[:, :r].T) * W[None, :]
+            # Grasp.pseudo_inverse, in_range and particular_force of grasp i
+            pinv = pseudo_inverse_of(f.U[i], f.sv[i], f.Vt[i], r, f.W[i])
             F = wrenches[i]
-            Wb = W / W.max()
-            WF = Wb * F
-            Wr = Wb * (F - f.G[i] @ (pinv @ F))
-            ok[j] = float(np.sqrt(Wr @ Wr)) <= RANGE_RTOL * max(float(np.sqrt(WF @ WF)), 1e-300)
+            ok[j] = range_verdict(f.G[i], pinv, f.W[i], F)
             x0 = pinv @ F
             scales[j] = scale_of(x0, b0)
             X0[j] = x0 / scales[j]

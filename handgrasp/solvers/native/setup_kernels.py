@@ -200,10 +200,17 @@ if AVAILABLE:
         c0 = np.empty((B, p))
         v = np.empty((B, p))
         for i in range(B):
-            Sv[i], Uv[i], c0[i] = margin_maps_one(N[i], C[i], D[i], pull)
-            rows = rows_map_one(A[i], N[i])
-            Rv[i] = rows[:nl]
-            s0[i], u0[i], r0[i], v[i] = margin_start_one(C[i], D[i], A[i], X0[i], b[i], pz)
+            s0[i], Sv[i], u0[i], Uv[i], r0[i], Rv[i], c0[i], v[i] = capacity_setup_one(
+                C[i], D[i], N[i], A[i], X0[i], b[i], pull
+            )
+        return s0, Sv, u0, Uv, r0, Rv, c0, v
+
+    @njit(cache=True, error_model="numpy")
+    def capacity_setup_one(C, D, N, A, X0, b, pull):
+        """One problem of :func:`capacity_setup_batch` (and of :func:`capacity_one`)."""
+        Sv, Uv, c0 = margin_maps_one(N, C, D, pull)
+        Rv = rows_map_one(A, N)[: A.shape[0]]
+        s0, u0, r0, v = margin_start_one(C, D, A, X0, b, N.shape[1])
         return s0, Sv, u0, Uv, r0, Rv, c0, v
 
     @njit(cache=True, error_model="numpy")
@@ -284,10 +291,7 @@ if AVAILABLE:
         general path, which also classifies the failure."""
         pz = N.shape[1]
         p = pz + 1
-        nl = A.shape[0]
-        Sv, Uv, c0 = margin_maps_one(N, C, D, pull)
-        Rv = rows_map_one(A, N)[:nl]
-        s0, u0, r0, v = margin_start_one(C, D, A, Xb, b, pz)
+        s0, Sv, u0, Uv, r0, Rv, c0, v = capacity_setup_one(C, D, N, A, Xb, b, pull)
         G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
         m = h.shape[0]
         s = np.empty(m)
