@@ -55,6 +55,8 @@ def canonical_tangent(normal: np.ndarray) -> np.ndarray:
 
 
 def _positive(name: str, value: object) -> float:
+    if type(value) is float and 0.0 < value < math.inf:  # the common case, decided at once
+        return value
     if not is_number(value):
         raise InvalidInputError(name, value, "must be a number")
     try:
@@ -233,8 +235,10 @@ def _check_tangent(length: float, given: np.ndarray, i: int) -> None:
 def _frames_scalar(normals: np.ndarray, t1: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`contact_frames` of ``(k, 3)`` normals on floats: the same operations in the same
     order, one contact at a time."""
-    ns, frames = [], []
-    has = [False] * len(normals) if t1 is None else (~np.isnan(t1).any(axis=-1)).tolist()
+    k = len(normals)
+    ns: list[float] = []
+    frames: list[float] = []  # row by row: (t0, b0, n0), (t1, b1, n1), (t2, b2, n2) per contact
+    has = [False] * k if t1 is None else (~np.isnan(t1).any(axis=-1)).tolist()
     for i, (x, y, z) in enumerate(normals.tolist()):
         length = math.sqrt(x * x + y * y + z * z)
         n0, n1, n2 = x / length, y / length, z / length
@@ -243,12 +247,12 @@ def _frames_scalar(normals: np.ndarray, t1: np.ndarray | None) -> tuple[np.ndarr
             e0, e1, e2 = t1[i].tolist()  # type: ignore[index]
         else:  # e_k, k = argmin |n_k| (the first on ties)
             a0, a1, a2 = abs(n0), abs(n1), abs(n2)
-            k = 0
+            j = 0
             if a1 < a0:
-                k = 1
-            if a2 < (a0, a1)[k]:
-                k = 2
-            e0, e1, e2 = float(k == 0), float(k == 1), float(k == 2)
+                j = 1
+            if a2 < (a0, a1)[j]:
+                j = 2
+            e0, e1, e2 = float(j == 0), float(j == 1), float(j == 2)
         dot = e0 * n0 + e1 * n1 + e2 * n2
         t0, t1_, t2 = e0 - dot * n0, e1 - dot * n1, e2 - dot * n2
         tl = math.sqrt(t0 * t0 + t1_ * t1_ + t2 * t2)
@@ -256,9 +260,9 @@ def _frames_scalar(normals: np.ndarray, t1: np.ndarray | None) -> tuple[np.ndarr
             _check_tangent(tl, t1[i], i)  # type: ignore[index]
         t0, t1_, t2 = t0 / tl, t1_ / tl, t2 / tl
         b0, b1, b2 = n1 * t2 - n2 * t1_, n2 * t0 - n0 * t2, n0 * t1_ - n1 * t0  # n x t, as vectors.cross
-        ns.append((n0, n1, n2))
-        frames.append(((t0, b0, n0), (t1_, b1, n1), (t2, b2, n2)))
-    return np.array(ns), np.array(frames)
+        ns += (n0, n1, n2)
+        frames += (t0, b0, n0, t1_, b1, n1, t2, b2, n2)
+    return np.array(ns).reshape(k, 3), np.array(frames).reshape(k, 3, 3)
 
 
 @functools.lru_cache(maxsize=256)
@@ -290,6 +294,8 @@ class ContactLayout:
         self.trans = offsets[:-1, None] + np.arange(3)[None, :]
         self.soft = np.array([d == 4 for d in dims], dtype=bool)
         self.torsion = offsets[:-1][self.soft] + 3
+        #: ``trans``, ``torsion`` and ``soft`` as lists, for the loops on plain floats
+        self.as_lists = (self.trans.tolist(), self.torsion.tolist(), self.soft.tolist())
 
     def contacts(
         self,

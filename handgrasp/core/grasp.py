@@ -60,19 +60,27 @@ def range_verdict(G: np.ndarray, pinv: np.ndarray, W: np.ndarray, F: np.ndarray,
 def _grasp_map_scalar(P: np.ndarray, F: np.ndarray, layout: ContactLayout) -> np.ndarray:
     """:func:`grasp_maps` of one grasp of a few contacts on floats: the same products and
     differences (``vectors.cross``), so the same numbers to the bit."""
-    G = [[0.0] * layout.m for _ in range(6)]
-    trans = layout.trans.tolist()
-    torsion = iter(layout.torsion.tolist())
-    for i, ((p0, p1, p2), frame, soft) in enumerate(zip(P.tolist(), F.tolist(), layout.soft.tolist())):
+    m = layout.m
+    G = [0.0] * (6 * m)  # row by row
+    trans, torsion_cols, softs = layout.as_lists
+    torsion = iter(torsion_cols)
+    for i, ((p0, p1, p2), frame, soft) in enumerate(zip(P.tolist(), F.tolist(), softs)):
         for a in range(3):
             d0, d1, d2 = frame[0][a], frame[1][a], frame[2][a]
             col = trans[i][a]
-            G[0][col], G[1][col], G[2][col] = d0, d1, d2
-            G[3][col], G[4][col], G[5][col] = p1 * d2 - p2 * d1, p2 * d0 - p0 * d2, p0 * d1 - p1 * d0
+            G[col], G[m + col], G[2 * m + col] = d0, d1, d2
+            G[3 * m + col] = p1 * d2 - p2 * d1
+            G[4 * m + col] = p2 * d0 - p0 * d2
+            G[5 * m + col] = p0 * d1 - p1 * d0
         if soft:
             col = next(torsion)
-            G[3][col], G[4][col], G[5][col] = frame[0][2], frame[1][2], frame[2][2]
-    return np.array(G)
+            G[3 * m + col], G[4 * m + col], G[5 * m + col] = frame[0][2], frame[1][2], frame[2][2]
+    return np.array(G).reshape(6, m)
+
+
+def _one_value(value: object) -> bool:
+    """Whether a ``mu`` or ``mu_t`` argument is one value for all contacts (not a sequence)."""
+    return value is None or type(value) is float or np.ndim(value) == 0
 
 
 def compute_grasp_map(contacts: Sequence[Contact]) -> np.ndarray:
@@ -138,13 +146,14 @@ class Grasp:
             if a.shape != (k, 3) or not np.isfinite(a).all():
                 raise InvalidInputError(f"contacts.{name}", a.tolist(), f"must be {k} rows of 3 finite numbers")
         layout = layout_of(tuple(models))
-        mus = [mu] * k if np.ndim(mu) == 0 else list(mu)  # type: ignore[arg-type]
-        mu_ts = [mu_t] * k if mu_t is None or np.ndim(mu_t) == 0 else list(mu_t)  # type: ignore[arg-type]
+        mus = [mu] * k if _one_value(mu) else list(mu)  # type: ignore[arg-type]
+        mu_ts = [mu_t] * k if _one_value(mu_t) else list(mu_t)  # type: ignore[arg-type]
         tangents = [None] * k if t1 is None else list(t1)
         if not len(mus) == len(mu_ts) == len(tangents) == k:
             raise InvalidInputError("contacts", k, "mu, mu_t and t1 need one entry per contact")
-        lengths = np.einsum("ki,ki->k", N, N).tolist()  # squared: |n| < 1e-12 is |n|^2 < 1e-24
-        any_tangent = any(t is not None for t in tangents)
+        # squared: |n| < 1e-12 is |n|^2 < 1e-24
+        lengths = [x * x + y * y + z * z for x, y, z in N.tolist()]
+        any_tangent = t1 is not None and any(t is not None for t in tangents)
         T = np.full((k, 3), np.nan) if any_tangent else None
         for i in range(k):  # the parameters, as the constructor checks them
             if not lengths[i] >= 1e-24:
@@ -174,6 +183,8 @@ class Grasp:
         checked ``mu``/``mu_t`` (:func:`friction_parameters`), ``t1`` ``(k, 3)`` with NaN rows for
         "none given" (None: none) and ``given``, the tangents as the user gave them."""
         n, F = contact_frames(normals, t1)
+        n.setflags(write=False)  # new arrays, shared by the contacts as they are
+        F.setflags(write=False)
         contacts = layout.contacts(positions, n, F, mu, mu_t, given)
         return cls.trusted(contacts, grasp_maps(positions, F, layout))
 
