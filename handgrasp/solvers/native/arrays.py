@@ -58,10 +58,14 @@ class Factored:
 
 def factor(P: np.ndarray, N: np.ndarray, layout: ContactLayout) -> Factored:
     """``Grasp``'s ``G``, row weights, SVD and rank of each grasp of ``P``, ``N`` ``(B, k, 3)``."""
-    B = P.shape[0]
     _, F = contact_frames(N)
-    G = grasp_maps(P, F, layout)
-    L = length_scales(P)
+    return factor_maps(grasp_maps(P, F, layout), length_scales(P))
+
+
+def factor_maps(G: np.ndarray, L: np.ndarray) -> Factored:
+    """:func:`factor` of grasp maps ``G (B, 6, m)`` and length scales ``L (B,)`` [m] (as
+    ``Grasp.length_scale``)."""
+    B = G.shape[0]
     W = np.ones((B, 6))
     W[:, 3:] = (1.0 / L)[:, None]
     U, sv, Vt = np.linalg.svd(W[:, :, None] * G, full_matrices=True)
@@ -94,12 +98,25 @@ def existence_arrays(
 ) -> ExistenceArrays:
     """Existence of ``wrenches (B, 6)`` [N, N m] on the grasps of ``P``, ``N`` under one
     ``bounds`` for all: the "yes" answers (a "no" needs the general path's certificate)."""
+    return existence_factored(factor(P, N, layout), wrenches, layout, mu, mu_t, bounds, gap_tol, max_iter)
+
+
+def existence_factored(
+    f: Factored,
+    wrenches: np.ndarray,
+    layout: ContactLayout,
+    mu: tuple[float, ...],
+    mu_t: tuple[float | None, ...],
+    bounds,
+    gap_tol: float,
+    max_iter: int,
+) -> ExistenceArrays:
+    """:func:`existence_arrays` of grasps already factored (:func:`factor`, :func:`factor_maps`)."""
     from . import setup_kernels as _setup
     from .constants import PULL
     from .maxdet import scale_of
 
-    B, m = P.shape[0], layout.m
-    f = factor(P, N, layout)
+    B, m = f.G.shape[0], layout.m
     cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
     q = cones.q.astype(float)
     A0, b0, _ = bounds.inequalities(m)
@@ -154,10 +171,22 @@ def force_closure_arrays(
     """Force closure of the grasps of positions ``P (B, k, 3)`` [m] and non-zero normals
     ``N (B, k, 3)`` (checked by the caller), contacts of ``layout`` with friction ``mu``,
     ``mu_t``; the native solver's ``gap_tol`` and ``max_iter``."""
+    return closure_factored(factor(P, N, layout), layout, mu, mu_t, gap_tol, max_iter)
+
+
+def closure_factored(
+    f: Factored,
+    layout: ContactLayout,
+    mu: tuple[float, ...],
+    mu_t: tuple[float | None, ...],
+    gap_tol: float,
+    max_iter: int,
+) -> ClosureArrays:
+    """:func:`force_closure_arrays` of grasps already factored (:func:`factor`,
+    :func:`factor_maps`)."""
     from . import setup_kernels as _setup
 
-    B = P.shape[0]
-    f = factor(P, N, layout)
+    B = f.G.shape[0]
     rank, Vt = f.rank, f.Vt
     cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
     normal = layout.offsets[:-1] + 2

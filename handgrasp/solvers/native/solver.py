@@ -56,6 +56,7 @@ from ...core.results import (
 from . import certificates
 from . import maxdet as _maxdet
 from . import single as _single
+from . import stacked as _stacked
 from .barrier import Barrier, build_barrier, newton_center, without_margin
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import (
@@ -131,14 +132,31 @@ class NativeSolver:
     # ---------------------------------------------------------------- batches
     def force_closure_batch(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
         """Force closure of many grasps; grasps of one shape are solved together."""
+        if self._stacks(problems):
+            return _stacked.force_closure_batch(self, problems, self._force_closure_general)
+        return self._force_closure_general(problems)
+
+    def _force_closure_general(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
         prime_closure_bases([p.grasp for p in problems])
         return grouped(problems, self._force_closure_group, lambda p: (p.grasp.models, closure_dim(p.grasp)))
 
     def existence_batch(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
+        if self._stacks(problems):
+            return _stacked.existence_batch(self, problems, self._existence_general)
+        return self._existence_general(problems)
+
+    def _existence_general(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
         prime_svds([p.grasp for p in problems])
         return grouped(
             problems, self._existence_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]))
         )
+
+    def _stacks(self, problems: Sequence) -> bool:
+        """Whether a batch takes the stacked path of ``stacked.py`` (compiled kernels, the
+        primal-dual method, enough problems)."""
+        from . import margins
+
+        return self.kernel == "numba" and margins.PRIMAL_DUAL and len(problems) >= _stacked.STACKED_MIN
 
     def optimization_batch(
         self,

@@ -1,0 +1,118 @@
+"""The batch methods' path for many problems of one contact layout: their grasps stacked.
+
+``NativeSolver.force_closure_batch`` and ``existence_batch`` come here with numba installed: the
+problems are grouped by what their arrays depend on (models and friction; for existence also
+the bounds object), the grasp maps of a group are stacked and answered by ``arrays`` (one
+stacked SVD, then one compiled call for the set-up and solve of every problem, in parallel),
+and the result objects are built from its arrays. Every step is the arithmetic of one problem
+alone, so the results are the same, to the bit (``tests/test_stacked_batches.py``). What this
+path does not answer (a group too small, an existence "no" and its certificate, a wrench outside
+range(G), a method that did not converge) goes to the general path, which classifies it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...core.cones import friction_layout
+from ...core.contacts import layout_of
+from ...core.grasp import RANK_RTOL
+from ...core.problems import ExistenceProblem, ForceClosureProblem
+from ...core.results import OPTIMAL, ExistenceResult, ForceClosureResult
+from .arrays import closure_factored, existence_factored, factor_maps
+
+if TYPE_CHECKING:
+    from .solver import NativeSolver
+
+#: Problems of one layout from which a batch takes the stacked path (below, the general one).
+STACKED_MIN = 2
+
+
+def _groups(problems: Sequence, key: Callable) -> list[list[int]]:
+    """Indices of the problems per ``key`` (problems whose grasp has the default rank
+    tolerance), in groups of at least :data:`STACKED_MIN`."""
+    groups: dict = {}
+    for i, prob in enumerate(problems):
+        if prob.grasp.rank_rtol == RANK_RTOL:
+            groups.setdefault(key(prob), []).append(i)
+    return [idx for idx in groups.values() if len(idx) >= STACKED_MIN]
+
+
+def _factored(problems: Sequence, idx: list[int]):
+    grasps = [problems[i].grasp for i in idx]
+    return factor_maps(np.stack([g.G for g in grasps]), np.array([g.length_scale for g in grasps]))
+
+
+def _with_rest(problems: Sequence, results: list, general: Callable) -> list:
+    """``results`` with the problems still unanswered (None) answered by ``general``."""
+    rest = [i for i, r in enumerate(results) if r is None]
+    if rest:
+        for i, r in zip(rest, general([problems[i] for i in rest])):
+            results[i] = r
+    return results
+
+
+def force_closure_batch(
+    solver: NativeSolver, problems: Sequence[ForceClosureProblem], general: Callable
+) -> list[ForceClosureResult]:
+    """Force closure of ``problems`` (module docstring); ``general`` answers the rest."""
+    results: list = [None] * len(problems)
+    for idx in _groups(problems, lambda p: friction_layout(p.grasp.contacts)):
+        start = time.perf_counter()
+        contacts = problems[idx[0]].grasp.contacts
+        layout = layout_of(tuple(c.model for c in contacts))
+        mu, mu_t = tuple(c.mu for c in contacts), tuple(c.mu_t for c in contacts)
+        out = closure_factored(_factored(problems, idx), layout, mu, mu_t, solver.gap_tol, solver.max_iter)
+        elapsed = (time.perf_counter() - start) / len(idx)
+        for j in np.flatnonzero(out.answered).tolist():
+            rank, margin = int(out.rank[j]), float(out.margin[j])
+            results[idx[j]] = ForceClosureResult(
+                status=OPTIMAL,
+                solver=solver.name,
+                iterations=int(out.iterations[j]),
+                solve_time=elapsed,
+                problem=problems[idx[j]],
+                has_force_closure=rank == 6 and margin > solver.gap_tol * 10,
+                rank=rank,
+                margin=margin,
+                internal_force=out.internal_force[j],
+                message="" if rank == 6 else f"rank(G) = {rank} < 6: some wrenches cannot be resisted",
+            )
+    return _with_rest(problems, results, general)
+
+
+def existence_batch(
+    solver: NativeSolver, problems: Sequence[ExistenceProblem], general: Callable
+) -> list[ExistenceResult]:
+    """Existence of ``problems`` (module docstring): the "yes" answers here, the rest by
+    ``general``."""
+    results: list = [None] * len(problems)
+    for idx in _groups(problems, lambda p: (friction_layout(p.grasp.contacts), id(p.bounds))):
+        start = time.perf_counter()
+        first = problems[idx[0]]
+        contacts = first.grasp.contacts
+        layout = layout_of(tuple(c.model for c in contacts))
+        mu, mu_t = tuple(c.mu for c in contacts), tuple(c.mu_t for c in contacts)
+        wrenches = np.array([problems[i].wrench for i in idx], dtype=float)
+        out = existence_factored(
+            _factored(problems, idx), wrenches, layout, mu, mu_t, first.bounds, solver.gap_tol, solver.max_iter
+        )
+        elapsed = (time.perf_counter() - start) / len(idx)
+        for j in np.flatnonzero(out.answered).tolist():
+            results[idx[j]] = ExistenceResult(
+                status=OPTIMAL,
+                solver=solver.name,
+                iterations=int(out.iterations[j]),
+                solve_time=elapsed,
+                problem=problems[idx[j]],
+                feasible=True,
+                margin=float(out.margin[j]),
+                force=out.force[j],
+                certificate=None,
+                message="",
+            )
+    return _with_rest(problems, results, general)

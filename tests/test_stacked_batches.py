@@ -1,0 +1,113 @@
+"""The batch methods' stacked path (solvers/native/stacked.py) gives every problem the result
+it gets alone, to the bit, and hands what it does not answer to the general path: groups of
+other layouts, a group of one, a grasp with its own rank tolerance, rank-deficient grasps, a
+wrench outside range(G), an existence "no" (which keeps its verified certificate). The answers
+are checked against physics too: equilibrium, cones and bounds (ForceCheck)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
+from handgrasp.files.examples import example_grasp_path
+from handgrasp.files.grasp_file import load_grasp_file
+from handgrasp.solvers.native import stacked
+from tests.problems import equator_triangle, single_finger
+
+pytestmark = pytest.mark.skipif(
+    not get_solver("native").kernel == "numba", reason="the stacked path needs numba"
+)
+
+
+def mixed_grasps() -> list[Grasp]:
+    """Box grasps moved about (force closure, one layout), the same with other friction and
+    models, a two-contact layout of low rank, a group of one, and a custom rank tolerance."""
+    g = load_grasp_file(example_grasp_path("four_finger_box")).grasp
+    P = np.array([c.position for c in g.contacts])
+    N = np.array([c.normal for c in g.contacts])
+    rng = np.random.default_rng(3)
+    out = []
+    for i in range(24):
+        Pi = P + rng.normal(size=P.shape) * 3e-3
+        Ni = N + rng.normal(size=N.shape) * (0.05 if i % 6 else 0.6)  # some far from closure
+        if i % 3 == 0:
+            out.append(Grasp.from_arrays(Pi, Ni, ["pcwf"] * 4, 0.3))
+        elif i % 3 == 1:
+            out.append(Grasp.from_arrays(Pi, Ni, ["sfce", "pcwf", "sfcl", "pcwf"], 0.5, [0.01, None, 0.02, None]))
+        else:
+            out.append(Grasp.from_arrays(Pi, Ni, ["pcwf"] * 4, 0.5))
+    for i in range(4):  # two opposite contacts: rank 5 at most, never force closure
+        d = rng.normal(size=3) * 1e-3
+        out.append(Grasp.from_arrays([[0.05, 0, 0] + d, [-0.05, 0, 0]], [[-1, 0, 0], [1, 0, 0.01 * i]], ["sfce"] * 2, 0.5, 0.01))
+    out.append(single_finger("pcwf"))  # a layout of its own: a group of one
+    out.append(equator_triangle("pcwf"))
+    out.append(Grasp(g.contacts, rank_rtol=1e-6))  # its own rank tolerance: the general path
+    return out
+
+
+def same(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+def test_force_closure_batch_equals_each_problem_alone(monkeypatch):
+    solver = get_solver("native")
+    grasps = mixed_grasps()
+    calls = []
+    real = stacked.closure_factored
+    monkeypatch.setattr(stacked, "closure_factored", lambda f, *a: calls.append(f.G.shape[0]) or real(f, *a))
+    batch = solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+    assert sorted(calls) == [4, 8, 8, 8]  # the stacked path ran on every group of two or more
+    closures = 0
+    for g, r in zip(grasps, batch):
+        alone = solver.force_closure(ForceClosureProblem(g))
+        assert r.problem.grasp is g
+        assert (r.status, r.has_force_closure, r.rank, r.iterations, r.message) == (
+            alone.status,
+            alone.has_force_closure,
+            alone.rank,
+            alone.iterations,
+            alone.message,
+        )
+        assert same(r.margin, alone.margin) and same(r.internal_force, alone.internal_force)
+        if r.internal_force is not None:  # G x = 0 within the cones, normal components summing to 1
+            x = r.internal_force
+            assert np.linalg.norm(g.G @ x) <= 1e-9 * max(1.0, g.length_scale)
+            assert abs(x[g.normal_index].sum() - 1.0) <= 1e-9
+            assert r.check().min_cone_margin >= min(r.margin, 0.0) - 1e-9
+        closures += r.has_force_closure
+    assert 0 < closures < len(grasps)  # both answers occur
+
+
+def test_existence_batch_equals_each_problem_alone():
+    solver = get_solver("native")
+    grasps = mixed_grasps()
+    box = Bounds(force_lower=-10.0, force_upper=10.0)
+    tight = Bounds(force_lower=-0.5, force_upper=0.5)  # the weight of 1 kg cannot be held
+    rng = np.random.default_rng(5)
+    problems = []
+    for i, g in enumerate(grasps):
+        bounds = (box, tight, Bounds())[i % 3]
+        wrench = np.array([0, 0, -9.81, 0, 0, 0]) + (rng.normal(size=6) * [1, 1, 1, 0.01, 0.01, 0.01] if i % 4 else 0)
+        problems.append(ExistenceProblem(g, bounds, wrench))
+    batch = solver.existence_batch(problems)
+    answers = set()
+    for prob, r in zip(problems, batch):
+        alone = solver.existence(prob)
+        assert (r.status, r.feasible, r.iterations, r.message) == (
+            alone.status,
+            alone.feasible,
+            alone.iterations,
+            alone.message,
+        )
+        assert same(r.margin, alone.margin) and same(r.force, alone.force)
+        assert (r.certificate is None) == (alone.certificate is None)
+        if r.feasible:
+            scale = max(1.0, float(np.abs(r.force).max()))
+            assert r.check().ok(tol=1e-7, scale=scale)
+        elif r.status == "infeasible":  # a "no" comes with a certificate that verifies
+            assert r.certificate.verify(prob.grasp, prob.wrench, prob.bounds)
+        answers.add((r.status, bool(r.feasible)))
+    assert {("optimal", True), ("infeasible", False)} <= answers
