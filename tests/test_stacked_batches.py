@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
+from handgrasp import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
 from handgrasp.files.examples import example_grasp_path
 from handgrasp.files.grasp_file import load_grasp_file
 from handgrasp.solvers.native import stacked
@@ -81,6 +81,16 @@ def test_force_closure_batch_equals_each_problem_alone(monkeypatch):
     assert 0 < closures < len(grasps)  # both answers occur
 
 
+def hand_bounds(g: Grasp, rng: np.random.Generator, i: int) -> Bounds:
+    """Bounds as a hand's: contact forces in a box, joint efforts ``|J^T x + g| <= effort`` with
+    a Jacobian, gravity torques and limits of the grasp's own (each problem its own rows)."""
+    n = 8
+    J = rng.normal(size=(g.m, n)) * 0.05
+    if i % 5 == 0:
+        return Bounds(force_lower=-10.0, force_upper=10.0)
+    return Bounds.from_hand(-10.0, 10.0, J, rng.normal(size=n) * 0.01, np.full(n, 0.3 + 0.2 * (i % 4)))
+
+
 def test_existence_batch_equals_each_problem_alone():
     solver = get_solver("native")
     grasps = mixed_grasps()
@@ -89,7 +99,7 @@ def test_existence_batch_equals_each_problem_alone():
     rng = np.random.default_rng(5)
     problems = []
     for i, g in enumerate(grasps):
-        bounds = (box, tight, Bounds())[i % 3]
+        bounds = (box, tight, Bounds(), hand_bounds(g, rng, i))[i % 4]
         wrench = np.array([0, 0, -9.81, 0, 0, 0]) + (rng.normal(size=6) * [1, 1, 1, 0.01, 0.01, 0.01] if i % 4 else 0)
         problems.append(ExistenceProblem(g, bounds, wrench))
     batch = solver.existence_batch(problems)
@@ -111,3 +121,34 @@ def test_existence_batch_equals_each_problem_alone():
             assert r.certificate.verify(prob.grasp, prob.wrench, prob.bounds)
         answers.add((r.status, bool(r.feasible)))
     assert {("optimal", True), ("infeasible", False)} <= answers
+
+
+def test_capacity_batch_equals_each_problem_alone(monkeypatch):
+    solver = get_solver("native")
+    grasps = mixed_grasps()
+    rng = np.random.default_rng(7)
+    calls = []
+    real = stacked.capacity_factored
+    monkeypatch.setattr(stacked, "capacity_factored", lambda f, *a: calls.append(f.G.shape[0]) or real(f, *a))
+    problems = []
+    for i, g in enumerate(grasps):
+        bounds = hand_bounds(g, rng, i) if i % 2 else Bounds(force_lower=-10.0, force_upper=10.0)
+        direction = np.array([0, 0, -1.0, 0, 0, 0]) + rng.normal(size=6) * [0.3, 0.3, 0.1, 0.01, 0.01, 0.01]
+        base = np.zeros(6) if i % 3 else np.array([0, 0, -2.0, 0, 0, 0])
+        problems.append(CapacityProblem(g, bounds, direction, base))
+    batch = solver.capacity_batch(problems)
+    assert calls and sum(calls) >= 20  # most problems went the stacked way
+    statuses = set()
+    for prob, r in zip(problems, batch):
+        alone = solver.capacity(prob)
+        assert (r.status, r.iterations, r.message) == (alone.status, alone.iterations, alone.message)
+        assert same(r.capacity, alone.capacity) and same(r.force, alone.force)
+        if r.status == "optimal" and r.force is not None and np.isfinite(r.capacity):
+            # the force holds base + s d within the cones and bounds (a physical check)
+            wrench = prob.base_wrench + r.capacity * prob.direction
+            scale = max(1.0, float(np.abs(r.force).max()))
+            assert np.linalg.norm(prob.grasp.G @ r.force - wrench) <= 1e-7 * scale
+            A, b, _ = prob.inequalities
+            assert np.all(A @ r.force - b <= 1e-7 * scale)
+        statuses.add(r.status)
+    assert "optimal" in statuses

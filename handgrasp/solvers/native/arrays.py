@@ -98,7 +98,32 @@ def existence_arrays(
 ) -> ExistenceArrays:
     """Existence of ``wrenches (B, 6)`` [N, N m] on the grasps of ``P``, ``N`` under one
     ``bounds`` for all: the "yes" answers (a "no" needs the general path's certificate)."""
-    return existence_factored(factor(P, N, layout), wrenches, layout, mu, mu_t, bounds, gap_tol, max_iter)
+    A, b = rows_of(bounds, layout.m, P.shape[0])
+    return existence_factored(factor(P, N, layout), wrenches, layout, mu, mu_t, A, b, gap_tol, max_iter)
+
+
+def rows_of(bounds, m: int, B: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``A x <= b`` of one ``bounds`` for ``B`` problems: ``A (B, nl, m)``, ``b (B, nl)``."""
+    A0, b0, _ = bounds.inequalities(m)
+    return np.ascontiguousarray(np.broadcast_to(A0, (B,) + A0.shape)), np.ascontiguousarray(np.broadcast_to(b0, (B,) + b0.shape))
+
+
+def _layout_arrays(layout: ContactLayout, mu, mu_t, max_iter: int):
+    """The stacked cone pieces of a layout, their dimensions ``q`` as floats, and the
+    primal-dual method's iteration limit."""
+    cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
+    return cones, cones.q.astype(float), min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
+
+
+def _no_answers(B: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A batch's answers before any: values NaN ``(B,)``, answered False, iterations 0, forces
+    NaN ``(B, m)``."""
+    return np.full(B, np.nan), np.zeros(B, dtype=bool), np.zeros(B, dtype=np.int64), np.full((B, m), np.nan)
+
+
+def _pseudo_inverse(f: Factored, i: int, r: int) -> np.ndarray:
+    """``Grasp.pseudo_inverse`` of grasp ``i`` (rank ``r``)."""
+    return pseudo_inverse_of(f.U[i], f.sv[i], f.Vt[i], r, f.W[i])
 
 
 def existence_factored(
@@ -107,44 +132,38 @@ def existence_factored(
     layout: ContactLayout,
     mu: tuple[float, ...],
     mu_t: tuple[float | None, ...],
-    bounds,
+    A: np.ndarray,
+    b: np.ndarray,
     gap_tol: float,
     max_iter: int,
 ) -> ExistenceArrays:
-    """:func:`existence_arrays` of grasps already factored (:func:`factor`, :func:`factor_maps`)."""
+    """:func:`existence_arrays` of grasps already factored (:func:`factor`, :func:`factor_maps`),
+    each with its rows ``A (B, nl, m)``, ``b (B, nl)`` (C-contiguous)."""
     from . import setup_kernels as _setup
     from .constants import PULL
     from .maxdet import scale_of
 
-    B, m = f.G.shape[0], layout.m
-    cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
-    q = cones.q.astype(float)
-    A0, b0, _ = bounds.inequalities(m)
-    A = np.ascontiguousarray(A0)
-    margin = np.full(B, np.nan)
-    answered = np.zeros(B, dtype=bool)
-    iterations = np.zeros(B, dtype=np.int64)
-    force = np.full((B, m), np.nan)
-    limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
-    tau = last_tau(float(q.sum() + A0.shape[0] + 1), gap_tol)
+    m = layout.m
+    cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
+    margin, answered, iterations, force = _no_answers(f.G.shape[0], m)
+    tau = last_tau(float(q.sum() + A.shape[1] + 1), gap_tol)
     for r in np.unique(f.rank):
         idx = np.flatnonzero(f.rank == r)
         X0 = np.empty((idx.size, m))
         scales = np.empty(idx.size)
         ok = np.zeros(idx.size, dtype=bool)
         for j, i in enumerate(idx):
-            # Grasp.pseudo_inverse, in_range and particular_force of grasp i
-            pinv = pseudo_inverse_of(f.U[i], f.sv[i], f.Vt[i], r, f.W[i])
-            F = wrenches[i]
-            ok[j] = range_verdict(f.G[i], pinv, f.W[i], F)
-            x0 = pinv @ F
-            scales[j] = scale_of(x0, b0)
+            # Grasp.in_range and particular_force of grasp i, the scale of single.existence_one
+            pinv = _pseudo_inverse(f, i, r)
+            ok[j] = range_verdict(f.G[i], pinv, f.W[i], wrenches[i])
+            x0 = pinv @ wrenches[i]
+            scales[j] = scale_of(x0, b[i])
             X0[j] = x0 / scales[j]
         V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
-        b = b0[None, :] / scales[:, None]
+        bs = b[idx] / scales[:, None]
         solve = _setup.existence_solve_parallel if run_in_parallel(idx.size) else _setup.existence_solve_serial
         codes, v, its = solve(
-            cones.C, cones.D, q, V, A, X0, np.ascontiguousarray(b), 1.0 / scales, ok, PULL, float(gap_tol), limit,
+            cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, float(gap_tol), limit,
             UNBOUNDED_LIMIT, tau, NEWTON_TOL, int(max_iter),
         )  # fmt: skip
         for j in np.flatnonzero(ok & (codes == 0)):
@@ -157,6 +176,71 @@ def existence_factored(
             iterations[i] = its[j]
             force[i] = scales[j] * (X0[j] + V[j] @ v[j, :-1])  # as single.existence_one computes it
     return ExistenceArrays(margin, answered, iterations, force)
+
+
+@dataclass(frozen=True)
+class CapacityArrays:
+    """Wrench capacity of ``B`` problems: ``capacity (B,)`` (NaN where not answered here),
+    ``answered (B,)``, ``iterations (B,)``, ``force (B, m)`` (NaN rows where not answered)."""
+
+    capacity: np.ndarray
+    answered: np.ndarray
+    iterations: np.ndarray
+    force: np.ndarray
+
+
+def capacity_factored(
+    f: Factored,
+    directions: np.ndarray,
+    bases: np.ndarray,
+    layout: ContactLayout,
+    mu: tuple[float, ...],
+    mu_t: tuple[float | None, ...],
+    A: np.ndarray,
+    b: np.ndarray,
+    gap_tol: float,
+    max_iter: int,
+) -> CapacityArrays:
+    """The largest ``s`` with ``bases + s directions`` (``(B, 6)`` [N, N m]) feasible on grasps
+    already factored, each with its rows ``A (B, nl, m)``, ``b (B, nl)``: both phases where the
+    primal-dual method answers them, as ``single.capacity_one`` (a direction outside range(G),
+    an infeasible or unbounded problem: not answered here)."""
+    from . import setup_kernels as _setup
+    from .constants import PULL
+    from .maxdet import scale_of
+
+    m = layout.m
+    cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
+    capacity, answered, iterations, force = _no_answers(f.G.shape[0], m)
+    tau2 = last_tau(float(q.sum() + A.shape[1]), gap_tol)  # phase II's last tau
+    for r in np.unique(f.rank):
+        idx = np.flatnonzero(f.rank == r)
+        Xb = np.empty((idx.size, m))
+        Nd = np.empty((idx.size, m, m - r + 1))
+        scales = np.empty(idx.size)
+        ok = np.zeros(idx.size, dtype=bool)
+        for j, i in enumerate(idx):
+            # as single.capacity_one: the direction in range(G), the particular forces, the scale
+            pinv = _pseudo_inverse(f, i, r)
+            ok[j] = range_verdict(f.G[i], pinv, f.W[i], directions[i])
+            xb, xd = pinv @ bases[i], pinv @ directions[i]
+            scales[j] = scale_of(xb, xd, b[i])
+            Xb[j] = xb / scales[j]
+            Nd[j, :, :-1] = f.Vt[i, r:, :].T  # Grasp.null_space
+            Nd[j, :, -1] = xd / scales[j]
+        bs = b[idx] / scales[:, None]
+        solve = _setup.capacity_solve_parallel if run_in_parallel(idx.size) else _setup.capacity_solve_serial
+        codes, v, its = solve(
+            cones.C, cones.D, q, Nd, A[idx], Xb, bs, ok, PULL, float(gap_tol), limit, UNBOUNDED_LIMIT, tau2,
+            NEWTON_TOL, int(max_iter),
+        )  # fmt: skip
+        for j in np.flatnonzero(ok & (codes == 0)):
+            i = idx[j]
+            capacity[i] = v[j, -1]
+            answered[i] = True
+            iterations[i] = its[j]
+            force[i] = scales[j] * (Xb[j] + Nd[j] @ v[j])  # as single.capacity_one computes it
+    return CapacityArrays(capacity, answered, iterations, force)
 
 
 def force_closure_arrays(
@@ -186,17 +270,11 @@ def closure_factored(
     :func:`factor_maps`)."""
     from . import setup_kernels as _setup
 
-    B = f.G.shape[0]
     rank, Vt = f.rank, f.Vt
-    cones = stack_friction_layout(tuple(zip(layout.models, mu, mu_t)))
+    cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
     normal = layout.offsets[:-1] + 2
-    margin = np.full(B, np.nan)
-    answered = np.zeros(B, dtype=bool)
-    iterations = np.zeros(B, dtype=np.int64)
-    force = np.full((B, layout.m), np.nan)
-    limit = min(PRIMAL_DUAL_MAX_ITER, int(max_iter))
+    margin, answered, iterations, force = _no_answers(f.G.shape[0], layout.m)
     tau = last_tau(float(cones.q.sum()), gap_tol)
-    q = cones.q.astype(float)
     for r in np.unique(rank):
         idx = np.flatnonzero(rank == r)
         V = np.ascontiguousarray(np.swapaxes(Vt[idx, r:, :], 1, 2))  # (b, m, p): Grasp.null_space

@@ -400,8 +400,8 @@ if AVAILABLE:
                             codes, v, its):  # fmt: skip
         pz = V.shape[2]
         Sv, Uv, c0 = margin_maps_one(V[i], C, D, pull)
-        Rv = rows_map_one(A, V[i])
-        s, u, r, start = existence_start_one(C, D, A, X0[i], b[i], t_cap[i], pz)
+        Rv = rows_map_one(A[i], V[i])
+        s, u, r, start = existence_start_one(C, D, A[i], X0[i], b[i], t_cap[i], pz)
         code, vi, it = existence_solve_one(
             s[0], Sv, u[0], Uv, q, r[0], Rv, c0, start[0], gap_tol, limit, divergence, tau, newton_tol, max_iter
         )
@@ -414,7 +414,7 @@ if AVAILABLE:
                                max_iter):  # fmt: skip
         """A single existence question's set-up and solve (``margins._existence_parts``'s kernels,
         :func:`existence_solve_one`) for every problem of a stack with ``ok`` (null spaces
-        ``V (B, m, pz)``, one set of bound rows ``A``, scaled ``X0``, ``b``, caps): ``codes``
+        ``V (B, m, pz)``, bound rows ``A (B, nl, m)``, scaled ``X0``, ``b``, caps): ``codes``
         (1 where not answered), ``v (B, pz + 1)``, ``iterations``."""
         B = X0.shape[0]
         codes = np.ones(B, dtype=np.int64)
@@ -438,4 +438,43 @@ if AVAILABLE:
             if ok[i]:
                 _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
                                     max_iter, codes, v, its)  # fmt: skip
+        return codes, v, its
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter,
+                           codes, v, its):  # fmt: skip
+        code, vi, it = capacity_one(
+            C, D, q, N[i], A[i], Xb[i], b[i], pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter
+        )
+        codes[i] = code
+        v[i] = vi
+        its[i] = it
+
+    @njit(cache=True, error_model="numpy")
+    def capacity_solve_serial(C, D, q, N, A, Xb, b, ok, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
+        """:func:`capacity_one` for every problem of a stack with ``ok`` (``N (B, m, p)`` with the
+        scaled direction last, rows ``A (B, nl, m)``, scaled ``Xb``, ``b``), one after the other:
+        ``codes`` (1 where not answered), ``v (B, p)`` (the null-space part and ``s``),
+        ``iterations``."""
+        B = Xb.shape[0]
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, N.shape[2]), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in range(B):
+            if ok[i]:
+                _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol,
+                                   max_iter, codes, v, its)  # fmt: skip
+        return codes, v, its
+
+    @njit(cache=True, error_model="numpy", parallel=True)
+    def capacity_solve_parallel(C, D, q, N, A, Xb, b, ok, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
+        """:func:`capacity_solve_serial`, the problems in parallel."""
+        B = Xb.shape[0]
+        codes = np.ones(B, dtype=np.int64)
+        v = np.full((B, N.shape[2]), np.nan)
+        its = np.zeros(B, dtype=np.int64)
+        for i in prange(B):
+            if ok[i]:
+                _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol,
+                                   max_iter, codes, v, its)  # fmt: skip
         return codes, v, its

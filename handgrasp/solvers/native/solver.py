@@ -183,6 +183,11 @@ class NativeSolver:
         )
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+        if self._stacks(problems):
+            return _stacked.capacity_batch(self, problems, self._capacity_general)
+        return self._capacity_general(problems)
+
+    def _capacity_general(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
         prime_svds([p.grasp for p in problems])
         return grouped(problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1])))
 

@@ -1,8 +1,8 @@
 """The batch methods' path for many problems of one contact layout: their grasps stacked.
 
-``NativeSolver.force_closure_batch`` and ``existence_batch`` come here with numba installed: the
-problems are grouped by what their arrays depend on (models and friction; for existence also
-the bounds object), the grasp maps of a group are stacked and answered by ``arrays`` (one
+``NativeSolver.force_closure_batch``, ``existence_batch`` and ``capacity_batch`` come here with
+numba installed: the problems are grouped by what their arrays depend on (models and friction;
+with bounds, also the number of bound rows: each problem keeps its own rows), the grasp maps of a group are stacked and answered by ``arrays`` (one
 stacked SVD, then one compiled call for the set-up and solve of every problem, in parallel),
 and the result objects are built from its arrays. Every step is the arithmetic of one problem
 alone, so the results are the same, to the bit (``tests/test_stacked_batches.py``). What this
@@ -21,9 +21,9 @@ import numpy as np
 from ...core.cones import friction_layout
 from ...core.contacts import layout_of
 from ...core.grasp import RANK_RTOL
-from ...core.problems import ExistenceProblem, ForceClosureProblem
-from ...core.results import OPTIMAL, ExistenceResult, ForceClosureResult
-from .arrays import closure_factored, existence_factored, factor_maps
+from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem
+from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
+from .arrays import capacity_factored, closure_factored, existence_factored, factor_maps
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -47,6 +47,24 @@ def _factored(problems: Sequence, idx: list[int]):
     return factor_maps(np.stack([g.G for g in grasps]), np.array([g.length_scale for g in grasps]))
 
 
+def _friction(problem):
+    """The contact layout, ``mu`` and ``mu_t`` of a problem's grasp."""
+    contacts = problem.grasp.contacts
+    layout = layout_of(tuple(c.model for c in contacts))
+    return layout, tuple(c.mu for c in contacts), tuple(c.mu_t for c in contacts)
+
+
+def _layout_and_rows(problem):
+    """What a group of problems with bounds shares: models and friction, the number of rows."""
+    return friction_layout(problem.grasp.contacts), len(problem.inequalities[1])
+
+
+def _rows(problems: Sequence, idx: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """The rows ``A (b, nl, m)``, ``b (b, nl)`` of the problems ``idx`` (each its own bounds)."""
+    rows = [problems[i].inequalities for i in idx]
+    return np.array([r[0] for r in rows], dtype=float), np.array([r[1] for r in rows], dtype=float)
+
+
 def _with_rest(problems: Sequence, results: list, general: Callable) -> list:
     """``results`` with the problems still unanswered (None) answered by ``general``."""
     rest = [i for i, r in enumerate(results) if r is None]
@@ -63,9 +81,7 @@ def force_closure_batch(
     results: list = [None] * len(problems)
     for idx in _groups(problems, lambda p: friction_layout(p.grasp.contacts)):
         start = time.perf_counter()
-        contacts = problems[idx[0]].grasp.contacts
-        layout = layout_of(tuple(c.model for c in contacts))
-        mu, mu_t = tuple(c.mu for c in contacts), tuple(c.mu_t for c in contacts)
+        layout, mu, mu_t = _friction(problems[idx[0]])
         out = closure_factored(_factored(problems, idx), layout, mu, mu_t, solver.gap_tol, solver.max_iter)
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
@@ -91,15 +107,13 @@ def existence_batch(
     """Existence of ``problems`` (module docstring): the "yes" answers here, the rest by
     ``general``."""
     results: list = [None] * len(problems)
-    for idx in _groups(problems, lambda p: (friction_layout(p.grasp.contacts), id(p.bounds))):
+    for idx in _groups(problems, _layout_and_rows):
         start = time.perf_counter()
-        first = problems[idx[0]]
-        contacts = first.grasp.contacts
-        layout = layout_of(tuple(c.model for c in contacts))
-        mu, mu_t = tuple(c.mu for c in contacts), tuple(c.mu_t for c in contacts)
+        layout, mu, mu_t = _friction(problems[idx[0]])
         wrenches = np.array([problems[i].wrench for i in idx], dtype=float)
+        A, b = _rows(problems, idx)
         out = existence_factored(
-            _factored(problems, idx), wrenches, layout, mu, mu_t, first.bounds, solver.gap_tol, solver.max_iter
+            _factored(problems, idx), wrenches, layout, mu, mu_t, A, b, solver.gap_tol, solver.max_iter
         )
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
@@ -114,5 +128,33 @@ def existence_batch(
                 force=out.force[j],
                 certificate=None,
                 message="",
+            )
+    return _with_rest(problems, results, general)
+
+
+def capacity_batch(solver: NativeSolver, problems: Sequence[CapacityProblem], general: Callable) -> list[CapacityResult]:
+    """Wrench capacities of ``problems`` (module docstring): where the primal-dual method answers
+    both phases here, the rest (a direction outside range(G), no interior, unbounded) by
+    ``general``."""
+    results: list = [None] * len(problems)
+    for idx in _groups(problems, _layout_and_rows):
+        start = time.perf_counter()
+        layout, mu, mu_t = _friction(problems[idx[0]])
+        directions = np.array([problems[i].direction for i in idx], dtype=float)
+        bases = np.array([problems[i].base_wrench for i in idx], dtype=float)
+        A, b = _rows(problems, idx)
+        out = capacity_factored(
+            _factored(problems, idx), directions, bases, layout, mu, mu_t, A, b, solver.gap_tol, solver.max_iter
+        )
+        elapsed = (time.perf_counter() - start) / len(idx)
+        for j in np.flatnonzero(out.answered).tolist():
+            results[idx[j]] = CapacityResult(
+                status=OPTIMAL,
+                solver=solver.name,
+                iterations=int(out.iterations[j]),
+                solve_time=elapsed,
+                problem=problems[idx[j]],
+                capacity=float(out.capacity[j]),
+                force=out.force[j],
             )
     return _with_rest(problems, results, general)
