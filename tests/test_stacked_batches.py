@@ -9,7 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handgrasp import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
+from handgrasp import (
+    Bounds,
+    CapacityProblem,
+    ExistenceProblem,
+    ForceClosureProblem,
+    Grasp,
+    OptimizationProblem,
+    get_solver,
+)
 from handgrasp.files.examples import example_grasp_path
 from handgrasp.files.grasp_file import load_grasp_file
 from handgrasp.solvers.native import stacked
@@ -152,3 +160,35 @@ def test_capacity_batch_equals_each_problem_alone(monkeypatch):
             assert np.all(A @ r.force - b <= 1e-7 * scale)
         statuses.add(r.status)
     assert "optimal" in statuses
+
+
+def test_maxdet_batch_equals_each_problem_alone(monkeypatch):
+    solver = get_solver("native")
+    grasps = mixed_grasps()
+    rng = np.random.default_rng(11)
+    calls = []
+    real = stacked.maxdet_factored
+    monkeypatch.setattr(stacked, "maxdet_factored", lambda f, *a: calls.append(f.G.shape[0]) or real(f, *a))
+    box = Bounds(force_lower=-10.0, force_upper=10.0)
+    problems = []
+    for i, g in enumerate(grasps):
+        bounds = (box, hand_bounds(g, rng, i), Bounds())[i % 3]
+        wrench = np.array([0, 0, -4.0, 0, 0, 0]) + rng.normal(size=6) * [0.5, 0.5, 0.5, 0.01, 0.01, 0.01]
+        objective = "linear" if i == 7 else "maxdet"  # another objective: the general path
+        problems.append(OptimizationProblem(g, bounds, wrench, objective=objective))
+    batch = solver.optimization_batch(problems)
+    assert calls and sum(calls) >= 20
+    statuses = set()
+    for prob, r in zip(problems, batch):
+        alone = solver.optimization(prob)
+        assert (r.status, r.iterations, r.message) == (alone.status, alone.iterations, alone.message)
+        if prob.objective == "linear":  # the general path; alone it records its history (another
+            # route through the barrier method): the same optimum, not the same bits
+            assert abs(r.objective - alone.objective) <= 1e-9 * max(1.0, abs(alone.objective))
+            continue
+        assert same(r.objective, alone.objective) and same(r.force, alone.force)
+        if r.status == "optimal":
+            scale = max(1.0, float(np.abs(r.force).max()))
+            assert r.check().ok(tol=1e-7, scale=scale)  # equilibrium, inside the cones, bounds
+        statuses.add(r.status)
+    assert "optimal" in statuses and len(statuses) > 1

@@ -293,3 +293,70 @@ def closure_factored(
             iterations[i] = its[j]
             force[i] = x0[j] + Nz[j] @ v[j, :-1]  # as the general path computes it
     return ClosureArrays(margin, answered, iterations, force, rank)
+
+
+@dataclass(frozen=True)
+class MaxdetArrays:
+    """MAXDET forces of ``B`` problems: ``force (B, m)`` (NaN rows where the primal-dual method
+    did not converge or the wrench is outside range(G)), ``answered (B,)``, ``iterations (B,)``."""
+
+    force: np.ndarray
+    answered: np.ndarray
+    iterations: np.ndarray
+
+
+def maxdet_factored(
+    f: Factored,
+    wrenches: np.ndarray,
+    weights: np.ndarray,
+    layout: ContactLayout,
+    friction: tuple[tuple[str, float, float | None], ...],
+    rows: list[tuple[np.ndarray, np.ndarray]],
+) -> MaxdetArrays:
+    """``min w.x - ln det P(x)`` s.t. ``G x = F``, ``A x <= b`` on grasps already factored:
+    ``wrenches (B, 6)`` [N, N m], weights ``w`` in x-space ``(B, m)``, each problem's rows
+    ``(A, b)`` (the arrays of its ``Bounds``: their layout is kept per read-only ``A``). The
+    arrays and the method of ``maxdet.solve_problems``, so the same forces, to the bit."""
+    from . import maxdet as _maxdet
+
+    B, m = f.G.shape[0], layout.m
+    force, answered, iterations = np.full((B, m), np.nan), np.zeros(B, dtype=bool), np.zeros(B, dtype=np.int64)
+    L_one = _maxdet._piece_maps(friction)
+    for r in np.unique(f.rank):
+        shape = _maxdet._grasp_shape(layout.models, int(r))
+        n = 4 * shape.k
+        groups: dict[int, list] = {}  # by the number of general rows, as solve_problems groups
+        splits: dict = {}  # per (A, b) objects: problems of one Bounds share their split
+        for i in np.flatnonzero(f.rank == r).tolist():
+            pinv = _pseudo_inverse(f, i, r)
+            if not range_verdict(f.G[i], pinv, f.W[i], wrenches[i]):
+                continue  # the caller's general path says "not in range"
+            A, b = rows[i]
+            split = splits.get((id(A), id(b)))
+            if split is None:
+                split = splits[id(A), id(b)] = _maxdet.split_bounds(A, b, shape.index, n)
+            groups.setdefault(split[3].shape[0], []).append((i, split, _maxdet.scale_of(pinv @ wrenches[i], b)))
+        for members in groups.values():
+            k = len(members)
+            w = np.zeros((k, n))
+            lo, hi = np.empty((k, n)), np.empty((k, n))
+            Gr, Fr = np.empty((k, shape.rank, n)), np.empty((k, shape.rank))
+            ng = members[0][1][3].shape[0]
+            Ag, bg = np.empty((k, ng, n)), np.empty((k, ng))
+            for j, (i, (lo_i, hi_i, Ag_i, bg_i), scale) in enumerate(members):
+                U = f.U[i][:, :r]  # maxdet.reduced_equality and reduced_wrench of grasp i
+                w[j, shape.index] = weights[i] * scale
+                Gr[j] = 0.0
+                Gr[j][:, shape.index] = U.T @ (f.W[i][:, None] * f.G[i])
+                Fr[j] = (U.T @ (f.W[i] * wrenches[i])) / scale
+                lo[j], hi[j] = lo_i / scale, hi_i / scale
+                Ag[j], bg[j] = Ag_i, bg_i / scale
+            L = np.ascontiguousarray(np.broadcast_to(L_one, (k,) + L_one.shape))
+            batch = _maxdet.MaxdetBatch(shape, L, w, Gr, Fr, lo, hi, Ag, bg)
+            state, its, codes, _ = _maxdet.solve(batch, _maxdet.initial_state(batch, np.zeros((k, n))), "numba")
+            for j, (i, _, scale) in enumerate(members):
+                if codes[j] == _maxdet.CONVERGED:
+                    force[i] = state.x[j, shape.index] * scale
+                    answered[i] = True
+                    iterations[i] = its[j]
+    return MaxdetArrays(force, answered, iterations)

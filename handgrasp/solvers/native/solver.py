@@ -166,13 +166,11 @@ class NativeSolver:
     ) -> list[OptimizationResult]:
         """Force optimization of many grasps; ``warm_start``: one previous force (or None) per
         problem."""
-        prime_svds([p.grasp for p in problems])
         if warm_start is None:
-            return grouped(
-                problems,
-                lambda group: self._optimization_group(group, record_history),
-                lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]), p.objective),
-            )
+            if not record_history and self.maxdet == "primal-dual" and self._stacks(problems):
+                return _stacked.optimization_batch(self, problems, lambda rest: self._optimization_general(rest, False))
+            return self._optimization_general(problems, record_history)
+        prime_svds([p.grasp for p in problems])
         if len(warm_start) != len(problems):
             raise InvalidInputError("warm_start", len(warm_start), f"needs one entry per problem ({len(problems)})")
         pairs = list(zip(problems, warm_start))
@@ -180,6 +178,16 @@ class NativeSolver:
             pairs,
             lambda group: self._optimization_group([g[0] for g in group], record_history, [g[1] for g in group]),
             lambda pair: (pair[0].grasp.models, pair[0].grasp.rank, len(pair[0].inequalities[1]), pair[0].objective),
+        )
+
+    def _optimization_general(
+        self, problems: Sequence[OptimizationProblem], record_history: bool
+    ) -> list[OptimizationResult]:
+        prime_svds([p.grasp for p in problems])
+        return grouped(
+            problems,
+            lambda group: self._optimization_group(group, record_history),
+            lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1]), p.objective),
         )
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:

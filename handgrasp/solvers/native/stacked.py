@@ -1,7 +1,7 @@
 """The batch methods' path for many problems of one contact layout: their grasps stacked.
 
-``NativeSolver.force_closure_batch``, ``existence_batch`` and ``capacity_batch`` come here with
-numba installed: the problems are grouped by what their arrays depend on (models and friction;
+``NativeSolver.force_closure_batch``, ``existence_batch``, ``capacity_batch`` and
+``optimization_batch`` (MAXDET, cold starts) come here with numba installed: the problems are grouped by what their arrays depend on (models and friction;
 with bounds, also the number of bound rows: each problem keeps its own rows), the grasp maps of a group are stacked and answered by ``arrays`` (one
 stacked SVD, then one compiled call for the set-up and solve of every problem, in parallel),
 and the result objects are built from its arrays. Every step is the arithmetic of one problem
@@ -21,9 +21,9 @@ import numpy as np
 from ...core.cones import friction_layout
 from ...core.contacts import layout_of
 from ...core.grasp import RANK_RTOL
-from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem
-from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
-from .arrays import capacity_factored, closure_factored, existence_factored, factor_maps
+from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
+from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
+from .arrays import capacity_factored, closure_factored, existence_factored, factor_maps, maxdet_factored
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -34,11 +34,13 @@ STACKED_MIN = 2
 
 def _groups(problems: Sequence, key: Callable) -> list[list[int]]:
     """Indices of the problems per ``key`` (problems whose grasp has the default rank
-    tolerance), in groups of at least :data:`STACKED_MIN`."""
+    tolerance and whose key is not None), in groups of at least :data:`STACKED_MIN`."""
     groups: dict = {}
     for i, prob in enumerate(problems):
         if prob.grasp.rank_rtol == RANK_RTOL:
-            groups.setdefault(key(prob), []).append(i)
+            k = key(prob)
+            if k is not None:  # None: not for this path
+                groups.setdefault(k, []).append(i)
     return [idx for idx in groups.values() if len(idx) >= STACKED_MIN]
 
 
@@ -156,5 +158,49 @@ def capacity_batch(solver: NativeSolver, problems: Sequence[CapacityProblem], ge
                 problem=problems[idx[j]],
                 capacity=float(out.capacity[j]),
                 force=out.force[j],
+            )
+    return _with_rest(problems, results, general)
+
+
+def optimization_batch(
+    solver: NativeSolver, problems: Sequence[OptimizationProblem], general: Callable
+) -> list[OptimizationResult]:
+    """MAXDET forces of ``problems`` (module docstring): where the primal-dual method converges
+    to a point the solver can vouch for (``solver.checked_maxdet_objective``); the rest (other
+    objectives, a wrench outside range(G), no convergence) by ``general``."""
+    from .solver import checked_maxdet_objective
+
+    results: list = [None] * len(problems)
+
+    def key(p):
+        return _layout_and_rows(p) if p.objective == "maxdet" else None
+
+    for idx in _groups(problems, key):
+        start = time.perf_counter()
+        layout, _, _ = _friction(problems[idx[0]])
+        sub = [problems[i] for i in idx]
+        out = maxdet_factored(
+            _factored(problems, idx),
+            np.array([p.wrench for p in sub], dtype=float),
+            np.array([p.weight_vector for p in sub]),
+            layout,
+            friction_layout(sub[0].grasp.contacts),
+            [p.inequalities[:2] for p in sub],
+        )
+        elapsed = (time.perf_counter() - start) / len(idx)
+        for j in np.flatnonzero(out.answered).tolist():
+            prob, x = sub[j], out.force[j]
+            value = checked_maxdet_objective(prob, x)
+            if value is None:  # never report a point we cannot vouch for
+                continue
+            results[idx[j]] = OptimizationResult(
+                status=OPTIMAL,
+                solver=solver.name,
+                iterations=int(out.iterations[j]),
+                solve_time=elapsed,
+                problem=prob,
+                objective=value,
+                force=x,
+                history=None,
             )
     return _with_rest(problems, results, general)
