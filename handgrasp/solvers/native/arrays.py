@@ -121,6 +121,18 @@ def _no_answers(B: int, m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     return np.full(B, np.nan), np.zeros(B, dtype=bool), np.zeros(B, dtype=np.int64), np.full((B, m), np.nan)
 
 
+def _solve_stack(kind, C, D, q, N, A, X0, b, t_cap, ok, pull, gap_tol, limit, tau, max_iter):
+    """``setup_kernels.solve_stack_serial`` (or its parallel twin for a large batch with more
+    than one numba thread) with the native solver's constants."""
+    from . import setup_kernels as _setup
+
+    solve = _setup.solve_stack_parallel if run_in_parallel(X0.shape[0]) else _setup.solve_stack_serial
+    return solve(
+        kind, C, D, q, N, A, X0, b, t_cap, ok, pull, float(gap_tol), limit, UNBOUNDED_LIMIT, tau, NEWTON_TOL,
+        int(max_iter),
+    )
+
+
 def _pseudo_inverse(f: Factored, i: int, r: int) -> np.ndarray:
     """``Grasp.pseudo_inverse`` of grasp ``i`` (rank ``r``)."""
     return pseudo_inverse_of(f.U[i], f.sv[i], f.Vt[i], r, f.W[i])
@@ -161,10 +173,9 @@ def existence_factored(
             X0[j] = x0 / scales[j]
         V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
         bs = b[idx] / scales[:, None]
-        solve = _setup.existence_solve_parallel if run_in_parallel(idx.size) else _setup.existence_solve_serial
-        codes, v, its = solve(
-            cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, float(gap_tol), limit,
-            UNBOUNDED_LIMIT, tau, NEWTON_TOL, int(max_iter),
+        codes, v, its = _solve_stack(
+            _setup.EXISTENCE, cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, gap_tol, limit, tau,
+            max_iter,
         )  # fmt: skip
         for j in np.flatnonzero(ok & (codes == 0)):
             i = idx[j]
@@ -229,10 +240,9 @@ def capacity_factored(
             Nd[j, :, :-1] = f.Vt[i, r:, :].T  # Grasp.null_space
             Nd[j, :, -1] = xd / scales[j]
         bs = b[idx] / scales[:, None]
-        solve = _setup.capacity_solve_parallel if run_in_parallel(idx.size) else _setup.capacity_solve_serial
-        codes, v, its = solve(
-            cones.C, cones.D, q, Nd, A[idx], Xb, bs, ok, PULL, float(gap_tol), limit, UNBOUNDED_LIMIT, tau2,
-            NEWTON_TOL, int(max_iter),
+        codes, v, its = _solve_stack(
+            _setup.CAPACITY, cones.C, cones.D, q, Nd, A[idx], Xb, bs, np.ones(idx.size), ok, PULL, gap_tol, limit,
+            tau2, max_iter,
         )  # fmt: skip
         for j in np.flatnonzero(ok & (codes == 0)):
             i = idx[j]
@@ -282,10 +292,10 @@ def closure_factored(
             continue
         x0, Nz, norm_a = _setup.closure_basis_batch(V, normal)
         ok = norm_a > CLOSURE_NORMALIZATION_RTOL * np.sqrt(normal.size)
-        solve = _setup.closure_solve_parallel if run_in_parallel(idx.size) else _setup.closure_solve_serial
-        codes, v, its = solve(
-            x0, Nz, cones.C, cones.D, q, ok, float(gap_tol), limit, UNBOUNDED_LIMIT, tau, NEWTON_TOL, int(max_iter)
-        )
+        codes, v, its = _solve_stack(
+            _setup.CLOSURE, cones.C, cones.D, q, Nz, np.zeros((idx.size, 0, layout.m)), x0, np.zeros((idx.size, 0)),
+            np.ones(idx.size), ok, 0.0, gap_tol, limit, tau, max_iter,
+        )  # fmt: skip
         for j in np.flatnonzero(ok & (codes == 0)):
             i = idx[j]
             margin[i] = v[j, -1]

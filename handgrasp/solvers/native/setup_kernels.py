@@ -17,6 +17,9 @@ import numpy as np
 
 from .linalg_kernels import AVAILABLE
 
+#: The questions of :func:`solve_stack_serial`.
+CLOSURE, EXISTENCE, CAPACITY = 0, 1, 2
+
 if AVAILABLE:
     from numba import njit, prange
 
@@ -356,125 +359,61 @@ if AVAILABLE:
         return x0, N, norm_a
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _closure_solve_at(i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its):
-        s0, Sv, u0, Uv, v0 = closure_barrier_one(x0[i], N[i], C, D)
-        code, vi, it = closure_solve_one(s0, Sv, u0, Uv, q, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter)
+    def _solve_at(kind, i, C, D, q, N, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol, max_iter,
+                  codes, v, its):  # fmt: skip
+        """Problem ``i`` of :func:`solve_stack_serial`."""
+        if kind == CLOSURE:
+            s0, Sv, u0, Uv, v0 = closure_barrier_one(X0[i], N[i], C, D)
+            code, vi, it = closure_solve_one(
+                s0, Sv, u0, Uv, q, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter
+            )
+        elif kind == EXISTENCE:
+            Sv, Uv, c0 = margin_maps_one(N[i], C, D, pull)
+            Rv = rows_map_one(A[i], N[i])
+            s, u, r, start = existence_start_one(C, D, A[i], X0[i], b[i], t_cap[i], N.shape[2])
+            code, vi, it = existence_solve_one(
+                s[0], Sv, u[0], Uv, q, r[0], Rv, c0, start[0], gap_tol, limit, divergence, tau, newton_tol, max_iter
+            )
+        else:
+            code, vi, it = capacity_one(
+                C, D, q, N[i], A[i], X0[i], b[i], pull, gap_tol, limit, divergence, tau, newton_tol, max_iter
+            )
         codes[i] = code
         v[i] = vi
         its[i] = it
 
     @njit(cache=True, error_model="numpy")
-    def closure_solve_serial(x0, N, C, D, q, ok, gap_tol, limit, divergence, tau, newton_tol, max_iter):
-        """The single question's barrier and solve (:func:`closure_barrier_one`,
-        :func:`closure_solve_one`) for every basis of a stack with ``ok``, one after the other:
-        ``codes (B,)`` (1 where not ``ok``), ``v (B, p)``, ``iterations (B,)``."""
-        B = x0.shape[0]
-        p = N.shape[2] + 1
-        codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, p), np.nan)
-        its = np.zeros(B, dtype=np.int64)
-        for i in range(B):
-            if ok[i]:
-                _closure_solve_at(
-                    i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its
-                )
-        return codes, v, its
-
-    @njit(cache=True, error_model="numpy", parallel=True)
-    def closure_solve_parallel(x0, N, C, D, q, ok, gap_tol, limit, divergence, tau, newton_tol, max_iter):
-        """:func:`closure_solve_serial`, the grasps in parallel."""
-        B = x0.shape[0]
-        p = N.shape[2] + 1
-        codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, p), np.nan)
-        its = np.zeros(B, dtype=np.int64)
-        for i in prange(B):
-            if ok[i]:
-                _closure_solve_at(
-                    i, x0, N, C, D, q, gap_tol, limit, divergence, tau, newton_tol, max_iter, codes, v, its
-                )
-        return codes, v, its
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol, max_iter,
-                            codes, v, its):  # fmt: skip
-        pz = V.shape[2]
-        Sv, Uv, c0 = margin_maps_one(V[i], C, D, pull)
-        Rv = rows_map_one(A[i], V[i])
-        s, u, r, start = existence_start_one(C, D, A[i], X0[i], b[i], t_cap[i], pz)
-        code, vi, it = existence_solve_one(
-            s[0], Sv, u[0], Uv, q, r[0], Rv, c0, start[0], gap_tol, limit, divergence, tau, newton_tol, max_iter
-        )
-        codes[i] = code
-        v[i] = vi
-        its[i] = it
-
-    @njit(cache=True, error_model="numpy")
-    def existence_solve_serial(C, D, q, V, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
-                               max_iter):  # fmt: skip
-        """A single existence question's set-up and solve (``margins._existence_parts``'s kernels,
-        :func:`existence_solve_one`) for every problem of a stack with ``ok`` (null spaces
-        ``V (B, m, pz)``, bound rows ``A (B, nl, m)``, scaled ``X0``, ``b``, caps): ``codes``
-        (1 where not answered), ``v (B, pz + 1)``, ``iterations``."""
+    def solve_stack_serial(kind, C, D, q, N, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
+                           max_iter):  # fmt: skip
+        """A single question's set-up and solve for every problem of a stack with ``ok``, one after
+        the other, in one compiled function for the three questions (one kernel to load per
+        process): ``kind`` :data:`CLOSURE` (``closure_barrier_one``, :func:`closure_solve_one`;
+        ``X0``, ``N``: the closure bases), :data:`EXISTENCE` (``margins._existence_parts``'s
+        kernels, :func:`existence_solve_one`; ``N`` the null spaces ``(B, m, pz)``, rows
+        ``A (B, nl, m)``, scaled ``X0``, ``b``, caps ``t_cap``) or :data:`CAPACITY`
+        (:func:`capacity_one`; ``N`` with the scaled direction last, ``X0`` the scaled base
+        forces; ``tau``: phase II's). Returns ``codes`` (1 where not answered), ``v`` (the
+        solution per problem: ``(B, p + 1)``, for the capacity ``(B, p)``), ``iterations``."""
         B = X0.shape[0]
         codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, V.shape[2] + 1), np.nan)
+        v = np.full((B, N.shape[2] + (0 if kind == CAPACITY else 1)), np.nan)
         its = np.zeros(B, dtype=np.int64)
         for i in range(B):
             if ok[i]:
-                _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
-                                    max_iter, codes, v, its)  # fmt: skip
+                _solve_at(kind, i, C, D, q, N, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
+                          max_iter, codes, v, its)  # fmt: skip
         return codes, v, its
 
     @njit(cache=True, error_model="numpy", parallel=True)
-    def existence_solve_parallel(C, D, q, V, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
-                                 max_iter):  # fmt: skip
-        """:func:`existence_solve_serial`, the problems in parallel."""
+    def solve_stack_parallel(kind, C, D, q, N, A, X0, b, t_cap, ok, pull, gap_tol, limit, divergence, tau, newton_tol,
+                             max_iter):  # fmt: skip
+        """:func:`solve_stack_serial`, the problems in parallel."""
         B = X0.shape[0]
         codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, V.shape[2] + 1), np.nan)
+        v = np.full((B, N.shape[2] + (0 if kind == CAPACITY else 1)), np.nan)
         its = np.zeros(B, dtype=np.int64)
         for i in prange(B):
             if ok[i]:
-                _existence_solve_at(i, C, D, q, V, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
-                                    max_iter, codes, v, its)  # fmt: skip
-        return codes, v, its
-
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter,
-                           codes, v, its):  # fmt: skip
-        code, vi, it = capacity_one(
-            C, D, q, N[i], A[i], Xb[i], b[i], pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter
-        )
-        codes[i] = code
-        v[i] = vi
-        its[i] = it
-
-    @njit(cache=True, error_model="numpy")
-    def capacity_solve_serial(C, D, q, N, A, Xb, b, ok, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
-        """:func:`capacity_one` for every problem of a stack with ``ok`` (``N (B, m, p)`` with the
-        scaled direction last, rows ``A (B, nl, m)``, scaled ``Xb``, ``b``), one after the other:
-        ``codes`` (1 where not answered), ``v (B, p)`` (the null-space part and ``s``),
-        ``iterations``."""
-        B = Xb.shape[0]
-        codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, N.shape[2]), np.nan)
-        its = np.zeros(B, dtype=np.int64)
-        for i in range(B):
-            if ok[i]:
-                _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol,
-                                   max_iter, codes, v, its)  # fmt: skip
-        return codes, v, its
-
-    @njit(cache=True, error_model="numpy", parallel=True)
-    def capacity_solve_parallel(C, D, q, N, A, Xb, b, ok, pull, gap_tol, limit, divergence, tau2, newton_tol, max_iter):
-        """:func:`capacity_solve_serial`, the problems in parallel."""
-        B = Xb.shape[0]
-        codes = np.ones(B, dtype=np.int64)
-        v = np.full((B, N.shape[2]), np.nan)
-        its = np.zeros(B, dtype=np.int64)
-        for i in prange(B):
-            if ok[i]:
-                _capacity_solve_at(i, C, D, q, N, A, Xb, b, pull, gap_tol, limit, divergence, tau2, newton_tol,
-                                   max_iter, codes, v, its)  # fmt: skip
+                _solve_at(kind, i, C, D, q, N, A, X0, b, t_cap, pull, gap_tol, limit, divergence, tau, newton_tol,
+                          max_iter, codes, v, its)  # fmt: skip
         return codes, v, its
