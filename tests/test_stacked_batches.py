@@ -20,12 +20,11 @@ from handgrasp import (
 )
 from handgrasp.files.examples import example_grasp_path
 from handgrasp.files.grasp_file import load_grasp_file
-from handgrasp.solvers.native import stacked
+from handgrasp.solvers.native import maxdet, stacked
 from tests.problems import equator_triangle, single_finger
+from tests.stress_sets import FAMILIES
 
-pytestmark = pytest.mark.skipif(
-    not get_solver("native").kernel == "numba", reason="the stacked path needs numba"
-)
+pytestmark = pytest.mark.skipif(not get_solver("native").kernel == "numba", reason="the stacked path needs numba")
 
 
 def mixed_grasps() -> list[Grasp]:
@@ -47,7 +46,11 @@ def mixed_grasps() -> list[Grasp]:
             out.append(Grasp.from_arrays(Pi, Ni, ["pcwf"] * 4, 0.5))
     for i in range(4):  # two opposite contacts: rank 5 at most, never force closure
         d = rng.normal(size=3) * 1e-3
-        out.append(Grasp.from_arrays([[0.05, 0, 0] + d, [-0.05, 0, 0]], [[-1, 0, 0], [1, 0, 0.01 * i]], ["sfce"] * 2, 0.5, 0.01))
+        out.append(
+            Grasp.from_arrays(
+                [[0.05, 0, 0] + d, [-0.05, 0, 0]], [[-1, 0, 0], [1, 0, 0.01 * i]], ["sfce"] * 2, 0.5, 0.01
+            )
+        )
     out.append(single_finger("pcwf"))  # a layout of its own: a group of one
     out.append(equator_triangle("pcwf"))
     out.append(Grasp(g.contacts, rank_rtol=1e-6))  # its own rank tolerance: the general path
@@ -192,3 +195,36 @@ def test_maxdet_batch_equals_each_problem_alone(monkeypatch):
             assert r.check().ok(tol=1e-7, scale=scale)  # equilibrium, inside the cones, bounds
         statuses.add(r.status)
     assert "optimal" in statuses and len(statuses) > 1
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_stress_families_in_batches_equal_each_problem_alone(family):
+    """The stress sets' grasps (many contacts, extreme friction, magnitudes and lengths,
+    degenerate layouts) asked the four questions in batches: every answer is the one the
+    problem gets alone, to the bit (the stress checks against cvxpy ask one at a time)."""
+    solver = get_solver("native")
+    rng = np.random.default_rng(sum(map(ord, family)))
+    cases = list(FAMILIES[family](rng, 6))
+    d = np.array([0.1, -0.2, 1.0, 0.01, 0.0, -0.01])
+    questions = (
+        (lambda c: ForceClosureProblem(c.grasp), solver.force_closure_batch, solver.force_closure, "margin"),
+        (lambda c: ExistenceProblem(c.grasp, c.bounds, c.wrench), solver.existence_batch, solver.existence, "margin"),
+        (
+            lambda c: OptimizationProblem(c.grasp, c.bounds, c.wrench),
+            solver.optimization_batch,
+            solver.optimization,
+            "force",
+        ),
+        (lambda c: CapacityProblem(c.grasp, c.bounds, d * c.scale), solver.capacity_batch, solver.capacity, "capacity"),
+    )
+    for make, batch, alone, field in questions:
+        problems = [make(c) for c in cases]
+        for prob, r in zip(problems, batch(problems)):
+            a = alone(prob)
+            assert r.status == a.status and r.iterations == a.iterations, (family, field, r.status, a.status)
+            if field == "force" and a.force is not None and maxdet.solve_one(prob) is None:
+                # MAXDET by the barrier fallback: alone, solver.optimization records the history,
+                # another route through the same Newton steps (a few roundings apart)
+                assert np.abs(r.force - a.force).max() <= 1e-12 * np.abs(a.force).max(), family
+                continue
+            assert same(getattr(r, field), getattr(a, field)), (family, field)

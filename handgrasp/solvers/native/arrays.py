@@ -105,7 +105,8 @@ def existence_arrays(
 def rows_of(bounds, m: int, B: int) -> tuple[np.ndarray, np.ndarray]:
     """The rows ``A x <= b`` of one ``bounds`` for ``B`` problems: ``A (B, nl, m)``, ``b (B, nl)``."""
     A0, b0, _ = bounds.inequalities(m)
-    return np.ascontiguousarray(np.broadcast_to(A0, (B,) + A0.shape)), np.ascontiguousarray(np.broadcast_to(b0, (B,) + b0.shape))
+    A = np.ascontiguousarray(np.broadcast_to(A0, (B,) + A0.shape))
+    return A, np.ascontiguousarray(np.broadcast_to(b0, (B,) + b0.shape))
 
 
 def _layout_arrays(layout: ContactLayout, mu, mu_t, max_iter: int):

@@ -1,13 +1,15 @@
 """The batch methods' path for many problems of one contact layout: their grasps stacked.
 
 ``NativeSolver.force_closure_batch``, ``existence_batch``, ``capacity_batch`` and
-``optimization_batch`` (MAXDET, cold starts) come here with numba installed: the problems are grouped by what their arrays depend on (models and friction;
-with bounds, also the number of bound rows: each problem keeps its own rows), the grasp maps of a group are stacked and answered by ``arrays`` (one
-stacked SVD, then one compiled call for the set-up and solve of every problem, in parallel),
-and the result objects are built from its arrays. Every step is the arithmetic of one problem
-alone, so the results are the same, to the bit (``tests/test_stacked_batches.py``). What this
-path does not answer (a group too small, an existence "no" and its certificate, a wrench outside
-range(G), a method that did not converge) goes to the general path, which classifies it.
+``optimization_batch`` (MAXDET, cold starts) come here with numba installed: the problems are
+grouped by what their arrays depend on (models and friction; with bounds, also the number of
+bound rows: each problem keeps its own rows), the grasp maps of a group are stacked and
+answered by ``arrays`` (one stacked SVD, then one compiled call for the set-up and solve of
+every problem, in parallel), and the result objects are built from its arrays. Every step is
+the arithmetic of one problem alone, so the results are the same, to the bit
+(``tests/test_stacked_batches.py``). What this path does not answer (a group too small, an
+existence "no" and its certificate, a wrench outside range(G), a method that did not converge)
+goes to the general path, which classifies it.
 """
 
 from __future__ import annotations
@@ -134,7 +136,9 @@ def existence_batch(
     return _with_rest(problems, results, general)
 
 
-def capacity_batch(solver: NativeSolver, problems: Sequence[CapacityProblem], general: Callable) -> list[CapacityResult]:
+def capacity_batch(
+    solver: NativeSolver, problems: Sequence[CapacityProblem], general: Callable
+) -> list[CapacityResult]:
     """Wrench capacities of ``problems`` (module docstring): where the primal-dual method answers
     both phases here, the rest (a direction outside range(G), no interior, unbounded) by
     ``general``."""
