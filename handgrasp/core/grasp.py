@@ -57,6 +57,23 @@ def range_verdict(G: np.ndarray, pinv: np.ndarray, W: np.ndarray, F: np.ndarray,
     return float(np.sqrt(Br @ Br)) <= rtol * max(float(np.sqrt(BF @ BF)), 1e-300)
 
 
+def range_verdicts(G: np.ndarray, X: np.ndarray, W: np.ndarray, F: np.ndarray, rtol: float = RANGE_RTOL) -> np.ndarray:
+    """:func:`range_verdict` of stacks: ``G (b, 6, m)``, the particular forces ``X = G^+ F``
+    ``(b, m)``, row weights ``W (b, 6)`` and wrenches ``F (b, 6)``; the same numbers per grasp
+    (NumPy's matmul takes one matrix at a time)."""
+    B = W / W.max(axis=1, keepdims=True)
+    BF = B * F
+    Br = B * (F - stacked_matvec(G, X))
+    return np.sqrt(stacked_matvec(Br[:, None, :], Br)[:, 0]) <= rtol * np.maximum(
+        np.sqrt(stacked_matvec(BF[:, None, :], BF)[:, 0]), 1e-300
+    )
+
+
+def stacked_matvec(M: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``M[i] @ x[i]`` for ``M (b, n, k)``, ``x (b, k)``: ``(b, n)``, each as ``M[i] @ x[i]``."""
+    return np.matmul(M, x[:, :, None])[:, :, 0]
+
+
 def _grasp_map_scalar(P: np.ndarray, F: np.ndarray, layout: ContactLayout) -> np.ndarray:
     """:func:`grasp_maps` of one grasp of a few contacts on floats: the same products and
     differences (``vectors.cross``), so the same numbers to the bit."""

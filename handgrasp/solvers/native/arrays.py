@@ -18,7 +18,7 @@ import numpy as np
 
 from ...core.cones import stack_friction_layout
 from ...core.contacts import ContactLayout, contact_frames
-from ...core.grasp import RANK_RTOL, grasp_maps, pseudo_inverse_of, range_verdict
+from ...core.grasp import RANK_RTOL, grasp_maps, range_verdicts, stacked_matvec
 from .constants import NEWTON_TOL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
 
@@ -134,9 +134,19 @@ def _solve_stack(kind, C, D, q, N, A, X0, b, t_cap, ok, pull, gap_tol, limit, ta
     )
 
 
-def _pseudo_inverse(f: Factored, i: int, r: int) -> np.ndarray:
-    """``Grasp.pseudo_inverse`` of grasp ``i`` (rank ``r``)."""
-    return pseudo_inverse_of(f.U[i], f.sv[i], f.Vt[i], r, f.W[i])
+def _pseudo_inverses(f: Factored, idx: np.ndarray, r: int) -> np.ndarray:
+    """``Grasp.pseudo_inverse`` of the grasps ``idx`` (rank ``r``), stacked ``(b, m, 6)``:
+    ``pseudo_inverse_of`` per grasp, as one matmul (NumPy's takes one matrix at a time, so the
+    same numbers)."""
+    Vt, U = f.Vt[idx, :r], f.U[idx, :, :r]
+    return np.matmul(np.swapaxes(Vt, 1, 2) / f.sv[idx, None, :r], np.swapaxes(U, 1, 2)) * f.W[idx, None, :]
+
+
+def _particular(f: Factored, idx: np.ndarray, pinv: np.ndarray, wrenches: np.ndarray):
+    """``Grasp.in_range`` and ``particular_force`` of one wrench per grasp ``idx``
+    (``wrenches (b, 6)``): verdicts ``(b,)`` and forces ``(b, m)``."""
+    X = stacked_matvec(pinv, wrenches)
+    return range_verdicts(f.G[idx], X, f.W[idx], wrenches), X
 
 
 def existence_factored(
@@ -154,7 +164,7 @@ def existence_factored(
     each with its rows ``A (B, nl, m)``, ``b (B, nl)`` (C-contiguous)."""
     from . import setup_kernels as _setup
     from .constants import PULL
-    from .maxdet import scale_of
+    from .maxdet import scales_of
 
     m = layout.m
     cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
@@ -162,31 +172,25 @@ def existence_factored(
     tau = last_tau(float(q.sum() + A.shape[1] + 1), gap_tol)
     for r in np.unique(f.rank):
         idx = np.flatnonzero(f.rank == r)
-        X0 = np.empty((idx.size, m))
-        scales = np.empty(idx.size)
-        ok = np.zeros(idx.size, dtype=bool)
-        for j, i in enumerate(idx):
-            # Grasp.in_range and particular_force of grasp i, the scale of single.existence_one
-            pinv = _pseudo_inverse(f, i, r)
-            ok[j] = range_verdict(f.G[i], pinv, f.W[i], wrenches[i])
-            x0 = pinv @ wrenches[i]
-            scales[j] = scale_of(x0, b[i])
-            X0[j] = x0 / scales[j]
+        # Grasp.in_range and particular_force of each grasp, the scale of single.existence_one
+        ok, X0 = _particular(f, idx, _pseudo_inverses(f, idx, r), wrenches[idx])
+        scales = scales_of(X0, b[idx])
+        X0 = X0 / scales[:, None]
         V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
         bs = b[idx] / scales[:, None]
         codes, v, its = _solve_stack(
             _setup.EXISTENCE, cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, gap_tol, limit, tau,
             max_iter,
         )  # fmt: skip
-        for j in np.flatnonzero(ok & (codes == 0)):
-            i = idx[j]
-            t = float(v[j, -1] * scales[j])
-            if not t >= -gap_tol * 10 * scales[j]:
-                continue
-            margin[i] = min(t, 1.0)
+        t = v[:, -1] * scales
+        yes = np.flatnonzero(ok & (codes == 0) & (t >= -gap_tol * 10 * scales))
+        if yes.size:
+            i = idx[yes]
+            margin[i] = np.minimum(t[yes], 1.0)
             answered[i] = True
-            iterations[i] = its[j]
-            force[i] = scales[j] * (X0[j] + V[j] @ v[j, :-1])  # as single.existence_one computes it
+            iterations[i] = its[yes]
+            # as single.existence_one computes it
+            force[i] = scales[yes, None] * (X0[yes] + stacked_matvec(V[yes], v[yes, :-1]))
     return ExistenceArrays(margin, answered, iterations, force)
 
 
@@ -219,7 +223,7 @@ def capacity_factored(
     an infeasible or unbounded problem: not answered here)."""
     from . import setup_kernels as _setup
     from .constants import PULL
-    from .maxdet import scale_of
+    from .maxdet import scales_of
 
     m = layout.m
     cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
@@ -227,30 +231,28 @@ def capacity_factored(
     tau2 = last_tau(float(q.sum() + A.shape[1]), gap_tol)  # phase II's last tau
     for r in np.unique(f.rank):
         idx = np.flatnonzero(f.rank == r)
-        Xb = np.empty((idx.size, m))
+        # as single.capacity_one: the direction in range(G), the particular forces, the scale
+        pinv = _pseudo_inverses(f, idx, r)
+        ok, Xd = _particular(f, idx, pinv, directions[idx])
+        Xb = stacked_matvec(pinv, bases[idx])
+        scales = scales_of(Xb, Xd, b[idx])
+        Xb = Xb / scales[:, None]
         Nd = np.empty((idx.size, m, m - r + 1))
-        scales = np.empty(idx.size)
-        ok = np.zeros(idx.size, dtype=bool)
-        for j, i in enumerate(idx):
-            # as single.capacity_one: the direction in range(G), the particular forces, the scale
-            pinv = _pseudo_inverse(f, i, r)
-            ok[j] = range_verdict(f.G[i], pinv, f.W[i], directions[i])
-            xb, xd = pinv @ bases[i], pinv @ directions[i]
-            scales[j] = scale_of(xb, xd, b[i])
-            Xb[j] = xb / scales[j]
-            Nd[j, :, :-1] = f.Vt[i, r:, :].T  # Grasp.null_space
-            Nd[j, :, -1] = xd / scales[j]
+        Nd[:, :, :-1] = np.swapaxes(f.Vt[idx, r:, :], 1, 2)  # Grasp.null_space
+        Nd[:, :, -1] = Xd / scales[:, None]
         bs = b[idx] / scales[:, None]
         codes, v, its = _solve_stack(
             _setup.CAPACITY, cones.C, cones.D, q, Nd, A[idx], Xb, bs, np.ones(idx.size), ok, PULL, gap_tol, limit,
             tau2, max_iter,
         )  # fmt: skip
-        for j in np.flatnonzero(ok & (codes == 0)):
-            i = idx[j]
-            capacity[i] = v[j, -1]
+        yes = np.flatnonzero(ok & (codes == 0))
+        if yes.size:
+            i = idx[yes]
+            capacity[i] = v[yes, -1]
             answered[i] = True
-            iterations[i] = its[j]
-            force[i] = scales[j] * (Xb[j] + Nd[j] @ v[j])  # as single.capacity_one computes it
+            iterations[i] = its[yes]
+            # as single.capacity_one computes it
+            force[i] = scales[yes, None] * (Xb[yes] + stacked_matvec(Nd[yes], v[yes]))
     return CapacityArrays(capacity, answered, iterations, force)
 
 
@@ -297,12 +299,13 @@ def closure_factored(
             _setup.CLOSURE, cones.C, cones.D, q, Nz, np.zeros((idx.size, 0, layout.m)), x0, np.zeros((idx.size, 0)),
             np.ones(idx.size), ok, 0.0, gap_tol, limit, tau, max_iter,
         )  # fmt: skip
-        for j in np.flatnonzero(ok & (codes == 0)):
-            i = idx[j]
-            margin[i] = v[j, -1]
+        yes = np.flatnonzero(ok & (codes == 0))
+        if yes.size:
+            i = idx[yes]
+            margin[i] = v[yes, -1]
             answered[i] = True
-            iterations[i] = its[j]
-            force[i] = x0[j] + Nz[j] @ v[j, :-1]  # as the general path computes it
+            iterations[i] = its[yes]
+            force[i] = x0[yes] + stacked_matvec(Nz[yes], v[yes, :-1])  # as the general path computes it
     return ClosureArrays(margin, answered, iterations, force, rank)
 
 
@@ -329,6 +332,7 @@ def maxdet_factored(
     ``(A, b)`` (the arrays of its ``Bounds``: their layout is kept per read-only ``A``). The
     arrays and the method of ``maxdet.solve_problems``, so the same forces, to the bit."""
     from . import maxdet as _maxdet
+    from .maxdet import scales_of
 
     B, m = f.G.shape[0], layout.m
     force, answered, iterations = np.full((B, m), np.nan), np.zeros(B, dtype=bool), np.zeros(B, dtype=np.int64)
@@ -336,38 +340,39 @@ def maxdet_factored(
     for r in np.unique(f.rank):
         shape = _maxdet._grasp_shape(layout.models, int(r))
         n = 4 * shape.k
-        groups: dict[int, list] = {}  # by the number of general rows, as solve_problems groups
-        splits: dict = {}  # per (A, b) objects: problems of one Bounds share their split
-        for i in np.flatnonzero(f.rank == r).tolist():
-            pinv = _pseudo_inverse(f, i, r)
-            if not range_verdict(f.G[i], pinv, f.W[i], wrenches[i]):
-                continue  # the caller's general path says "not in range"
+        idx = np.flatnonzero(f.rank == r)
+        ok, X = _particular(f, idx, _pseudo_inverses(f, idx, r), wrenches[idx])
+        idx, X = idx[ok], X[ok]  # the rest: the caller's general path says "not in range"
+        # one split per (A, b) objects (problems of one Bounds share theirs), then the groups by
+        # the number of general rows, as solve_problems groups
+        splits: dict = {}
+        for i in idx.tolist():
             A, b = rows[i]
-            split = splits.get((id(A), id(b)))
-            if split is None:
-                split = splits[id(A), id(b)] = _maxdet.split_bounds(A, b, shape.index, n)
-            groups.setdefault(split[3].shape[0], []).append((i, split, _maxdet.scale_of(pinv @ wrenches[i], b)))
-        for members in groups.values():
-            k = len(members)
+            if (id(A), id(b)) not in splits:
+                splits[id(A), id(b)] = (_maxdet.split_bounds(A, b, shape.index, n), b)
+        which = [splits[id(rows[i][0]), id(rows[i][1])] for i in idx.tolist()]
+        for ng in sorted({split[3].shape[0] for split, _ in which}):
+            sel = np.array([j for j, (split, _) in enumerate(which) if split[3].shape[0] == ng], dtype=np.int64)
+            members, k = idx[sel], sel.size
+            parts = [which[j] for j in sel.tolist()]
+            b_rows = np.array([b for _, b in parts]).reshape(k, -1)
+            scales = scales_of(X[sel], b_rows)  # maxdet.scale_of(particular force, b) per problem
+            U = np.swapaxes(f.U[members, :, :r], 1, 2)  # maxdet.reduced_equality and reduced_wrench
+            W = f.W[members]
             w = np.zeros((k, n))
-            lo, hi = np.empty((k, n)), np.empty((k, n))
-            Gr, Fr = np.empty((k, shape.rank, n)), np.empty((k, shape.rank))
-            ng = members[0][1][3].shape[0]
-            Ag, bg = np.empty((k, ng, n)), np.empty((k, ng))
-            for j, (i, (lo_i, hi_i, Ag_i, bg_i), scale) in enumerate(members):
-                U = f.U[i][:, :r]  # maxdet.reduced_equality and reduced_wrench of grasp i
-                w[j, shape.index] = weights[i] * scale
-                Gr[j] = 0.0
-                Gr[j][:, shape.index] = U.T @ (f.W[i][:, None] * f.G[i])
-                Fr[j] = (U.T @ (f.W[i] * wrenches[i])) / scale
-                lo[j], hi[j] = lo_i / scale, hi_i / scale
-                Ag[j], bg[j] = Ag_i, bg_i / scale
+            w[:, shape.index] = weights[members] * scales[:, None]
+            Gr = np.zeros((k, shape.rank, n))
+            Gr[:, :, shape.index] = np.matmul(U, W[:, :, None] * f.G[members])
+            Fr = stacked_matvec(U, W * wrenches[members]) / scales[:, None]
+            lo = np.array([split[0] for split, _ in parts]) / scales[:, None]
+            hi = np.array([split[1] for split, _ in parts]) / scales[:, None]
+            Ag = np.array([split[2] for split, _ in parts]).reshape(k, ng, n)
+            bg = np.array([split[3] for split, _ in parts]).reshape(k, ng) / scales[:, None]
             L = np.ascontiguousarray(np.broadcast_to(L_one, (k,) + L_one.shape))
             batch = _maxdet.MaxdetBatch(shape, L, w, Gr, Fr, lo, hi, Ag, bg)
             state, its, codes, _ = _maxdet.solve(batch, _maxdet.initial_state(batch, np.zeros((k, n))), "numba")
-            for j, (i, _, scale) in enumerate(members):
-                if codes[j] == _maxdet.CONVERGED:
-                    force[i] = state.x[j, shape.index] * scale
-                    answered[i] = True
-                    iterations[i] = its[j]
+            done = np.flatnonzero(codes == _maxdet.CONVERGED)
+            force[members[done]] = state.x[done][:, shape.index] * scales[done, None]
+            answered[members[done]] = True
+            iterations[members[done]] = its[done]
     return MaxdetArrays(force, answered, iterations)

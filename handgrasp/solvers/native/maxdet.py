@@ -557,6 +557,17 @@ def scale_of(*arrays: np.ndarray) -> float:
 _SMALLEST_NORMAL = float(np.finfo(float).tiny)
 
 
+def scales_of(*arrays: np.ndarray) -> np.ndarray:
+    """:func:`scale_of` of each row of ``arrays`` (each ``(b, n_k)``): ``(b,)``."""
+    each = [np.abs(a).max(axis=1, initial=0.0) for a in arrays]
+    largest = np.maximum.reduce(each) if len(each) > 1 else each[0]
+    finite = np.all([e < np.inf for e in each], axis=0)  # NaN fails the test, as in scale_of
+    out = np.where(largest >= _SMALLEST_NORMAL, largest, 1.0)
+    for i in np.flatnonzero(~finite).tolist():
+        out[i] = scale_of(*(a[i] for a in arrays))
+    return out
+
+
 def build_batch(problems, scales: np.ndarray, splits=None) -> MaxdetBatch:
     """The scaled arrays of MAXDET problems of one shape (same models, rank, bound layout).
 
