@@ -21,6 +21,7 @@ from ...core.contacts import ContactLayout, contact_frames
 from ...core.grasp import RANK_RTOL, grasp_maps, range_verdicts, stacked_matvec
 from .constants import NEWTON_TOL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
+from .parallel_svd import stacked_svd
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,7 @@ def factor_maps(G: np.ndarray, L: np.ndarray) -> Factored:
     B = G.shape[0]
     W = np.ones((B, 6))
     W[:, 3:] = (1.0 / L)[:, None]
-    U, sv, Vt = np.linalg.svd(W[:, :, None] * G, full_matrices=True)
+    U, sv, Vt = stacked_svd(W[:, :, None] * G)
     first = sv[:, 0]
     rank = np.where(first == 0.0, 0, np.sum(sv > RANK_RTOL * first[:, None], axis=1))
     return Factored(G, W, U, sv, Vt, rank)

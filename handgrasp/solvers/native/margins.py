@@ -31,6 +31,7 @@ from .constants import (
 )
 from .maxdet import compiled_available, scale_of
 from .memo import on_grasp, per_object
+from .parallel_svd import stacked_svd
 
 
 def initial_margin_point(bar: Barrier, p: int) -> np.ndarray:
@@ -431,7 +432,7 @@ def prime_svds(grasps: Sequence[Grasp]) -> None:
         if len(group) < 2:
             continue
         WG = np.array([g.row_weights[:, None] * g.G for g in group])
-        U, sv, Vt = np.linalg.svd(WG, full_matrices=True)
+        U, sv, Vt = stacked_svd(WG)
         for i, g in enumerate(group):
             g.__dict__["_svd"] = (U[i], sv[i], Vt[i])
 
