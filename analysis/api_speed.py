@@ -7,7 +7,8 @@ code generated for the same convex program. This script times what users call, o
 1. the one-call functions on a prebuilt ``Grasp`` (closure, existence, MAXDET, capacity);
 2. building the grasp (``Grasp.from_arrays``, ``Grasp(contacts)``);
 3. a new grasp every call, built from arrays and then asked (a control loop);
-4. the batch methods on 1,000 new grasps, and ``GraspLoop`` on ``(1000, 4, 3)`` arrays;
+4. the batch methods on 1,000 new grasps, and ``GraspLoop``'s four questions on ``(1000, 4, 3)``
+   arrays;
 5. the anchor: CVXPYgen's QOCO code for the force-closure margin, a new ``G`` each call (only with
    the ``anchor`` extra; its first build takes about a minute and is cached).
 
@@ -128,6 +129,8 @@ def measure(calls: int, say=print) -> dict[str, float | None]:
     for name, ask in (
         ("force_closure", lambda PP, NN: loop.force_closure(PP, NN)),
         ("existence", lambda PP, NN: loop.existence(PP, NN, F)),
+        ("optimal_forces", lambda PP, NN: loop.optimal_forces(PP, NN, F)),
+        ("capacity", lambda PP, NN: loop.capacity(PP, NN, d)),
     ):
         per = []
         for repeat in range(4):

@@ -132,7 +132,10 @@ def test_batches_on_arrays_give_the_results_of_the_one_call_function():
             ref = check_force_closure(Grasp.from_arrays(PB[i], NB[i], models, 0.5, mu_t))
             assert margins[i] == r.margin == ref.margin
             assert (r.status, r.rank, r.has_force_closure, r.iterations) == (
-                ref.status, ref.rank, ref.has_force_closure, ref.iterations
+                ref.status,
+                ref.rank,
+                ref.has_force_closure,
+                ref.iterations,
             )
             assert np.array_equal(r.internal_force, ref.internal_force)
         assert not loop.last_results[3].has_force_closure
@@ -167,3 +170,57 @@ def test_existence_batches_on_arrays_give_the_results_of_the_one_call_function()
             assert np.array_equal(r.force, ref.force)
         statuses.add(r.status)
     assert statuses == {"optimal", "infeasible"}  # both ways were taken
+
+
+def test_capacity_and_maxdet_batches_on_arrays_give_the_results_of_the_one_call_functions():
+    """Capacity and MAXDET batches on arrays (no Grasp objects) answer where the primal-dual
+    method does and pass the rest (an infeasible grasp, a direction outside range(G), a wrench
+    the bounds cannot hold) to the general path: every result equals the one-call function's,
+    to the bit."""
+    from handgrasp.solvers.native import arrays
+
+    _, P, N, F, B = box_grasp()
+    loop = GraspLoop(("pcwf",) * 4, 0.5, bounds=B)
+    PB, NB = moved(P, N, 10, seed=8)
+    d = np.array([0, 0, -1.0, 0, 0, 0])
+    base = np.array([F * s for s in (0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 80.0, 0.0, 0.2, 0.0)])
+    base[4] = [200.0, 0, 0, 0, 0, 0]  # a push the force box cannot hold: capacity -inf
+    calls = []
+    real = arrays.capacity_factored
+    arrays.capacity_factored = lambda f, *a: calls.append(f.G.shape[0]) or real(f, *a)
+    try:
+        caps = loop.capacity(PB, NB, d, base)
+    finally:
+        arrays.capacity_factored = real
+    assert calls[0] == 10  # the arrays path ran on the batch
+    statuses = set()
+    for i, r in enumerate(loop.last_results):
+        ref = wrench_capacity(Grasp.from_arrays(PB[i], NB[i], loop.models, 0.5), d, B, base[i])
+        assert (r.status, r.iterations) == (ref.status, ref.iterations)
+        assert caps[i] == r.capacity == ref.capacity or (
+            np.isnan(caps[i]) and ref.status not in ("optimal", "infeasible", "unbounded")
+        )
+        assert (r.force is None) == (ref.force is None)
+        if ref.force is not None:
+            assert np.array_equal(r.force, ref.force)
+        statuses.add(r.status)
+    assert "optimal" in statuses and len(statuses) > 1
+    W = np.array([F * s for s in (1.0, 0.5, 3.0, 1.0, 1.0, 60.0, 0.2, 1.0, 2.0, 1.0)])
+    W[4] = [0, 0, 0, 0, 0, 5.0]  # a twist the force box cannot hold: no MAXDET force
+    real_maxdet = arrays.maxdet_factored
+    arrays.maxdet_factored = lambda f, *a: calls.append(-f.G.shape[0]) or real_maxdet(f, *a)
+    try:
+        forces = loop.optimal_forces(PB, NB, W)
+    finally:
+        arrays.maxdet_factored = real_maxdet
+    assert calls[-1] == -10  # the arrays path ran on the batch
+    statuses = set()
+    for i, r in enumerate(loop.last_results):
+        ref = optimize_forces(Grasp.from_arrays(PB[i], NB[i], loop.models, 0.5), W[i], B)
+        assert (r.status, r.iterations) == (ref.status, ref.iterations)
+        if ref.status == "optimal":
+            assert r.objective == ref.objective and np.array_equal(forces[i], ref.force)
+        else:
+            assert np.isnan(forces[i]).all()
+        statuses.add(r.status)
+    assert "optimal" in statuses and len(statuses) > 1

@@ -159,6 +159,14 @@ class GraspLoop:
         call (when still strictly inside the cones). The native MAXDET method gains little from
         it (on a drifting box grasp 10.3 iterations on average against 11 cold, some calls more):
         off by default."""
+        if (
+            np.ndim(positions) == 3
+            and not warm_start
+            and (bounds is None or isinstance(bounds, Bounds))
+            and self._arrays_path()
+            and getattr(getattr(self.solver, "native", self.solver), "maxdet", "") == "primal-dual"
+        ):
+            return self._optimal_forces_arrays(positions, normals, wrench, bounds or self.bounds)
         grasps, single = self._grasps(positions, normals)
         W = self._per_grasp(wrench, len(grasps), "wrench")
         Bs = self._bounds(bounds, len(grasps))
@@ -186,6 +194,8 @@ class GraspLoop:
     ) -> float | np.ndarray:
         """Wrench capacity ``s*``: the largest ``s`` with ``base_wrench + s direction`` feasible,
         per grasp (``-inf``: none; ``inf``: unbounded)."""
+        if np.ndim(positions) == 3 and (bounds is None or isinstance(bounds, Bounds)) and self._arrays_path():
+            return self._capacity_arrays(positions, normals, direction, base_wrench, bounds or self.bounds)
         grasps, single = self._grasps(positions, normals)
         D = self._per_grasp(direction, len(grasps), "direction")
         F0 = self._per_grasp(np.zeros(6) if base_wrench is None else base_wrench, len(grasps), "base_wrench")
@@ -243,20 +253,138 @@ class GraspLoop:
         return margins
 
     def _answer_rest(
-        self, out: Any, P: np.ndarray, N: np.ndarray, make: Any, run: Any, decided: tuple[str, ...]
+        self,
+        out: Any,
+        P: np.ndarray,
+        N: np.ndarray,
+        make: Any,
+        run: Any,
+        decided: tuple[str, ...],
+        field: str = "margin",
     ) -> tuple[np.ndarray, dict[int, Any]]:
         """The grasps a batch on arrays did not answer (``out.answered`` False), by the general
-        path (``make(grasp, i)`` their problems, ``run`` the batch method): every margin (NaN
-        where not ``decided``) and those grasps' results by index."""
-        margins = out.margin.copy()
+        path (``make(grasp, i)`` their problems, ``run`` the batch method): every value
+        (``out``'s and the results' ``field``; NaN where not ``decided``) and those grasps'
+        results by index."""
+        values = getattr(out, field).copy()
         rest = np.flatnonzero(~out.answered)
         general: dict[int, Any] = {}
         if rest.size:
             problems = [make(g, i) for g, i in zip(self.grasps(P[rest], N[rest]), rest.tolist())]
             for i, r in zip(rest.tolist(), run(problems)):
                 general[i] = r
-                margins[i] = float(r.margin) if r.status in decided else np.nan
-        return margins, general
+                values[i] = float(getattr(r, field)) if r.status in decided else np.nan
+        return values, general
+
+    def _capacity_arrays(
+        self, positions: np.ndarray, normals: np.ndarray, direction: Any, base_wrench: Any, bounds: Bounds
+    ) -> np.ndarray:
+        """Wrench capacities of a batch without ``Grasp`` objects (``solvers.native.arrays``): where
+        the primal-dual method answers both phases; the rest goes the general way."""
+        from ..solvers.native.arrays import capacity_factored, factor, rows_of
+
+        P, N = self._arrays(positions, normals)
+        B = P.shape[0]
+        D = np.ascontiguousarray(self._per_grasp(direction, B, "direction"))
+        base = np.zeros(6) if base_wrench is None else base_wrench
+        F0 = np.ascontiguousarray(self._per_grasp(base, B, "base_wrench"))
+        native = getattr(self.solver, "native", self.solver)
+        start = time.perf_counter()
+        A, b = rows_of(bounds, self.m, B)
+        f = factor(P, N, self.layout)
+        out = capacity_factored(f, D, F0, self.layout, self.mu, self.mu_t, A, b, native.gap_tol, native.max_iter)
+        elapsed = (time.perf_counter() - start) / max(B, 1)
+        values, general = self._answer_rest(
+            out,
+            P,
+            N,
+            lambda g, i: CapacityProblem(g, bounds, D[i], F0[i]),
+            self.solver.capacity_batch,
+            (OPTIMAL, INFEASIBLE, UNBOUNDED),
+            "capacity",
+        )
+
+        def results() -> list[Any]:
+            from .results import CapacityResult
+
+            return [
+                general[i]
+                if i in general
+                else CapacityResult(
+                    status=OPTIMAL,
+                    solver="native",
+                    iterations=int(out.iterations[i]),
+                    solve_time=elapsed,
+                    problem=CapacityProblem(self.grasp(P[i], N[i]), bounds, D[i], F0[i]),
+                    capacity=float(out.capacity[i]),
+                    force=out.force[i],
+                )
+                for i in range(B)
+            ]
+
+        self._pending = results
+        return values
+
+    def _optimal_forces_arrays(
+        self, positions: np.ndarray, normals: np.ndarray, wrench: Any, bounds: Bounds
+    ) -> np.ndarray:
+        """MAXDET forces of a batch without ``Grasp`` objects (``solvers.native.arrays``): where
+        the primal-dual method converges to a point the solver vouches for (the compiled check of
+        ``checked_maxdet_objective``, on the same arrays); the rest goes the general way."""
+        from ..solvers.native import kernels
+        from ..solvers.native.arrays import factor, length_scales, maxdet_factored
+        from .cones import stack_friction_layout
+
+        P, N = self._arrays(positions, normals)
+        B, m = P.shape[0], self.m
+        W = np.ascontiguousarray(self._per_grasp(wrench, B, "wrench"))
+        start = time.perf_counter()
+        friction = tuple(zip(self.layout.models, self.mu, self.mu_t))
+        A, b, _ = bounds.inequalities(m)
+        weights = np.zeros((B, m))
+        weights[:, self.layout.offsets[:-1] + 2] = 1.0  # OptimizationProblem's default: 1 per normal
+        f = factor(P, N, self.layout)
+        out = maxdet_factored(f, W, weights, self.layout, friction, [(A, b)] * B)
+        cones, L = stack_friction_layout(friction), length_scales(P)
+        objective = np.full(B, np.nan)
+        for i in np.flatnonzero(out.answered).tolist():  # never report a point we cannot vouch for
+            objective[i] = kernels.checked_objective(
+                cones.C, cones.D, cones.q, weights[i], out.force[i], f.G[i], W[i], A, b, float(L[i])
+            )
+        vouched = np.isfinite(objective)
+        elapsed = (time.perf_counter() - start) / max(B, 1)
+        forces = np.where(vouched[:, None], out.force, np.nan)
+        general: dict[int, Any] = {}
+        rest = np.flatnonzero(~vouched)
+        if rest.size:
+            problems = [OptimizationProblem(g, bounds, W[i]) for g, i in zip(self.grasps(P[rest], N[rest]), rest)]
+            for i, r in zip(rest.tolist(), self.solver.optimization_batch(problems)):
+                general[i] = r
+                if r.status == OPTIMAL and r.force is not None:
+                    forces[i] = r.force
+        self._last_force = {i: forces[i] for i in range(B) if not np.isnan(forces[i]).any()}
+
+        def results() -> list[Any]:
+            from .results import OptimizationResult
+
+            return [
+                general[i]
+                if i in general
+                else OptimizationResult(
+                    status=OPTIMAL,
+                    solver="native",
+                    iterations=int(out.iterations[i]),
+                    solve_time=elapsed,
+                    problem=OptimizationProblem(self.grasp(P[i], N[i]), bounds, W[i]),
+                    objective=float(objective[i]),
+                    force=out.force[i],
+                    history=None,
+                )
+                for i in range(B)
+            ]
+
+        self._pending = results
+        return forces
 
     @property
     def last_results(self) -> list[Any]:
