@@ -47,6 +47,7 @@ def _groups(problems: Sequence, key: Callable) -> list[list[int]]:
 
 
 def _factored(problems: Sequence, idx: list[int]):
+    """The problems' grasps ``idx`` stacked and factored (``arrays.factor_maps``)."""
     grasps = [problems[i].grasp for i in idx]
     return factor_maps(np.stack([g.G for g in grasps]), np.array([g.length_scale for g in grasps]))
 
