@@ -168,3 +168,31 @@ def test_the_kernels_inlined_cone_margin_agrees_with_the_home():
         closed = cone_margin(g.contacts[0], x[0])
         assert home == pytest.approx(closed, abs=1e-12)
         assert bool(maxdet.strictly_inside(batch, x, rtol=0.0)[0]) == (closed > 0)
+
+
+def test_kernel_caches_are_dropped_when_a_source_they_compile_from_changes(tmp_path, monkeypatch):
+    """numba keys a cache on the kernel's own file: a kernel of setup_kernels.py keeps the old
+    pd_kernels.py method after that changes. kernel_cache drops every cache when any source
+    changed (and only then)."""
+    from handgrasp.solvers.native import kernel_cache
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    here = Path(kernel_cache.__file__).parent
+    for name in kernel_cache.SOURCES:
+        (tmp_path / name).write_bytes((here / name).read_bytes())
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    (cache / "setup_kernels.capacity_one-1.py311.nbi").write_bytes(b"index")
+    (cache / "setup_kernels.capacity_one-1.py311.1.nbc").write_bytes(b"code")
+    (cache / "other.pyc").write_bytes(b"bytecode")
+    assert kernel_cache.drop_stale_caches(tmp_path)  # no stamp yet: dropped
+    assert sorted(p.name for p in cache.iterdir()) == ["kernel_sources.sha1", "other.pyc"]
+    (cache / "pd_kernels.solve_conic-1.py311.nbi").write_bytes(b"index")
+    assert not kernel_cache.drop_stale_caches(tmp_path)  # unchanged sources: kept
+    assert (cache / "pd_kernels.solve_conic-1.py311.nbi").exists()
+    with open(tmp_path / "constants.py", "a") as f:  # a constant the kernels read changes
+        f.write("\nSOMETHING = 1\n")
+    assert kernel_cache.drop_stale_caches(tmp_path)
+    assert not (cache / "pd_kernels.solve_conic-1.py311.nbi").exists()
+    stamp = (cache / kernel_cache.STAMP).read_text()
+    assert stamp == kernel_cache.sources_digest(tmp_path) != kernel_cache.sources_digest(here)

@@ -70,6 +70,9 @@ STEP_FRACTION = 0.99
 PD_MIN_STEP = 1e-12
 #: Iterative refinement steps of each primal-dual Newton solve.
 PD_REFINEMENT_STEPS = 2
+#: ... ending once the residual of the step's dual equation is below this, relative to
+#: ``1 + max |c|`` (a thousandth of the stopping tolerance ``PD_FEASIBILITY_TOL``).
+PD_REFINEMENT_TOL = 1e-12
 #: A primal-dual run that stalls keeps its best iterate when its gap and residuals are within
 #: this factor of their tolerances.
 PD_ACCEPT_FACTOR = 10.0

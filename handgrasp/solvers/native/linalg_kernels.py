@@ -11,11 +11,13 @@ import math
 import numpy as np
 
 from .constants import SHIFT, SHIFT_GROWTH, SHIFT_TRIES
+from .kernel_cache import drop_stale_caches
 
 try:
     from numba import njit
 
     AVAILABLE = True
+    drop_stale_caches()  # before any kernel below is defined (and loaded from its cache)
 except ImportError:  # pragma: no cover - the NumPy path is used instead
     AVAILABLE = False
 

@@ -186,13 +186,7 @@ def _maximize_margin_primal_dual(
         return _primal_dual_one(bar, v, codes[0] == _pd.CONVERGED, int(its[0]), gap_tol, capped, positive, max_iter)
     accepted = codes == _pd.CONVERGED
     if capped:  # first the cap: a point that reaches it proves t* = cap, however low its own t
-        # by the compiled check of a single problem: one decision, to the bit, alone or batched
-        # (a point that reaches the cap often does so to the last bits)
-        from . import barrier_kernels as _kernels
-
-        at_cap = accepted.copy()
-        for i in np.flatnonzero(accepted).tolist():
-            at_cap[i] = _kernels.reaches_cap_one(bar.s0[i], bar.Sv[i], bar.u0[i], bar.Uv[i], bar.r0[i], bar.Rv[i], v[i])
+        at_cap = accepted & reaches_cap(bar, v)
         v[at_cap, -1] = bar.r0[at_cap, -1]
         accepted &= v[:, -1] >= 0
     if positive:

@@ -22,6 +22,7 @@ import numpy as np
 
 from .constants import PD_ACCEPT_FACTOR, PD_FEASIBILITY_TOL, PD_MIN_STEP, PD_STALL, STEP_FRACTION
 from .constants import PD_REFINEMENT_STEPS as REFINEMENT_STEPS
+from .constants import PD_REFINEMENT_TOL as REFINEMENT_TOL
 from .linalg_kernels import AVAILABLE
 
 #: Outcome codes of :func:`solve_conic`.
@@ -383,19 +384,28 @@ if AVAILABLE:
                 _jordan_solve(lam, rhs, d, off, dim, n)
                 # H dx = -rx - M^T (W^-1 rs + d) by refinement from dx = 0: near the end the
                 # scaling spans many decades and one solve of the normal equations loses the
-                # dual residual; each round takes the residual of G^T dz = -rx from G itself
+                # dual residual; each round takes the residual of G^T dz = -rx from G itself. A
+                # round whose residual is negligible (REFINEMENT_TOL, far below the stopping
+                # tolerance) ends the refinement: its dz is already the final dx's
                 for k in range(p):
                     dx[k] = 0.0
-                for _refine in range(1 + REFINEMENT_STEPS):
+                final = False
+                for refine in range(1 + REFINEMENT_STEPS):
                     _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)  # as the update will use it
                     # the residual of G^T dz = -rx, from G itself, corrects dx
+                    worst = 0.0
                     for k in range(p):
                         corr[k] = -rx[k] - _dot_row(Gt, k, dz, m)
+                        worst = max(worst, abs(corr[k]))
+                    if refine > 0 and worst <= REFINEMENT_TOL * (1.0 + cn):
+                        final = True
+                        break
                     cho_solve(Lc, p, corr)
                     for k in range(p):
                         dx[k] += corr[k]
                 # ds = -G dx - rs; dz for the final dx
-                _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)
+                if not final:
+                    _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)
                 for r in range(m):
                     t = -rs[r]
                     for k in range(p):
