@@ -38,26 +38,9 @@ if AVAILABLE:
     from .linalg_kernels import cho_solve, factor, soc_step
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _dot_rows(X, a, Y, b, n):
-        """``X[a, :n] . Y[b, :n]`` in four interleaved partial sums (independent chains: the
-        sum takes a quarter of the latency of one chain; the same order on every call)."""
-        n4 = n - n % 4
-        t0 = 0.0
-        t1 = 0.0
-        t2 = 0.0
-        t3 = 0.0
-        for r in range(0, n4, 4):
-            t0 += X[a, r] * Y[b, r]
-            t1 += X[a, r + 1] * Y[b, r + 1]
-            t2 += X[a, r + 2] * Y[b, r + 2]
-            t3 += X[a, r + 3] * Y[b, r + 3]
-        for r in range(n4, n):
-            t0 += X[a, r] * Y[b, r]
-        return (t0 + t1) + (t2 + t3)
-
-    @njit(cache=True, error_model="numpy", inline="always")
     def _dot_row(X, a, y, n):
-        """``X[a, :n] . y[:n]`` in the four partial sums of :func:`_dot_rows`."""
+        """``X[a, :n] . y[:n]`` in four interleaved partial sums (independent chains: the sum
+        takes a quarter of the latency of one chain; the same order on every call)."""
         n4 = n - n % 4
         t0 = 0.0
         t1 = 0.0
@@ -361,7 +344,7 @@ if AVAILABLE:
                 _apply(Gt[k], Mt[k], off, dim, n, eta, w, True)
             for a in range(p):
                 for b in range(a + 1):
-                    t = _dot_rows(Mt, a, Mt, b, m)
+                    t = _dot_row(Mt, a, Mt[b], m)
                     H[a, b] = t
                     H[b, a] = t
             if not factor(H, p, Lc):
