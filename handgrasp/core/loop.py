@@ -217,6 +217,7 @@ class GraspLoop:
     def _force_closure_arrays(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """Force closure of a batch without ``Grasp`` objects (``solvers.native.arrays``); the
         grasps it does not answer go the general way. ``last_results`` are built when read."""
+        from ..solvers.native import stacked
         from ..solvers.native.arrays import force_closure_arrays
 
         P, N = self._arrays(positions, normals)
@@ -227,12 +228,17 @@ class GraspLoop:
         margins, general = self._answer_rest(
             out, P, N, lambda g, i: ForceClosureProblem(g), self.solver.force_closure_batch, (OPTIMAL,)
         )
-        self._pending = lambda: self._closure_results(P, N, out, general, elapsed)
+        self._pending = lambda: self._results_of(
+            general,
+            P.shape[0],
+            lambda i: stacked.closure_result(native, out, i, ForceClosureProblem(self.grasp(P[i], N[i])), elapsed),
+        )
         return margins
 
     def _existence_arrays(self, positions: np.ndarray, normals: np.ndarray, wrench: Any, bounds: Bounds) -> np.ndarray:
         """Existence of a batch without ``Grasp`` objects (``solvers.native.arrays``): its "yes"
         answers; a "no" (with its certificate) and what it does not answer go the general way."""
+        from ..solvers.native import stacked
         from ..solvers.native.arrays import existence_arrays
 
         P, N = self._arrays(positions, normals)
@@ -249,7 +255,13 @@ class GraspLoop:
             self.solver.existence_batch,
             (OPTIMAL, INFEASIBLE),
         )
-        self._pending = lambda: self._existence_results(P, N, W, bounds, out, general, elapsed)
+        self._pending = lambda: self._results_of(
+            general,
+            P.shape[0],
+            lambda i: stacked.existence_result(
+                native, out, i, ExistenceProblem(self.grasp(P[i], N[i]), bounds, W[i]), elapsed
+            ),
+        )
         return margins
 
     def _answer_rest(
@@ -281,6 +293,7 @@ class GraspLoop:
     ) -> np.ndarray:
         """Wrench capacities of a batch without ``Grasp`` objects (``solvers.native.arrays``): where
         the primal-dual method answers both phases; the rest goes the general way."""
+        from ..solvers.native import stacked
         from ..solvers.native.arrays import capacity_factored, factor, rows_of
 
         P, N = self._arrays(positions, normals)
@@ -303,26 +316,13 @@ class GraspLoop:
             (OPTIMAL, INFEASIBLE, UNBOUNDED),
             "capacity",
         )
-
-        def results() -> list[Any]:
-            from .results import CapacityResult
-
-            return [
-                general[i]
-                if i in general
-                else CapacityResult(
-                    status=OPTIMAL,
-                    solver="native",
-                    iterations=int(out.iterations[i]),
-                    solve_time=elapsed,
-                    problem=CapacityProblem(self.grasp(P[i], N[i]), bounds, D[i], F0[i]),
-                    capacity=float(out.capacity[i]),
-                    force=out.force[i],
-                )
-                for i in range(B)
-            ]
-
-        self._pending = results
+        self._pending = lambda: self._results_of(
+            general,
+            B,
+            lambda i: stacked.capacity_result(
+                native, out, i, CapacityProblem(self.grasp(P[i], N[i]), bounds, D[i], F0[i]), elapsed
+            ),
+        )
         return values
 
     def _optimal_forces_arrays(
@@ -331,13 +331,14 @@ class GraspLoop:
         """MAXDET forces of a batch without ``Grasp`` objects (``solvers.native.arrays``): where
         the primal-dual method converges to a point the solver vouches for (the compiled check of
         ``checked_maxdet_objective``, on the same arrays); the rest goes the general way."""
-        from ..solvers.native import kernels
+        from ..solvers.native import kernels, stacked
         from ..solvers.native.arrays import factor, length_scales, maxdet_factored
         from .cones import stack_friction_layout
 
         P, N = self._arrays(positions, normals)
         B, m = P.shape[0], self.m
         W = np.ascontiguousarray(self._per_grasp(wrench, B, "wrench"))
+        native = getattr(self.solver, "native", self.solver)
         start = time.perf_counter()
         friction = tuple(zip(self.layout.models, self.mu, self.mu_t))
         A, b, _ = bounds.inequalities(m)
@@ -363,27 +364,18 @@ class GraspLoop:
                 if r.status == OPTIMAL and r.force is not None:
                     forces[i] = r.force
         self._last_force = {i: forces[i] for i in range(B) if not np.isnan(forces[i]).any()}
-
-        def results() -> list[Any]:
-            from .results import OptimizationResult
-
-            return [
-                general[i]
-                if i in general
-                else OptimizationResult(
-                    status=OPTIMAL,
-                    solver="native",
-                    iterations=int(out.iterations[i]),
-                    solve_time=elapsed,
-                    problem=OptimizationProblem(self.grasp(P[i], N[i]), bounds, W[i]),
-                    objective=float(objective[i]),
-                    force=out.force[i],
-                    history=None,
-                )
-                for i in range(B)
-            ]
-
-        self._pending = results
+        self._pending = lambda: self._results_of(
+            general,
+            B,
+            lambda i: stacked.maxdet_result(
+                native,
+                out,
+                i,
+                OptimizationProblem(self.grasp(P[i], N[i]), bounds, W[i]),
+                float(objective[i]),
+                elapsed,
+            ),
+        )
         return forces
 
     @property
@@ -399,58 +391,11 @@ class GraspLoop:
         self._pending = None
         self._results = value
 
-    def _existence_results(
-        self, P: np.ndarray, N: np.ndarray, W: np.ndarray, bounds: Bounds, out: Any, general: dict, elapsed: float
-    ) -> list[Any]:
-        from .results import ExistenceResult
-
-        results: list[Any] = []
-        for i in range(P.shape[0]):
-            if i in general:
-                results.append(general[i])
-                continue
-            results.append(
-                ExistenceResult(
-                    status=OPTIMAL,
-                    solver="native",
-                    iterations=int(out.iterations[i]),
-                    solve_time=elapsed,
-                    problem=ExistenceProblem(self.grasp(P[i], N[i]), bounds, W[i]),
-                    feasible=True,
-                    margin=float(out.margin[i]),
-                    force=out.force[i],
-                    certificate=None,
-                    message="",
-                )
-            )
-        return results
-
-    def _closure_results(self, P: np.ndarray, N: np.ndarray, out: Any, general: dict, elapsed: float) -> list[Any]:
-        from .results import ForceClosureResult
-
-        native = getattr(self.solver, "native", self.solver)
-        results: list[Any] = []
-        for i in range(P.shape[0]):
-            if i in general:
-                results.append(general[i])
-                continue
-            g = self.grasp(P[i], N[i])
-            rank, margin = int(out.rank[i]), float(out.margin[i])
-            results.append(
-                ForceClosureResult(
-                    status=OPTIMAL,
-                    solver="native",
-                    iterations=int(out.iterations[i]),
-                    solve_time=elapsed,
-                    problem=ForceClosureProblem(g),
-                    has_force_closure=rank == 6 and margin > native.gap_tol * 10,
-                    rank=rank,
-                    margin=margin,
-                    internal_force=out.internal_force[i],
-                    message="" if rank == 6 else f"rank(G) = {rank} < 6: some wrenches cannot be resisted",
-                )
-            )
-        return results
+    @staticmethod
+    def _results_of(general: dict[int, Any], B: int, build: Any) -> list[Any]:
+        """The result objects of a batch on arrays: the general path's where it answered
+        (``general``, by index), ``build(i)`` elsewhere."""
+        return [general[i] if i in general else build(i) for i in range(B)]
 
     # ---------------------------------------------------------------- helpers
     def _grasps(self, positions: np.ndarray, normals: np.ndarray) -> tuple[list[Grasp], bool]:

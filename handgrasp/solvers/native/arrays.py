@@ -1,13 +1,15 @@
-"""Force closure and existence of many grasps of one layout on stacked arrays, without
-``Grasp`` objects.
+"""The four questions of many grasps of one layout on stacked arrays, without ``Grasp``
+objects.
 
-``GraspLoop.force_closure`` and ``GraspLoop.existence`` with ``(B, k, 3)`` arrays come here
-(numba installed): the frames and grasp maps of all grasps at once, one stacked SVD, then per
-grasp the compiled set-up and solve of a single question (``setup_kernels``), the grasps in
-parallel. Every step is the arithmetic a ``Grasp`` and ``NativeSolver`` use, so the answers are
-theirs to the bit (``tests/test_grasp_loop.py``). A grasp this path does not answer (a
-normalization barely reachable, a wrench outside range(G), an existence "no", the primal-dual
-method not converging) is marked, and the caller asks the general path for it.
+``GraspLoop``'s batches of ``(B, k, 3)`` arrays come here (from positions and normals:
+:func:`factor`), and so do the native solver's batch methods (from their grasps' maps:
+:func:`factor_maps`, via ``stacked.py``); numba installed. One stacked SVD, the
+pseudo-inverses and particular forces as stacked products, then per grasp the compiled set-up
+and solve of a single question (``setup_kernels``), the grasps in parallel. Every step is the
+arithmetic a ``Grasp`` and ``NativeSolver`` use, so the answers are theirs to the bit
+(``tests/test_grasp_loop.py``, ``tests/test_stacked_batches.py``). A grasp this path does not
+answer (a normalization barely reachable, a wrench outside range(G), an existence "no", the
+primal-dual method not converging) is marked, and the caller asks the general path for it.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ import numpy as np
 from ...core.cones import stack_friction_layout
 from ...core.contacts import ContactLayout, contact_frames
 from ...core.grasp import RANK_RTOL, grasp_maps, range_verdicts, stacked_matvec
-from .constants import NEWTON_TOL, UNBOUNDED_LIMIT, run_in_parallel
+from . import maxdet as _maxdet
+from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
+from .maxdet import scales_of
 from .parallel_svd import stacked_svd
 
 
@@ -164,8 +168,6 @@ def existence_factored(
     """:func:`existence_arrays` of grasps already factored (:func:`factor`, :func:`factor_maps`),
     each with its rows ``A (B, nl, m)``, ``b (B, nl)`` (C-contiguous)."""
     from . import setup_kernels as _setup
-    from .constants import PULL
-    from .maxdet import scales_of
 
     m = layout.m
     cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
@@ -223,8 +225,6 @@ def capacity_factored(
     primal-dual method answers them, as ``single.capacity_one`` (a direction outside range(G),
     an infeasible or unbounded problem: not answered here)."""
     from . import setup_kernels as _setup
-    from .constants import PULL
-    from .maxdet import scales_of
 
     m = layout.m
     cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
@@ -332,11 +332,7 @@ def maxdet_factored(
     ``wrenches (B, 6)`` [N, N m], weights ``w`` in x-space ``(B, m)``, each problem's rows
     ``(A, b)`` (the arrays of its ``Bounds``: their layout is kept per read-only ``A``). The
     arrays and the method of ``maxdet.solve_problems``, so the same forces, to the bit."""
-    from . import maxdet as _maxdet
-    from .maxdet import scales_of
-
-    B, m = f.G.shape[0], layout.m
-    force, answered, iterations = np.full((B, m), np.nan), np.zeros(B, dtype=bool), np.zeros(B, dtype=np.int64)
+    _, answered, iterations, force = _no_answers(f.G.shape[0], layout.m)
     L_one = _maxdet._piece_maps(friction)
     for r in np.unique(f.rank):
         shape = _maxdet._grasp_shape(layout.models, int(r))

@@ -41,17 +41,18 @@ def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float
     g = prob.grasp
     p = Na.shape[2]
     margin = float(v[-1])
+    closure, message = solver.closure_verdict(g.rank, margin)
     return ForceClosureResult(
         status=OPTIMAL,
         solver=solver.name,
         iterations=int(iterations),
         solve_time=time.perf_counter() - start,
         problem=prob,
-        has_force_closure=g.rank == 6 and margin > solver.gap_tol * 10,
+        has_force_closure=closure,
         rank=g.rank,
         margin=margin,
         internal_force=X0a[0] + Na[0] @ v[:p],
-        message="" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted",
+        message=message,
     )
 
 

@@ -106,6 +106,12 @@ class NativeSolver:
             raise InvalidInputError("maxdet", maxdet, f"choose one of {', '.join(MAXDET_METHODS)}")
         self.maxdet = maxdet
 
+    def closure_verdict(self, rank: int, margin: float) -> tuple[bool, str]:
+        """Force closure from ``rank(G)`` and the margin ``t*``, and the result's message: closure
+        needs rank 6 and a margin clear of the solver's accuracy."""
+        message = "" if rank == 6 else f"rank(G) = {rank} < 6: some wrenches cannot be resisted"
+        return rank == 6 and margin > self.gap_tol * 10, message
+
     # ---------------------------------------------------------------- single problems
     # a single problem is a group of one: the group methods directly, without the grouping
     def force_closure(self, problem: ForceClosureProblem) -> ForceClosureResult:
@@ -236,8 +242,7 @@ class NativeSolver:
                 )
                 continue
             status = OPTIMAL if run.converged[i] else MAX_ITERATIONS
-            closure = g.rank == 6 and margin > self.gap_tol * 10
-            message = "" if g.rank == 6 else f"rank(G) = {g.rank} < 6: some wrenches cannot be resisted"
+            closure, message = self.closure_verdict(g.rank, margin)
             out.append(
                 ForceClosureResult(
                     status=status,

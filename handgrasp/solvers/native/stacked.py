@@ -79,6 +79,70 @@ def _with_rest(problems: Sequence, results: list, general: Callable) -> list:
     return results
 
 
+def closure_result(solver: NativeSolver, out, j: int, problem: ForceClosureProblem, elapsed: float):
+    """The :class:`ForceClosureResult` of problem ``j`` of ``arrays.closure_factored``'s answer
+    ``out`` (answered there); ``elapsed``: its share of the time [s]."""
+    rank, margin = int(out.rank[j]), float(out.margin[j])
+    closure, message = solver.closure_verdict(rank, margin)
+    return ForceClosureResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(out.iterations[j]),
+        solve_time=elapsed,
+        problem=problem,
+        has_force_closure=closure,
+        rank=rank,
+        margin=margin,
+        internal_force=out.internal_force[j],
+        message=message,
+    )
+
+
+def existence_result(solver: NativeSolver, out, j: int, problem: ExistenceProblem, elapsed: float):
+    """The :class:`ExistenceResult` ("yes") of problem ``j`` of ``arrays.existence_factored``'s
+    answer ``out``."""
+    return ExistenceResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(out.iterations[j]),
+        solve_time=elapsed,
+        problem=problem,
+        feasible=True,
+        margin=float(out.margin[j]),
+        force=out.force[j],
+        certificate=None,
+        message="",
+    )
+
+
+def capacity_result(solver: NativeSolver, out, j: int, problem: CapacityProblem, elapsed: float):
+    """The :class:`CapacityResult` of problem ``j`` of ``arrays.capacity_factored``'s answer ``out``."""
+    return CapacityResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(out.iterations[j]),
+        solve_time=elapsed,
+        problem=problem,
+        capacity=float(out.capacity[j]),
+        force=out.force[j],
+    )
+
+
+def maxdet_result(solver: NativeSolver, out, j: int, problem: OptimizationProblem, objective: float, elapsed: float):
+    """The :class:`OptimizationResult` of problem ``j`` of ``arrays.maxdet_factored``'s answer
+    ``out``, whose ``objective`` the solver vouched for."""
+    return OptimizationResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(out.iterations[j]),
+        solve_time=elapsed,
+        problem=problem,
+        objective=objective,
+        force=out.force[j],
+        history=None,
+    )
+
+
 def force_closure_batch(
     solver: NativeSolver, problems: Sequence[ForceClosureProblem], general: Callable
 ) -> list[ForceClosureResult]:
@@ -90,19 +154,7 @@ def force_closure_batch(
         out = closure_factored(_factored(problems, idx), layout, mu, mu_t, solver.gap_tol, solver.max_iter)
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
-            rank, margin = int(out.rank[j]), float(out.margin[j])
-            results[idx[j]] = ForceClosureResult(
-                status=OPTIMAL,
-                solver=solver.name,
-                iterations=int(out.iterations[j]),
-                solve_time=elapsed,
-                problem=problems[idx[j]],
-                has_force_closure=rank == 6 and margin > solver.gap_tol * 10,
-                rank=rank,
-                margin=margin,
-                internal_force=out.internal_force[j],
-                message="" if rank == 6 else f"rank(G) = {rank} < 6: some wrenches cannot be resisted",
-            )
+            results[idx[j]] = closure_result(solver, out, j, problems[idx[j]], elapsed)
     return _with_rest(problems, results, general)
 
 
@@ -122,18 +174,7 @@ def existence_batch(
         )
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
-            results[idx[j]] = ExistenceResult(
-                status=OPTIMAL,
-                solver=solver.name,
-                iterations=int(out.iterations[j]),
-                solve_time=elapsed,
-                problem=problems[idx[j]],
-                feasible=True,
-                margin=float(out.margin[j]),
-                force=out.force[j],
-                certificate=None,
-                message="",
-            )
+            results[idx[j]] = existence_result(solver, out, j, problems[idx[j]], elapsed)
     return _with_rest(problems, results, general)
 
 
@@ -155,15 +196,7 @@ def capacity_batch(
         )
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
-            results[idx[j]] = CapacityResult(
-                status=OPTIMAL,
-                solver=solver.name,
-                iterations=int(out.iterations[j]),
-                solve_time=elapsed,
-                problem=problems[idx[j]],
-                capacity=float(out.capacity[j]),
-                force=out.force[j],
-            )
+            results[idx[j]] = capacity_result(solver, out, j, problems[idx[j]], elapsed)
     return _with_rest(problems, results, general)
 
 
@@ -194,18 +227,9 @@ def optimization_batch(
         )
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
-            prob, x = sub[j], out.force[j]
-            value = checked_maxdet_objective(prob, x)
+            prob = sub[j]
+            value = checked_maxdet_objective(prob, out.force[j])
             if value is None:  # never report a point we cannot vouch for
                 continue
-            results[idx[j]] = OptimizationResult(
-                status=OPTIMAL,
-                solver=solver.name,
-                iterations=int(out.iterations[j]),
-                solve_time=elapsed,
-                problem=prob,
-                objective=value,
-                force=x,
-                history=None,
-            )
+            results[idx[j]] = maxdet_result(solver, out, j, prob, value, elapsed)
     return _with_rest(problems, results, general)
