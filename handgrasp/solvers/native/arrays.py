@@ -21,6 +21,7 @@ import numpy as np
 from ...core.cones import stack_friction_layout
 from ...core.contacts import ContactLayout, contact_frames
 from ...core.grasp import RANK_RTOL, grasp_maps, range_verdicts, stacked_matvec
+from . import blocks as _blocks
 from . import maxdet as _maxdet
 from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
@@ -291,9 +292,19 @@ def closure_factored(
     tau = last_tau(float(cones.q.sum()), gap_tol)
     for r in np.unique(rank):
         idx = np.flatnonzero(rank == r)
-        V = np.ascontiguousarray(np.swapaxes(Vt[idx, r:, :], 1, 2))  # (b, m, p): Grasp.null_space
-        if V.shape[2] < 2:  # no room for a basis of the rest: the general path decides
+        if layout.m - r < 2:  # no room for a basis of the rest: the general path decides
             continue
+        if _blocks.uses_blocks(layout.m):  # many contacts: by blocks, as a single question
+            friction = tuple(zip(layout.models, mu, mu_t))
+            codes, v, its = _blocks.closure_margins(Vt[idx], rank[idx], friction, gap_tol, max_iter)
+            yes = np.flatnonzero(codes == 0)
+            i = idx[yes]
+            margin[i] = v[yes, -1]
+            answered[i] = True
+            iterations[i] = its[yes]
+            force[i] = v[yes, :-1]
+            continue
+        V = np.ascontiguousarray(np.swapaxes(Vt[idx, r:, :], 1, 2))  # (b, m, p): Grasp.null_space
         x0, Nz, norm_a = _setup.closure_basis_batch(V, normal)
         ok = norm_a > CLOSURE_NORMALIZATION_RTOL * np.sqrt(normal.size)
         codes, v, its = _solve_stack(

@@ -99,6 +99,11 @@ CENTERING_FLOOR = 0.1
 SHIFT = 1e-13
 SHIFT_GROWTH = 100.0
 SHIFT_TRIES = 8
+#: From this many force components on, the force-closure margin is solved on the contact forces
+#: by blocks per contact (``block_kernels``: an iteration linear in the contacts) instead of on
+#: the null space (``pd_kernels``: cubic). Where the two cost the same on this machine: 10
+#: pcwf contacts, 8 soft ones.
+BLOCK_MIN_COMPONENTS = 30
 #: Below this many problems the batch kernels run serially: waking worker threads costs more
 #: than it saves (and on a loaded machine a woken thread may wait a whole time slice).
 PARALLEL_MIN = 64

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...core.cones import friction_layout
 from ...core.problems import CapacityProblem, ExistenceProblem
 from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
 from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT
@@ -52,6 +53,35 @@ def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float
         rank=g.rank,
         margin=margin,
         internal_force=X0a[0] + Na[0] @ v[:p],
+        message=message,
+    )
+
+
+def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
+    """One grasp's margin by blocks per contact (``blocks.closure_margins``, for grasps with
+    many components; as a batch answers it, to the bit); None where it does not answer."""
+    from . import blocks as _blocks
+
+    g = prob.grasp
+    if g.m - g.rank < 2:  # no room for a basis of the rest: the general path decides
+        return None
+    codes, v, iterations = _blocks.closure_margins(
+        g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), solver.gap_tol, solver.max_iter
+    )
+    if codes[0] != 0:
+        return None
+    margin = float(v[0, -1])
+    closure, message = solver.closure_verdict(g.rank, margin)
+    return ForceClosureResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations[0]),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        has_force_closure=closure,
+        rank=g.rank,
+        margin=margin,
+        internal_force=v[0, :-1],
         message=message,
     )
 

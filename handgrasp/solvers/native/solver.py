@@ -58,6 +58,7 @@ from . import maxdet as _maxdet
 from . import single as _single
 from . import stacked as _stacked
 from .barrier import Barrier, build_barrier, newton_center, without_margin
+from .blocks import uses_blocks
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import (
     closure_basis,
@@ -211,6 +212,10 @@ class NativeSolver:
         grasps = [p.grasp for p in problems]
         B = len(problems)
         if B == 1:
+            if self.kernel == "numba" and uses_blocks(grasps[0].m):
+                quick = _single.force_closure_blocks(self, problems[0], start)
+                if quick is not None:
+                    return [quick]
             X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
             if feasible_norm[0] and self.kernel == "numba":
                 quick = _single.force_closure_one(self, problems[0], X0a, Na, bar, v0, start)

@@ -1,0 +1,115 @@
+"""The force-closure margin by blocks per contact (solvers/native/blocks.py, block_kernels.py,
+block_closure.py), which grasps of many components take: the same margin as the null-space
+kernels' and as cvxpy's (an independent route), an internal force that balances and sits in
+the cones at that margin, and the same answer to the bit alone and in a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handgrasp import ForceClosureProblem, Grasp, get_solver
+from handgrasp.bench.runner import _grasps_of, make_problems, perturbed_geometry
+from handgrasp.solvers.native import blocks, single
+
+pytestmark = pytest.mark.skipif(not get_solver("native").kernel == "numba", reason="the block kernels need numba")
+
+
+def many_contact_grasps() -> list[Grasp]:
+    """Random grasps of 10, 12 and 20 contacts of each model (30 components or more), some of
+    them moved far from closure (normals turned outward on one side)."""
+    out = []
+    for k in (10, 12, 20):
+        for model in ("pcwf", "sfce", "sfcl"):
+            for i, p in enumerate(make_problems(k, model, "none", 2, seed=11)):
+                g = p.grasp
+                if i == 1 and k == 12:  # every normal into one half-space: no closure
+                    P = np.array([c.position for c in g.contacts])
+                    N = np.array([c.normal for c in g.contacts])
+                    N[:, 2] = -np.abs(N[:, 2]) - 0.5
+                    g = Grasp.from_arrays(P, N, [model] * k, [c.mu for c in g.contacts], [c.mu_t for c in g.contacts])
+                out.append(g)
+    return out
+
+
+def null_space_answer(monkeypatch, problem):
+    """The answer of the null-space kernels (the block path switched off)."""
+    with monkeypatch.context() as patch:
+        patch.setattr(blocks, "BLOCK_MIN_COMPONENTS", 10**9)
+        return get_solver("native").force_closure(problem)
+
+
+def test_block_margins_equal_the_null_space_kernels_and_are_physical(monkeypatch):
+    solver = get_solver("native")
+    calls = []
+    real = single.force_closure_blocks
+    monkeypatch.setattr(single, "force_closure_blocks", lambda *a: calls.append(1) or real(*a))
+    answered = closures = 0
+    for g in many_contact_grasps():
+        problem = ForceClosureProblem(g)
+        r = solver.force_closure(problem)
+        ref = null_space_answer(monkeypatch, problem)
+        assert (r.status, r.has_force_closure, r.rank) == (ref.status, ref.has_force_closure, ref.rank)
+        # the same central point of the barrier path: margins to 1e-12, forces to 1e-7
+        assert abs(r.margin - ref.margin) <= 1e-12 * max(1.0, abs(ref.margin))
+        if ref.internal_force is not None:
+            x = r.internal_force
+            assert np.abs(x - ref.internal_force).max() <= 1e-7
+            assert np.linalg.norm(g.G @ x) <= 1e-9 * max(1.0, g.length_scale)
+            assert abs(x[g.normal_index].sum() - 1.0) <= 1e-9
+            assert r.check().min_cone_margin >= min(r.margin, 0.0) - 1e-9
+        answered += r.internal_force is not None
+        closures += r.has_force_closure
+    assert len(calls) == len(many_contact_grasps())  # every grasp went the block way first
+    assert answered >= 16 and 0 < closures < answered
+
+
+def _has_cvxpy() -> bool:
+    try:
+        import cvxpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _has_cvxpy(), reason="needs cvxpy")
+def test_block_margins_agree_with_cvxpy():
+    native, reference = get_solver("native"), get_solver("cvxpy")
+    for g in many_contact_grasps()[::3]:
+        a = native.force_closure(ForceClosureProblem(g))
+        b = reference.force_closure(ForceClosureProblem(g))
+        assert a.has_force_closure == b.has_force_closure
+        assert abs(a.margin - b.margin) <= 1e-7 * max(1.0, abs(b.margin))
+
+
+def test_small_grasps_keep_the_null_space_kernels(monkeypatch):
+    calls = []
+    real = blocks.closure_margins
+    monkeypatch.setattr(blocks, "closure_margins", lambda *a: calls.append(1) or real(*a))
+    g = make_problems(4, "pcwf", "none", 1, seed=11)[0].grasp
+    assert not blocks.uses_blocks(g.m)
+    get_solver("native").force_closure(ForceClosureProblem(g))
+    assert calls == []
+
+
+def test_a_batch_of_many_contact_grasps_equals_each_grasp_alone(monkeypatch):
+    solver = get_solver("native")
+    # three moved copies of each grasp: groups of one layout, which the stacked path takes
+    grasps = [m for g in many_contact_grasps() for m in _grasps_of(g, perturbed_geometry(g, 3))]
+    calls = []
+    real = blocks.closure_margins
+    monkeypatch.setattr(blocks, "closure_margins", lambda Vt, *a: calls.append(Vt.shape[0]) or real(Vt, *a))
+    batch = solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+    assert sum(n for n in calls if n > 1) >= 40  # the stacked path by blocks ran
+    for g, r in zip(grasps, batch):
+        alone = solver.force_closure(ForceClosureProblem(g))
+        assert (r.status, r.has_force_closure, r.iterations) == (
+            alone.status,
+            alone.has_force_closure,
+            alone.iterations,
+        )
+        assert np.asarray(r.margin).tobytes() == np.asarray(alone.margin).tobytes()
+        if alone.internal_force is None:
+            assert r.internal_force is None
+        else:
+            assert r.internal_force.tobytes() == alone.internal_force.tobytes()
