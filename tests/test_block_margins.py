@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handgrasp import ForceClosureProblem, Grasp, get_solver
+from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
 from handgrasp.bench.runner import _grasps_of, make_problems, perturbed_geometry
 from handgrasp.solvers.native import blocks, single
 
@@ -113,3 +113,75 @@ def test_a_batch_of_many_contact_grasps_equals_each_grasp_alone(monkeypatch):
             assert r.internal_force is None
         else:
             assert r.internal_force.tobytes() == alone.internal_force.tobytes()
+
+
+def existence_problems() -> list[ExistenceProblem]:
+    """Box-bounded existence problems of 10, 12 and 20 contacts of each model: the bench's
+    feasible wrench, and the same wrench 30 times larger (a "no" or a thin margin)."""
+    out = []
+    for k in (10, 12, 20):
+        for model in ("pcwf", "sfce", "sfcl"):
+            for p in make_problems(k, model, "box", 2, seed=5):
+                out += [ExistenceProblem(p.grasp, p.bounds, f * p.wrench) for f in (1.0, 30.0)]
+    return out
+
+
+def null_space_existence(monkeypatch, problem):
+    with monkeypatch.context() as patch:
+        patch.setattr(blocks, "BLOCK_MIN_COMPONENTS", 10**9)
+        return get_solver("native").existence(problem)
+
+
+def test_block_existence_equals_the_null_space_kernels_and_is_physical(monkeypatch):
+    solver = get_solver("native")
+    answered = []
+    real = single.existence_blocks
+    monkeypatch.setattr(single, "existence_blocks", lambda *a: answered.append(real(*a)) or answered[-1])
+    yes = no = 0
+    for problem in existence_problems():
+        r = solver.existence(problem)
+        ref = null_space_existence(monkeypatch, problem)
+        assert (r.status, r.feasible) == (ref.status, ref.feasible)
+        if r.feasible:
+            assert abs(r.margin - ref.margin) <= 1e-12 * max(1.0, abs(ref.margin))
+            assert np.abs(r.force - ref.force).max() <= 1e-6 * max(1.0, np.abs(ref.force).max())
+            assert r.check().ok(1e-8, max(1.0, np.abs(problem.wrench).max()))
+            assert r.check().min_bound_slack >= r.margin * (1 - 1e-9) - 1e-12  # every bound slack >= t
+            yes += 1
+        else:
+            assert r.certificate is not None and ref.certificate is not None  # the path's proof
+            no += 1
+    assert yes >= 10 and no >= 3
+    assert sum(a is not None for a in answered) == yes  # every "yes" came from the blocks
+
+
+def test_effort_rows_keep_the_null_space_kernels(monkeypatch):
+    """A joint-effort row reads the components of several contacts: dense rows, no blocks."""
+    calls = []
+    real = blocks.existence_margins
+    monkeypatch.setattr(blocks, "existence_margins", lambda *a: calls.append(1) or real(*a))
+    p = make_problems(12, "pcwf", "box", 1, seed=5)[0]
+    J = np.random.default_rng(0).normal(size=(p.grasp.m, 6)) * 0.05
+    bounds = Bounds.from_hand(-4.0, 4.0, J, np.zeros(6), np.full(6, 5.0))
+    r = get_solver("native").existence(ExistenceProblem(p.grasp, bounds, p.wrench))
+    assert r.feasible and calls == []
+
+
+def test_a_batch_of_block_existence_problems_equals_each_alone(monkeypatch):
+    solver = get_solver("native")
+    problems = [
+        ExistenceProblem(m, p.bounds, p.wrench)
+        for p in existence_problems()[::2]
+        for m in _grasps_of(p.grasp, perturbed_geometry(p.grasp, 3))
+    ]
+    calls = []
+    real = blocks.existence_margins
+    monkeypatch.setattr(blocks, "existence_margins", lambda Vt, *a: calls.append(Vt.shape[0]) or real(Vt, *a))
+    batch = solver.existence_batch(problems)
+    assert sum(n for n in calls if n > 1) >= 27  # the stacked path by blocks ran
+    for p, r in zip(problems, batch):
+        alone = solver.existence(p)
+        assert (r.status, r.feasible, r.iterations) == (alone.status, alone.feasible, alone.iterations)
+        assert np.asarray(r.margin).tobytes() == np.asarray(alone.margin).tobytes()
+        if alone.force is not None:
+            assert r.force.tobytes() == alone.force.tobytes()

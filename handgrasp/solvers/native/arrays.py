@@ -180,8 +180,23 @@ def existence_factored(
         ok, X0 = _particular(f, idx, _pseudo_inverses(f, idx, r), wrenches[idx])
         scales = scales_of(X0, b[idx])
         X0 = X0 / scales[:, None]
-        V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
         bs = b[idx] / scales[:, None]
+        row_contact = _blocks.rows_by_contact(A[idx], layout.offsets) if _blocks.uses_blocks(m) else None
+        if row_contact is not None:  # many contacts, rows of one contact each: as a single question
+            friction = tuple(zip(layout.models, mu, mu_t))
+            codes, v, its = _blocks.existence_margins(
+                f.Vt[idx], np.full(idx.size, r), friction, A[idx], row_contact, bs, 1.0 / scales, X0, ok, gap_tol,
+                max_iter,
+            )  # fmt: skip
+            t = v[:, -1] * scales
+            yes = np.flatnonzero(ok & (codes == 0) & (t >= -gap_tol * 10 * scales))
+            i = idx[yes]
+            margin[i] = np.minimum(t[yes], 1.0)
+            answered[i] = True
+            iterations[i] = its[yes]
+            force[i] = scales[yes, None] * v[yes, :-1]
+            continue
+        V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
         codes, v, its = _solve_stack(
             _setup.EXISTENCE, cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, gap_tol, limit, tau,
             max_iter,

@@ -30,29 +30,28 @@ from .linalg_kernels import AVAILABLE
 if AVAILABLE:
     from numba import njit, prange
 
-    from .block_kernels import CONVERGED, _factor_blocks, _factor_kkt, _h_times, _kkt_solve, solve_margin
+    from .block_kernels import (
+        DIVERGED,
+        _factor_blocks,
+        _factor_kkt,
+        _h_times,
+        _kkt_solve,
+        _piece,
+        solve_margin,
+    )
     from .linalg_kernels import cho_solve, cone_alpha, factor
 
     # ------------------------------------------------------------------ the polish
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv):
-        """``yv = (s, u1, u2, u3)`` of piece ``j`` at ``v`` (``h - G v``; zeros past its rows)."""
-        o, dj, dc, xs = off[j], dim[j], xd[j], xo[j]
-        for a in range(4):
-            yv[a] = 0.0
-        for a in range(dj):
-            acc = tc[j, a] * v[m]
-            for b in range(dc):
-                acc += Gl[j, a, b] * v[xs + b]
-            yv[a] = h[o + a] - acc
-
     @njit(cache=True, error_model="numpy")
-    def _value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv):
-        """``-tau t + sum_j -(q_j - 2) ln s_j - ln(s_j^2 - |u_j|^2)`` (inf outside the cones)."""
+    def _value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, n_cone, pull):
+        """``-tau t + pull sum_{j < n_cone} s_j + sum_j -(q_j - 2) ln s_j - ln(s_j^2 - |u_j|^2)``
+        (inf outside the cones; a half-line's term is ``-ln s``)."""
         value = -tau * v[m]
         for j in range(off.shape[0]):
             _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
             s = yv[0]
+            if j < n_cone:
+                value += pull * s
             delta = s * s - (yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3])
             if not (s > 0.0 and delta > 0.0):
                 return np.inf
@@ -77,9 +76,10 @@ if AVAILABLE:
         return cone_alpha(Y, dY, q, n)
 
     @njit(cache=True, error_model="numpy")
-    def center_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, tol, max_iter):
+    def center_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, tol, max_iter, n_cone, pull):
         """Damped Newton on ``-tau t + B(v)`` (``B``: the pieces' barrier
-        ``-(q - 2) ln s - ln(s^2 - |u|^2)``) from strictly feasible ``v`` with ``E x = e``,
+        ``-(q - 2) ln s - ln(s^2 - |u|^2)``; the first ``n_cone`` pieces' ``s`` pulled by ``pull``,
+        as the null-space barrier's ``c0``) from strictly feasible ``v`` with ``E x = e``,
         every step in ``E dx = 0`` (``barrier_kernels.newton_center_one`` with ``full``
         backtracking). Returns (steps, converged)."""
         ne, m = E.shape
@@ -148,7 +148,7 @@ if AVAILABLE:
                             J[a, b] = 0.0
                 cb = pc[j]
                 for b1 in range(dc + 1):
-                    gb = 0.0
+                    gb = pull * J[0, b1] if j < n_cone else 0.0
                     for a in range(4):
                         gb += J[a, b1] * g4[a]
                     if b1 < dc:
@@ -225,7 +225,7 @@ if AVAILABLE:
             for i in range(p):
                 lam2 -= grad[i] * dv[i]
             if not have_f0:
-                f0 = _value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv)
+                f0 = _value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, n_cone, pull)
             if not ok or not np.isfinite(lam2) or lam2 / 2.0 <= max(tol, VALUE_PRECISION * abs(f0)):
                 converged = ok and np.isfinite(lam2)
                 if converged and _max_barrier_step(Gl, tc, h, off, dim, xo, xd, q, v, dv, m) > 1.0:
@@ -238,7 +238,7 @@ if AVAILABLE:
             for _ls in range(LINE_SEARCH_STEPS):
                 for i in range(p):
                     trial[i] = v[i] + alpha * dv[i]
-                f1 = _value(Gl, tc, h, off, dim, xo, xd, q, trial, tau, m, yv)
+                f1 = _value(Gl, tc, h, off, dim, xo, xd, q, trial, tau, m, yv, n_cone, pull)
                 if f1 <= f0 - ARMIJO * alpha * lam2 + ARMIJO_SLACK * abs(f0):
                     accepted = True
                     break
@@ -334,13 +334,15 @@ if AVAILABLE:
         z = np.empty(mc)
         y = np.empty(ne)
         code, it = solve_margin(
-            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, gap_tol, limit, divergence
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, gap_tol, limit, divergence, False
         )
-        if code != CONVERGED or not _project(E, e, v):
+        if code == DIVERGED or not _project(E, e, v):  # see block_existence.existence_one
             return 1, v, it
-        if not np.isfinite(_value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv)):
+        if not np.isfinite(_value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, 0, 0.0)):
             return 1, v, it  # the method's point is not strictly inside: the general path
-        _, ok = center_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, newton_tol, max_iter)
+        _, ok = center_margin(
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, newton_tol, max_iter, off.shape[0], 0.0
+        )
         if not ok:
             return 1, v, it
         return 0, v, it

@@ -301,14 +301,42 @@ if AVAILABLE:
                     Hb[c, b2, b1] = Hb[c, b1, b2]
         return htt
 
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv):
+        """``yv = (s, u1, u2, u3)`` of piece ``j`` at ``v`` (``h - G v``; zeros past its rows)."""
+        o, dj, dc, xs = off[j], dim[j], xd[j], xo[j]
+        for a in range(4):
+            yv[a] = 0.0
+        for a in range(dj):
+            acc = tc[j, a] * v[m]
+            for b in range(dc):
+                acc += Gl[j, a, b] * v[xs + b]
+            yv[a] = h[o + a] - acc
+
+    @njit(cache=True, error_model="numpy")
+    def reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m):
+        """For a margin whose last piece is the cap row ``t <= cap`` (``h`` of that row): does
+        ``v``'s point have every other slack, ``t`` added back, at least the cap
+        (``pd_kernels._reaches_cap``)? Then ``t* = cap`` is proven."""
+        n = off.shape[0]
+        yv = np.empty(4)
+        own = np.inf
+        for j in range(n - 1):
+            _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
+            own = min(own, yv[0] + v[m] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
+        return own >= h[off[n - 1]]
+
     # ------------------------------------------------------------------ the primal-dual method
     @njit(cache=True, error_model="numpy")
-    def solve_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, tol, max_iter, divergence):
+    def solve_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, tol, max_iter, divergence,
+                     capped):  # fmt: skip
         """``min -t`` s.t. ``E x = e``, ``h - G v in K`` from ``v = (x, t)`` (updated in place;
         ``s``, ``z``, ``y`` receive the slacks and the duals), stopping as
         ``pd_kernels.solve_conic`` (the gap below ``tol`` relative to ``max(1, |t|)``, the
         residuals, equalities included, below ``PD_FEASIBILITY_TOL`` relative to the data; the
-        best iterate of a stalled run). Returns (code, iterations)."""
+        best iterate of a stalled run); ``capped``: the last piece is the cap row ``t <= cap``, and a
+        point that proves ``t* = cap`` (:func:`reaches_cap`) ends the run too. Returns (code,
+        iterations)."""
         ne, m = E.shape
         p = m + 1
         n = off.shape[0]
@@ -415,7 +443,7 @@ if AVAILABLE:
                 res_s / (PD_FEASIBILITY_TOL * (1.0 + hn)),
                 res_y / (PD_FEASIBILITY_TOL * (1.0 + en)),
             )
-            if merit <= 1.0:
+            if merit <= 1.0 or (capped and reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m)):
                 return CONVERGED, it
             if merit < best:
                 best = merit

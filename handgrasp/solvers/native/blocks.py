@@ -1,4 +1,4 @@
-"""The force-closure margin by blocks per contact, for grasps with many contacts.
+"""The force-closure and existence margins by blocks per contact, for grasps with many contacts.
 
 On the null space of ``G`` (``pd_kernels``) an iteration of the margin's primal-dual method costs
 about ``m^3`` for ``m`` force components; on the forces themselves, with ``G``'s balance and the
@@ -6,8 +6,10 @@ normalization as equalities (``block_kernels``), it costs about ``m``, but more 
 From :data:`~.constants.BLOCK_MIN_COMPONENTS` components on, the single question and the batch
 both answer here, by one function, so a grasp's answer is the same alone and in a batch. The
 answer is the same margin (the barrier path's central point at the last ``tau``, to the
-centering tolerance) and an internal force at it; where the kernel does not converge, the
-callers go on with the null-space path.
+centering tolerance) and a force at it; where the kernel does not converge, the callers go on
+with the null-space path. Existence takes this path where every bound row reads one contact's
+components (:func:`rows_by_contact`): a joint-effort row reads several, and its dense rows
+keep the null-space path.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numpy as np
 
 from ...core.cones import CONE_CACHE_SIZE, stack_friction_layout
 from ...core.contacts import layout_of
-from .constants import BLOCK_MIN_COMPONENTS, NEWTON_TOL, UNBOUNDED_LIMIT, run_in_parallel
+from .constants import BLOCK_MIN_COMPONENTS, NEWTON_TOL, PULL, UNBOUNDED_LIMIT, run_in_parallel
 from .margins import CLOSURE_NORMALIZATION_RTOL, PRIMAL_DUAL_MAX_ITER, last_tau
 
 
@@ -31,14 +33,15 @@ def uses_blocks(m: int) -> bool:
 @functools.lru_cache(maxsize=CONE_CACHE_SIZE)
 def structure(friction: tuple[tuple[str, float, float | None], ...]) -> tuple:
     """``block_kernels.closure_structure`` of the contacts' ``(model, mu, mu_t)``, its cone
-    dimensions ``q`` as floats, and the normal components' indices (kept per layout)."""
+    dimensions ``q`` as floats, the normal components' indices and the contacts' offsets (kept
+    per layout)."""
     from . import block_kernels as _bk
 
     cones = stack_friction_layout(friction)
     offsets = np.asarray(layout_of(tuple(f[0] for f in friction)).offsets, dtype=np.int64)
     q = cones.q.astype(float)
     arrays = _bk.closure_structure(cones.C, cones.D, q, cones.contact.astype(np.int64), offsets)
-    return arrays, q, offsets[:-1] + 2
+    return arrays, q, offsets[:-1] + 2, offsets
 
 
 def closure_margins(
@@ -49,11 +52,56 @@ def closure_margins(
     ``v (B, m + 1)`` (the internal force, then the margin), ``iterations (B,)``."""
     from . import block_closure as _bc
 
-    arrays, q, normal = structure(friction)
+    arrays, q, normal, _ = structure(friction)
     Vt = np.ascontiguousarray(Vt[:, :6])
     solve = _bc.closure_stack_parallel if run_in_parallel(Vt.shape[0]) else _bc.closure_stack
     return solve(
         *arrays, q, Vt, np.asarray(rank, dtype=np.int64), normal, CLOSURE_NORMALIZATION_RTOL * math.sqrt(normal.size),
         float(gap_tol), min(PRIMAL_DUAL_MAX_ITER, int(max_iter)), UNBOUNDED_LIMIT,
         last_tau(float(q.sum()), gap_tol), NEWTON_TOL, int(max_iter),
+    )  # fmt: skip
+
+
+def rows_by_contact(A: np.ndarray, offsets: np.ndarray) -> np.ndarray | None:
+    """The contact each bound row of ``A (..., nl, m)`` reads (``(..., nl)``; a zero row: 0), or
+    None when a row reads the components of two contacts or more."""
+    owner = np.searchsorted(offsets, np.arange(offsets[-1]), side="right") - 1
+    nonzero = A != 0.0
+    first = np.where(nonzero.any(axis=-1), np.argmax(nonzero, axis=-1), 0)
+    contact = owner[first]
+    if np.any(nonzero & (owner != contact[..., None])):
+        return None
+    return contact.astype(np.int64)
+
+
+def existence_margins(
+    Vt: np.ndarray,
+    rank: np.ndarray,
+    friction: tuple,
+    A: np.ndarray,
+    row_contact: np.ndarray,
+    b: np.ndarray,
+    t_cap: np.ndarray,
+    X0: np.ndarray,
+    ok: np.ndarray,
+    gap_tol: float,
+    max_iter: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Existence margins (scaled units) of problems of one layout where ``ok``: the balanced maps'
+    ``Vt (B, >= 6, m)`` and ranks, rows ``A (B, nl, m)`` with :func:`rows_by_contact`'s
+    ``row_contact``, scaled ``b (B, nl)``, caps ``t_cap (B,)`` and particular forces
+    ``X0 (B, m)``: ``codes (B,)`` (0 for a margin ``t >= 0`` found), ``v (B, m + 1)``,
+    ``iterations (B,)``."""
+    from . import block_existence as _be
+
+    arrays, q, _, offsets = structure(friction)
+    Gl, tc, xo, xd, off, dim, pc, starts, sizes = arrays
+    Vt = np.ascontiguousarray(Vt[:, :6])
+    solve = _be.existence_stack_parallel if run_in_parallel(Vt.shape[0]) else _be.existence_stack
+    return solve(
+        Gl, tc, xo, xd, off, dim, pc, starts, sizes, q, offsets, np.ascontiguousarray(A, dtype=float), row_contact,
+        np.ascontiguousarray(b, dtype=float), np.asarray(t_cap, dtype=float), Vt, np.asarray(rank, dtype=np.int64),
+        np.ascontiguousarray(X0, dtype=float), np.asarray(ok, dtype=bool), PULL, float(gap_tol),
+        min(PRIMAL_DUAL_MAX_ITER, int(max_iter)), UNBOUNDED_LIMIT, last_tau(float(q.sum() + A.shape[-2] + 1), gap_tol),
+        NEWTON_TOL, int(max_iter),
     )  # fmt: skip

@@ -17,8 +17,17 @@ import os
 from pathlib import Path
 
 #: The modules whose code the cached kernels are compiled from.
-SOURCES = ("constants.py", "linalg_kernels.py", "kernels.py", "barrier_kernels.py", "pd_kernels.py", "setup_kernels.py",
-           "block_kernels.py", "block_closure.py")
+SOURCES = (
+    "constants.py",
+    "linalg_kernels.py",
+    "kernels.py",
+    "barrier_kernels.py",
+    "pd_kernels.py",
+    "setup_kernels.py",
+    "block_kernels.py",
+    "block_closure.py",
+    "block_existence.py",
+)
 #: The file beside the caches that holds the hash of :data:`SOURCES` they were compiled from.
 STAMP = "kernel_sources.sha1"
 

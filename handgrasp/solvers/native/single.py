@@ -16,6 +16,7 @@ import numpy as np
 from ...core.cones import friction_layout
 from ...core.problems import CapacityProblem, ExistenceProblem
 from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
+from . import blocks as _blocks
 from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .maxdet import scale_of
 
@@ -60,8 +61,6 @@ def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float
 def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
     """One grasp's margin by blocks per contact (``blocks.closure_margins``, for grasps with
     many components; as a batch answers it, to the bit); None where it does not answer."""
-    from . import blocks as _blocks
-
     g = prob.grasp
     if g.m - g.rank < 2:  # no room for a basis of the rest: the general path decides
         return None
@@ -95,6 +94,10 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
 
     if not _margins.PRIMAL_DUAL or not prob.grasp.in_range(prob.wrench):
         return None
+    if _blocks.uses_blocks(prob.grasp.m):
+        quick = existence_blocks(solver, prob, start)
+        if quick is not None:
+            return quick
     s0, Sv, u0, Uv, r0, Rv, c0, v0, X0, N, _, _, scale, q = _margins._existence_parts(prob)
     degree = float(q.sum() + r0.shape[1])
     code, v, iterations = _setup.existence_solve_one(
@@ -117,6 +120,39 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
         feasible=True,
         margin=min(t, 1.0),
         force=scale * (X0[0] + N[0] @ v[:p]),
+        certificate=None,
+        message="",
+    )
+
+
+def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
+    """One existence "yes" by blocks per contact (``blocks.existence_margins``: a grasp with
+    many components and bound rows that each read one contact; as a batch answers it, to the
+    bit); None where it does not answer."""
+    g = prob.grasp
+    A0, b0, _ = prob.inequalities
+    row_contact = _blocks.rows_by_contact(A0, g.offsets)
+    if row_contact is None:
+        return None
+    x0 = g.particular_force(prob.wrench)
+    scale = scale_of(x0, b0)
+    codes, v, iterations = _blocks.existence_margins(
+        g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), A0[None], row_contact[None],
+        (b0 / scale)[None], np.array([1.0 / scale]), (x0 / scale)[None], np.ones(1, dtype=bool), solver.gap_tol,
+        solver.max_iter,
+    )  # fmt: skip
+    t = float(v[0, -1] * scale)
+    if codes[0] != 0 or not t >= -solver.gap_tol * 10 * scale:
+        return None
+    return ExistenceResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations[0]),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        feasible=True,
+        margin=min(t, 1.0),
+        force=scale * v[0, :-1],
         certificate=None,
         message="",
     )
