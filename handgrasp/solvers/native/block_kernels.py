@@ -109,21 +109,24 @@ if AVAILABLE:
                     out[xs + b] += Gl[j, a, b] * za
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _w_apply(x, out, o, d, eta, w, inverse):
-        """``out[o:o+d] = W x[o:o+d]`` (``inverse``: ``W^-1``) of one cone (``pd_kernels._apply``)."""
-        if d == 1:
-            out[o] = x[o] / eta if inverse else x[o] * eta
-            return
-        sign = -1.0 if inverse else 1.0
-        scale = 1.0 / eta if inverse else eta
-        w0 = w[o]
-        dot1 = 0.0
-        for k in range(1, d):
-            dot1 += w[o + k] * x[o + k]
-        out[o] = scale * (w0 * x[o] + sign * dot1)
-        f = sign * x[o] + dot1 / (1.0 + w0)
-        for k in range(1, d):
-            out[o + k] = scale * (x[o + k] + f * w[o + k])
+    def _w_all(x, out, off, dim, eta, w, inverse):
+        """``out = W x`` (``inverse``: ``W^-1 x``) of every cone, written out in one loop (a call
+        per cone costs more than a half-line's division); the arithmetic of ``pd_kernels._apply``."""
+        for i in range(off.shape[0]):
+            o, d = off[i], dim[i]
+            if d == 1:
+                out[o] = x[o] / eta[i] if inverse else x[o] * eta[i]
+                continue
+            sign = -1.0 if inverse else 1.0
+            scale = 1.0 / eta[i] if inverse else eta[i]
+            w0 = w[o]
+            dot1 = 0.0
+            for k in range(1, d):
+                dot1 += w[o + k] * x[o + k]
+            out[o] = scale * (w0 * x[o] + sign * dot1)
+            f = sign * x[o] + dot1 / (1.0 + w0)
+            for k in range(1, d):
+                out[o + k] = scale * (x[o + k] + f * w[o + k])
 
     # ------------------------------------------------------------------ the block systems
     # The Newton systems [[Hb, hx, E^T], [hx^T, htt, 0], [E, 0, 0]] (dx, dt, dy) = (r1x, r1t, r3):
@@ -255,7 +258,7 @@ if AVAILABLE:
         dv[m] = dt
 
     @njit(cache=True, error_model="numpy")
-    def _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col, tmp, tmp2):
+    def _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col):
         """``H = G^T W^-2 G`` by blocks: each piece's rows scaled by ``W^-1`` (``Q``), on its
         contact's block of ``Hb``, its border ``hx`` and the corner, returned."""
         k = sizes.shape[0]
@@ -270,15 +273,24 @@ if AVAILABLE:
         htt = 0.0
         for j in range(n):
             o, dj, dc, xs = off[j], dim[j], xd[j], xo[j]
-            for b in range(dc + 1):
-                for a in range(dj):
-                    col[a] = Gl[j, a, b] if b < dc else tc[j, a]
-                # W^-1 of the column, through the full-length helpers' one-cone form
-                for a in range(dj):
-                    tmp[o + a] = col[a]
-                _w_apply(tmp, tmp2, o, dj, eta[j], w, True)
-                for a in range(dj):
-                    Q[a, b] = tmp2[o + a]
+            if dj == 1:  # a half-line: W^-1 = 1 / eta
+                inv = 1.0 / eta[j]
+                for b in range(dc):
+                    Q[0, b] = Gl[j, 0, b] * inv
+                Q[0, dc] = tc[j, 0] * inv
+            else:  # W^-1 of each column (pd_kernels._apply's arithmetic, written out)
+                scale = 1.0 / eta[j]
+                w0 = w[o]
+                for b in range(dc + 1):
+                    for a in range(dj):
+                        col[a] = Gl[j, a, b] if b < dc else tc[j, a]
+                    dot1 = 0.0
+                    for a in range(1, dj):
+                        dot1 += w[o + a] * col[a]
+                    Q[0, b] = scale * (w0 * col[0] - dot1)
+                    f = -col[0] + dot1 / (1.0 + w0)
+                    for a in range(1, dj):
+                        Q[a, b] = scale * (col[a] + f * w[o + a])
             cb = pc[j]
             for b1 in range(dc):
                 for b2 in range(b1 + 1):
@@ -375,6 +387,7 @@ if AVAILABLE:
         cy = np.empty(ne)
         gtz = np.empty(p)
         dz = np.empty(mc)
+        c0 = np.empty(mc)
         ds = np.empty(mc)
         dsa = np.empty(mc)
         dza = np.empty(mc)
@@ -457,16 +470,14 @@ if AVAILABLE:
             mu = gap / nu
             if not _scaling(s, z, off, dim, n, eta, w):
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
-            for i in range(n):  # lam = W z
-                _w_apply(z, lam, off[i], dim[i], eta[i], w, False)
-            htt = _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col, tmp, tmp2)
+            _w_all(z, lam, off, dim, eta, w, False)  # lam = W z
+            htt = _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col)
             if not _factor_blocks(Hb, starts, sizes, Lb, 0.0):
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
             kappa = _factor_kkt(Lb, starts, sizes, hx, htt, E, wx, cols, S, Ls, bE, Sb, wk)
             if not kappa > 0.0:
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
-            for i in range(n):  # W^-1 rs
-                _w_apply(rs, wr, off[i], dim[i], eta[i], w, True)
+            _w_all(rs, wr, off, dim, eta, w, True)  # W^-1 rs
             _jordan_product(lam, lam, lam2, off, dim, n)
             alpha = 0.0
             sigma_c = 0.0
@@ -475,22 +486,29 @@ if AVAILABLE:
                     for r in range(mc):
                         rhs[r] = -lam2[r]
                 else:
-                    for i in range(n):
-                        _w_apply(dsa, tmp, off[i], dim[i], eta[i], w, True)
-                        _w_apply(dza, tmp2, off[i], dim[i], eta[i], w, False)
+                    _w_all(dsa, tmp, off, dim, eta, w, True)
+                    _w_all(dza, tmp2, off, dim, eta, w, False)
                     _jordan_product(tmp, tmp2, rhs, off, dim, n)
                     for r in range(mc):
                         rhs[r] = -lam2[r] + sigma_c * mu * unit[r] - rhs[r]
                 _jordan_solve(lam, rhs, d, off, dim, n)
+                # dz = W^-2 G dv + c0 with c0 = W^-1 (W^-1 rs + d): at dv = 0, dz = c0
+                for r in range(mc):
+                    tmp2[r] = wr[r] + d[r]
+                _w_all(tmp2, c0, off, dim, eta, w, True)
                 # the Newton system by refinement from (dv, dy) = 0, each round's residual
                 # taken from G and E themselves (as pd_kernels.solve_conic refines)
                 for i in range(p):
                     dv[i] = 0.0
                 for i in range(ne):
                     dy[i] = 0.0
+                for r in range(mc):
+                    dz[r] = c0[r]
+                    gdv[r] = 0.0
                 final = False
                 for refine in range(1 + REFINEMENT_STEPS):
-                    _dual_step(Gl, tc, xo, xd, off, dim, eta, w, wr, d, dv, m, gdv, tmp, dz)
+                    if refine > 0:
+                        _dual_step(Gl, tc, xo, xd, off, dim, eta, w, c0, dv, m, gdv, tmp, dz)
                     _gt_times(Gl, tc, xo, xd, off, dim, dz, m, gtz)
                     worst = 0.0
                     for i in range(p):
@@ -513,9 +531,8 @@ if AVAILABLE:
                         dv[i] += cv[i]
                     for i in range(ne):
                         dy[i] += cy[i]
-                if not final:
-                    _dual_step(Gl, tc, xo, xd, off, dim, eta, w, wr, d, dv, m, gdv, tmp, dz)
-                _g_times(Gl, tc, xo, xd, off, dim, dv, m, gdv)
+                if not final:  # dz and G dv for the final dv (a final round has them)
+                    _dual_step(Gl, tc, xo, xd, off, dim, eta, w, c0, dv, m, gdv, tmp, dz)
                 for r in range(mc):
                     ds[r] = -rs[r] - gdv[r]
                 alpha = min(_max_step(s, ds, off, dim, n), _max_step(z, dz, off, dim, n))
@@ -541,16 +558,13 @@ if AVAILABLE:
         return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, MAX_ITER, max_iter)
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _dual_step(Gl, tc, xo, xd, off, dim, eta, w, wr, d, dv, m, gdv, tmp, dz):
-        """``dz = W^-1 (W^-1 G dv + W^-1 rs + d)`` (``gdv``, ``tmp``: work)."""
+    def _dual_step(Gl, tc, xo, xd, off, dim, eta, w, c0, dv, m, gdv, tmp, dz):
+        """``gdv = G dv`` and ``dz = W^-2 G dv + c0`` (``tmp``: work)."""
         _g_times(Gl, tc, xo, xd, off, dim, dv, m, gdv)
-        n = off.shape[0]
-        for i in range(n):
-            _w_apply(gdv, tmp, off[i], dim[i], eta[i], w, True)
+        _w_all(gdv, tmp, off, dim, eta, w, True)
+        _w_all(tmp, dz, off, dim, eta, w, True)
         for r in range(gdv.shape[0]):
-            gdv[r] = tmp[r] + wr[r] + d[r]
-        for i in range(n):
-            _w_apply(gdv, dz, off[i], dim[i], eta[i], w, True)
+            dz[r] += c0[r]
 
     @njit(cache=True, error_model="numpy")
     def _best(v, s, z, y, best_v, best_s, best_z, best_y, best, code, it):
