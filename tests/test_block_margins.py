@@ -1,14 +1,15 @@
-"""The force-closure margin by blocks per contact (solvers/native/blocks.py, block_kernels.py,
-block_closure.py), which grasps of many components take: the same margin as the null-space
-kernels' and as cvxpy's (an independent route), an internal force that balances and sits in
-the cones at that margin, and the same answer to the bit alone and in a batch."""
+"""Force closure, existence and the capacity by blocks per contact (solvers/native/blocks.py,
+block_kernels.py, block_closure.py, block_existence.py, block_capacity.py), which grasps of many
+components take: the same margins and capacities as the null-space kernels' (and, for the
+closure, as cvxpy's: an independent route), forces that balance and sit in the cones and the
+bounds, and the same answer to the bit alone and in a batch."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from handgrasp import Bounds, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
+from handgrasp import Bounds, CapacityProblem, ExistenceProblem, ForceClosureProblem, Grasp, get_solver
 from handgrasp.bench.runner import _grasps_of, make_problems, perturbed_geometry
 from handgrasp.solvers.native import blocks, single
 
@@ -185,3 +186,49 @@ def test_a_batch_of_block_existence_problems_equals_each_alone(monkeypatch):
         assert np.asarray(r.margin).tobytes() == np.asarray(alone.margin).tobytes()
         if alone.force is not None:
             assert r.force.tobytes() == alone.force.tobytes()
+
+
+def capacity_problems() -> list[CapacityProblem]:
+    """Box-bounded capacities of 10, 12 and 20 contacts of each model along the object's weight,
+    from no base wrench and from the bench's wrench."""
+    d = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    out = []
+    for k in (10, 12, 20):
+        for model in ("pcwf", "sfce", "sfcl"):
+            for p in make_problems(k, model, "box", 2, seed=5):
+                out += [CapacityProblem(p.grasp, p.bounds, d, base) for base in (np.zeros(6), p.wrench)]
+    return out
+
+
+def test_block_capacity_equals_the_null_space_kernels_and_is_physical(monkeypatch):
+    solver = get_solver("native")
+    calls = []
+    real = blocks.capacity_margins
+    monkeypatch.setattr(blocks, "capacity_margins", lambda *a: calls.append(real(*a)[0][0]) or real(*a))
+    for problem in capacity_problems():
+        r = solver.capacity(problem)
+        with monkeypatch.context() as patch:
+            patch.setattr(blocks, "BLOCK_MIN_COMPONENTS", 10**9)
+            ref = solver.capacity(problem)
+        assert r.status == ref.status
+        assert abs(r.capacity - ref.capacity) <= 1e-10 * max(1.0, abs(ref.capacity))
+        assert np.abs(r.force - ref.force).max() <= 1e-4 * max(1.0, np.abs(ref.force).max())
+        # the force holds base + capacity * direction within the cones and the box
+        held = problem.base_wrench + r.capacity * problem.direction
+        assert r.check().ok(1e-8, max(1.0, np.abs(held).max()))
+    assert calls.count(0) == len(capacity_problems())  # all answered by the blocks
+
+
+def test_a_batch_of_block_capacities_equals_each_alone():
+    solver = get_solver("native")
+    problems = [
+        CapacityProblem(m, p.bounds, p.direction, p.base_wrench)
+        for p in capacity_problems()[::3]
+        for m in _grasps_of(p.grasp, perturbed_geometry(p.grasp, 3))
+    ]
+    batch = solver.capacity_batch(problems)
+    for p, r in zip(problems, batch):
+        alone = solver.capacity(p)
+        assert (r.status, r.iterations) == (alone.status, alone.iterations)
+        assert np.asarray(r.capacity).tobytes() == np.asarray(alone.capacity).tobytes()
+        assert r.force.tobytes() == alone.force.tobytes()

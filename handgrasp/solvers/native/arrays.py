@@ -195,7 +195,9 @@ def existence_factored(
             answered[i] = True
             iterations[i] = its[yes]
             force[i] = scales[yes, None] * v[yes, :-1]
-            continue
+            ok = ok & (codes != 0)  # the rest by the null-space kernels, as a single question
+            if not ok.any():
+                continue
         V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space
         codes, v, its = _solve_stack(
             _setup.EXISTENCE, cones.C, cones.D, q, V, A[idx], X0, bs, 1.0 / scales, ok, PULL, gap_tol, limit, tau,
@@ -254,10 +256,26 @@ def capacity_factored(
         Xb = stacked_matvec(pinv, bases[idx])
         scales = scales_of(Xb, Xd, b[idx])
         Xb = Xb / scales[:, None]
+        bs = b[idx] / scales[:, None]
+        row_contact = _blocks.rows_by_contact(A[idx], layout.offsets) if _blocks.uses_blocks(m) else None
+        if row_contact is not None:  # many contacts, rows of one contact each: as a single question
+            friction = tuple(zip(layout.models, mu, mu_t))
+            codes, v, its = _blocks.capacity_margins(
+                f.Vt[idx], np.full(idx.size, r), friction, A[idx], row_contact, bs, Xb, Xd / scales[:, None], ok,
+                gap_tol, max_iter,
+            )  # fmt: skip
+            yes = np.flatnonzero(ok & (codes == 0))
+            i = idx[yes]
+            capacity[i] = v[yes, -1]
+            answered[i] = True
+            iterations[i] = its[yes]
+            force[i] = scales[yes, None] * v[yes, :-1]
+            ok = ok & (codes != 0)  # the rest (no strictly feasible force at the base wrench
+            if not ok.any():  # alone, ...) by the null-space kernels, as a single question
+                continue
         Nd = np.empty((idx.size, m, m - r + 1))
         Nd[:, :, :-1] = np.swapaxes(f.Vt[idx, r:, :], 1, 2)  # Grasp.null_space
         Nd[:, :, -1] = Xd / scales[:, None]
-        bs = b[idx] / scales[:, None]
         codes, v, its = _solve_stack(
             _setup.CAPACITY, cones.C, cones.D, q, Nd, A[idx], Xb, bs, np.ones(idx.size), ok, PULL, gap_tol, limit,
             tau2, max_iter,
@@ -318,7 +336,9 @@ def closure_factored(
             answered[i] = True
             iterations[i] = its[yes]
             force[i] = v[yes, :-1]
-            continue
+            idx = idx[codes != 0]  # the rest by the null-space kernels, as a single question
+            if not idx.size:
+                continue
         V = np.ascontiguousarray(np.swapaxes(Vt[idx, r:, :], 1, 2))  # (b, m, p): Grasp.null_space
         x0, Nz, norm_a = _setup.closure_basis_batch(V, normal)
         ok = norm_a > CLOSURE_NORMALIZATION_RTOL * np.sqrt(normal.size)

@@ -32,6 +32,7 @@ if AVAILABLE:
 
     from .block_kernels import (
         DIVERGED,
+        STOP_OPTIMUM,
         _factor_blocks,
         _factor_kkt,
         _h_times,
@@ -76,11 +77,11 @@ if AVAILABLE:
         return cone_alpha(Y, dY, q, n)
 
     @njit(cache=True, error_model="numpy")
-    def center_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, tol, max_iter, n_cone, pull):
+    def center_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, g, v, tau, tol, max_iter, n_cone, pull):
         """Damped Newton on ``-tau t + B(v)`` (``B``: the pieces' barrier
         ``-(q - 2) ln s - ln(s^2 - |u|^2)``; the first ``n_cone`` pieces' ``s`` pulled by ``pull``,
-        as the null-space barrier's ``c0``) from strictly feasible ``v`` with ``E x = e``,
-        every step in ``E dx = 0`` (``barrier_kernels.newton_center_one`` with ``full``
+        as the null-space barrier's ``c0``) from strictly feasible ``v`` with ``E x + g t = e``,
+        every step in ``E dx + g dt = 0`` (``barrier_kernels.newton_center_one`` with ``full``
         backtracking). Returns (steps, converged)."""
         ne, m = E.shape
         p = m + 1
@@ -181,7 +182,7 @@ if AVAILABLE:
                 gscale = max(gscale, abs(grad[i]))
             gscale = 1.0 + gscale
             ok = _factor_blocks(Hb, starts, sizes, Lb, reg)
-            kappa = _factor_kkt(Lb, starts, sizes, hx, htt + reg, E, wx, cols, S, Ls, bE, Sb, wk) if ok else 0.0
+            kappa = _factor_kkt(Lb, starts, sizes, hx, htt + reg, E, g, wx, cols, S, Ls, bE, Sb, wk) if ok else 0.0
             ok = kappa > 0.0
             if ok:
                 # the step by refinement against H itself: the border's Schur scalar cancels
@@ -207,8 +208,9 @@ if AVAILABLE:
                     for i in range(p):
                         rhs[i] = -grad[i] - rhs[i]
                     for i in range(ne):
-                        acc = 0.0
+                        acc = -g[i] * dv[m]
                         yi = dy[i]
+                        rhs[m] -= g[i] * yi
                         for r in range(m):
                             rhs[r] -= E[i, r] * yi
                             acc -= E[i, r] * dv[r]
@@ -255,15 +257,15 @@ if AVAILABLE:
 
     # ------------------------------------------------------------------ one grasp, a stack
     @njit(cache=True, error_model="numpy")
-    def _project(E, e, x):
-        """``x`` moved onto ``E x = e`` (the least-squares correction); False when ``E E^T`` is
-        singular."""
+    def _project(E, g, e, x):
+        """``x = (x, t)`` moved onto ``E x + g t = e`` along ``x`` (the least-squares correction;
+        ``t = x[m]`` kept); False when ``E E^T`` is singular."""
         ne, m = E.shape
         S = np.empty((ne, ne))
         Ls = np.empty((ne, ne))
         r = np.empty(ne)
         for i in range(ne):
-            acc = -e[i]
+            acc = g[i] * x[m] - e[i]
             for c in range(m):
                 acc += E[i, c] * x[c]
             r[i] = acc
@@ -312,6 +314,7 @@ if AVAILABLE:
             return 1, v, 0
         E = np.zeros((ne, m))
         e = np.zeros(ne)
+        g = np.zeros(ne)  # the margin is not in the equalities
         for i in range(r):
             for c in range(m):
                 E[i, c] = Vt_r[i, c]
@@ -334,14 +337,15 @@ if AVAILABLE:
         z = np.empty(mc)
         y = np.empty(ne)
         code, it = solve_margin(
-            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, gap_tol, limit, divergence, False
-        )
-        if code == DIVERGED or not _project(E, e, v):  # see block_existence.existence_one
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, g, e, v, s, z, y, gap_tol, limit, divergence,
+            STOP_OPTIMUM,
+        )  # fmt: skip
+        if code == DIVERGED or not _project(E, g, e, v):  # see block_existence.existence_one
             return 1, v, it
         if not np.isfinite(_value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, 0, 0.0)):
             return 1, v, it  # the method's point is not strictly inside: the general path
         _, ok = center_margin(
-            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, newton_tol, max_iter, off.shape[0], 0.0
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, g, v, tau, newton_tol, max_iter, off.shape[0], 0.0
         )
         if not ok:
             return 1, v, it

@@ -22,16 +22,16 @@ if AVAILABLE:
     from numba import njit, prange
 
     from .block_closure import _project, _value, center_margin
-    from .block_kernels import DIVERGED, _piece, reaches_cap, solve_margin
+    from .block_kernels import DIVERGED, STOP_CAP, _piece, reaches_cap, solve_margin
 
     @njit(cache=True, error_model="numpy")
-    def existence_structure(Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap):
+    def existence_structure(Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, with_cap):
         """The cone pieces of ``block_kernels.closure_structure`` followed by one half-line piece
-        per bound row (``row_contact``: the contact whose components it reads; ``h = b``) and the
-        cap (``h = t_cap``): ``Gl, tc, xo, xd, off, dim, pc, q, h``."""
+        per bound row (``row_contact``: the contact whose components it reads; ``h = b``) and,
+        ``with_cap``, the cap (``h = t_cap``): ``Gl, tc, xo, xd, off, dim, pc, q, h``."""
         npc = off0.shape[0]
         nl, m = A.shape
-        n = npc + nl + 1
+        n = npc + nl + (1 if with_cap else 0)
         Gl = np.zeros((n, 4, 4))
         tc = np.zeros((n, 4))
         xo = np.zeros(n, dtype=np.int64)
@@ -47,7 +47,7 @@ if AVAILABLE:
             xo[j], xd[j], dim[j], pc[j], q[j] = xo0[j], xd0[j], dim0[j], pc0[j], q0[j]
             off[j] = rows
             rows += dim[j]
-        h = np.zeros(rows + nl + 1)
+        h = np.zeros(rows + n - npc)
         for r in range(nl):
             j = npc + r
             c = row_contact[r]
@@ -59,9 +59,10 @@ if AVAILABLE:
             off[j] = rows
             h[rows] = b[r]
             rows += 1
-        tc[n - 1, 0] = 1.0
-        off[n - 1] = rows
-        h[rows] = t_cap
+        if with_cap:
+            tc[n - 1, 0] = 1.0
+            off[n - 1] = rows
+            h[rows] = t_cap
         return Gl, tc, xo, xd, off, dim, pc, q, h
 
     @njit(cache=True, error_model="numpy")
@@ -75,11 +76,12 @@ if AVAILABLE:
         for a margin ``t >= 0`` so found (``v = (x, t)``), else 1 (the caller's null-space path
         then answers, and proves a "no")."""
         Gl, tc, xo, xd, off, dim, pc, q, h = existence_structure(
-            Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap
+            Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, True
         )
         r, m = Vt_r.shape
         E = np.empty((r, m))
         e = np.empty(r)
+        g = np.zeros(r)  # the margin is not in the equalities
         for i in range(r):
             acc = 0.0
             for c in range(m):
@@ -101,12 +103,12 @@ if AVAILABLE:
         z = np.empty(mc)
         y = np.empty(r)
         code, it = solve_margin(
-            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, gap_tol, limit, divergence, True
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, g, e, v, s, z, y, gap_tol, limit, divergence, STOP_CAP
         )
         # a run that ended short of its tolerances (the block systems lose accuracy sooner than
         # the null space's near the optimum) still hands a strictly feasible point to the polish,
         # whose convergence to the central point is what the answer rests on
-        if code == DIVERGED or not _project(E, e, v):
+        if code == DIVERGED or not _project(E, g, e, v):
             return 1, v, it
         at_cap = reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m)
         if at_cap:
@@ -117,8 +119,9 @@ if AVAILABLE:
             if not np.isfinite(_value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, 0, 0.0)):
                 return 1, v, it
             _, ok = center_margin(
-                Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, v, tau, newton_tol, max_iter, off0.shape[0], pull
-            )
+                Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, g, v, tau, newton_tol, max_iter, off0.shape[0],
+                pull,
+            )  # fmt: skip
             if not ok:
                 return 1, v, it
         return 0, v, it

@@ -32,8 +32,9 @@ from .constants import PD_REFINEMENT_STEPS as REFINEMENT_STEPS
 from .constants import PD_REFINEMENT_TOL as REFINEMENT_TOL
 from .linalg_kernels import AVAILABLE
 
-#: Outcome codes, as ``pd_kernels``'.
+#: Outcome codes and stopping modes, as ``pd_kernels``'.
 CONVERGED, MAX_ITER, NUMERICAL, DIVERGED = 0, 1, 2, 3
+STOP_OPTIMUM, STOP_CAP, STOP_POSITIVE = 0, 1, 2
 
 if AVAILABLE:
     from numba import njit
@@ -189,10 +190,11 @@ if AVAILABLE:
         out[m] = acc_t
 
     @njit(cache=True, error_model="numpy")
-    def _factor_kkt(Lb, starts, sizes, hx, htt, E, wx, cols, S, Ls, b, Sb, wk):
-        """The factors of the Newton system after :func:`_factor_blocks`: ``wx = Hb^-1 hx``,
-        ``cols[i] = Hb^-1 E_i``, ``S = E Hb^-1 E^T`` and its factor ``Ls``, ``b = E wx``,
-        ``Sb = S^-1 b``. Returns ``kappa`` (0 when ``S`` or the scalar is not positive)."""
+    def _factor_kkt(Lb, starts, sizes, hx, htt, E, g, wx, cols, S, Ls, b, Sb, wk):
+        """The factors of the Newton system after :func:`_factor_blocks` (``g``: the border's
+        column in the equalities, ``E x + g t = e``): ``wx = Hb^-1 hx``, ``cols[i] = Hb^-1 E_i``,
+        ``S = E Hb^-1 E^T`` and its factor ``Ls``, ``b = E wx - g``, ``Sb = S^-1 b``. Returns
+        ``kappa = htt - hx^T wx + b^T Sb`` (0 when ``S`` or the scalar is not positive)."""
         ne, m = E.shape
         for r in range(m):
             wx[r] = hx[r]
@@ -207,8 +209,8 @@ if AVAILABLE:
             acc = 0.0
             for r in range(m):
                 acc += E[i, r] * wx[r]
-            b[i] = acc
-            Sb[i] = acc
+            b[i] = acc - g[i]
+            Sb[i] = acc - g[i]
             for j in range(i + 1):
                 acc = 0.0
                 for r in range(m):
@@ -241,7 +243,8 @@ if AVAILABLE:
             for r in range(m):
                 acc -= E[i, r] * dv[r]
             dy[i] = acc  # rho_y
-        # dt = (rho_t - b^T S^-1 rho_y) / kappa: b^T S^-1 rho_y = Sb . rho_y
+        # with c = g - E wx = -b: [[htt - hx^T wx, c^T], [c, -S]] (dt, dy) = (rho_t, rho_y), so
+        # dt = (rho_t - b^T S^-1 rho_y) / kappa and dy = -S^-1 (rho_y + b dt)
         acc = rho_t
         for i in range(ne):
             acc -= Sb[i] * dy[i]
@@ -338,16 +341,29 @@ if AVAILABLE:
             own = min(own, yv[0] + v[m] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
         return own >= h[off[n - 1]]
 
+    @njit(cache=True, error_model="numpy")
+    def inside_margin(Gl, tc, h, off, dim, xo, xd, v, m):
+        """The smallest piece margin ``s - |u|`` of the slacks ``h - G v`` computed afresh."""
+        yv = np.empty(4)
+        worst = np.inf
+        for j in range(off.shape[0]):
+            _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
+            worst = min(worst, yv[0] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
+        return worst
+
     # ------------------------------------------------------------------ the primal-dual method
     @njit(cache=True, error_model="numpy")
-    def solve_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, e, v, s, z, y, tol, max_iter, divergence,
-                     capped):  # fmt: skip
+    def solve_margin(Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, g, e, v, s, z, y, tol, max_iter, divergence,
+                     stop):  # fmt: skip
         """``min -t`` s.t. ``E x = e``, ``h - G v in K`` from ``v = (x, t)`` (updated in place;
         ``s``, ``z``, ``y`` receive the slacks and the duals), stopping as
         ``pd_kernels.solve_conic`` (the gap below ``tol`` relative to ``max(1, |t|)``, the
         residuals, equalities included, below ``PD_FEASIBILITY_TOL`` relative to the data; the
-        best iterate of a stalled run); ``capped``: the last piece is the cap row ``t <= cap``, and a
-        point that proves ``t* = cap`` (:func:`reaches_cap`) ends the run too. Returns (code,
+        best iterate of a stalled run). ``g``: the border's column in the equalities
+        (``E x + g t = e``; zeros for a margin). ``stop`` as ``pd_kernels.solve_conic``'s:
+        ``STOP_CAP``, the last piece is the cap row ``t <= cap``, and a point that proves
+        ``t* = cap`` (:func:`reaches_cap`) ends the run too; ``STOP_POSITIVE``, the first point
+        with ``t > 0`` and every fresh slack strictly inside ends it. Returns (code,
         iterations)."""
         ne, m = E.shape
         p = m + 1
@@ -422,8 +438,9 @@ if AVAILABLE:
             _gt_times(Gl, tc, xo, xd, off, dim, z, m, rx)
             rx[m] -= 1.0
             for i in range(ne):
-                acc = -e[i]
+                acc = g[i] * v[m] - e[i]
                 yi = y[i]
+                rx[m] += g[i] * yi
                 for r in range(m):
                     acc += E[i, r] * v[r]
                     rx[r] += E[i, r] * yi
@@ -456,7 +473,9 @@ if AVAILABLE:
                 res_s / (PD_FEASIBILITY_TOL * (1.0 + hn)),
                 res_y / (PD_FEASIBILITY_TOL * (1.0 + en)),
             )
-            if merit <= 1.0 or (capped and reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m)):
+            if merit <= 1.0 or (stop == STOP_CAP and reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m)):
+                return CONVERGED, it
+            if stop == STOP_POSITIVE and v[m] > 0.0 and inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) > 0.0:
                 return CONVERGED, it
             if merit < best:
                 best = merit
@@ -474,7 +493,7 @@ if AVAILABLE:
             htt = _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col)
             if not _factor_blocks(Hb, starts, sizes, Lb, 0.0):
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
-            kappa = _factor_kkt(Lb, starts, sizes, hx, htt, E, wx, cols, S, Ls, bE, Sb, wk)
+            kappa = _factor_kkt(Lb, starts, sizes, hx, htt, E, g, wx, cols, S, Ls, bE, Sb, wk)
             if not kappa > 0.0:
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
             _w_all(rs, wr, off, dim, eta, w, True)  # W^-1 rs
@@ -514,8 +533,9 @@ if AVAILABLE:
                     for i in range(p):
                         e1[i] = -rx[i] - gtz[i]
                     for i in range(ne):
-                        acc = -ry[i]
+                        acc = -ry[i] - g[i] * dv[m]
                         yi = dy[i]
+                        e1[m] -= g[i] * yi
                         for r in range(m):
                             e1[r] -= E[i, r] * yi
                             acc -= E[i, r] * dv[r]

@@ -1,4 +1,5 @@
-"""The force-closure and existence margins by blocks per contact, for grasps with many contacts.
+"""Force closure, existence and the wrench capacity by blocks per contact, for grasps with many
+contacts.
 
 On the null space of ``G`` (``pd_kernels``) an iteration of the margin's primal-dual method costs
 about ``m^3`` for ``m`` force components; on the forces themselves, with ``G``'s balance and the
@@ -7,9 +8,9 @@ From :data:`~.constants.BLOCK_MIN_COMPONENTS` components on, the single question
 both answer here, by one function, so a grasp's answer is the same alone and in a batch. The
 answer is the same margin (the barrier path's central point at the last ``tau``, to the
 centering tolerance) and a force at it; where the kernel does not converge, the callers go on
-with the null-space path. Existence takes this path where every bound row reads one contact's
-components (:func:`rows_by_contact`): a joint-effort row reads several, and its dense rows
-keep the null-space path.
+with the null-space path. Existence and the capacity take this path where every bound row reads
+one contact's components (:func:`rows_by_contact`): a joint-effort row reads several, and its
+dense rows keep the null-space path.
 """
 
 from __future__ import annotations
@@ -103,5 +104,39 @@ def existence_margins(
         np.ascontiguousarray(b, dtype=float), np.asarray(t_cap, dtype=float), Vt, np.asarray(rank, dtype=np.int64),
         np.ascontiguousarray(X0, dtype=float), np.asarray(ok, dtype=bool), PULL, float(gap_tol),
         min(PRIMAL_DUAL_MAX_ITER, int(max_iter)), UNBOUNDED_LIMIT, last_tau(float(q.sum() + A.shape[-2] + 1), gap_tol),
+        NEWTON_TOL, int(max_iter),
+    )  # fmt: skip
+
+
+def capacity_margins(
+    Vt: np.ndarray,
+    rank: np.ndarray,
+    friction: tuple,
+    A: np.ndarray,
+    row_contact: np.ndarray,
+    b: np.ndarray,
+    Xb: np.ndarray,
+    Xd: np.ndarray,
+    ok: np.ndarray,
+    gap_tol: float,
+    max_iter: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Wrench capacities of problems of one layout where ``ok`` (``block_capacity``): the balanced
+    maps' ``Vt (B, >= 6, m)`` and ranks, rows ``A (B, nl, m)`` with :func:`rows_by_contact`'s
+    ``row_contact``, the scaled ``b (B, nl)`` and particular forces of the base wrench and the
+    direction ``Xb``, ``Xd (B, m)``: ``codes (B,)`` (0 where both phases answered),
+    ``v (B, m + 1)`` (the scaled force, then the capacity), ``iterations (B,)``."""
+    from . import block_capacity as _bcap
+
+    arrays, q, _, offsets = structure(friction)
+    Gl, tc, xo, xd, off, dim, pc, starts, sizes = arrays
+    Vt = np.ascontiguousarray(Vt[:, :6])
+    solve = _bcap.capacity_stack_parallel if run_in_parallel(Vt.shape[0]) else _bcap.capacity_stack
+    return solve(
+        Gl, tc, xo, xd, off, dim, pc, starts, sizes, q, offsets, np.ascontiguousarray(A, dtype=float), row_contact,
+        np.ascontiguousarray(b, dtype=float), Vt, np.asarray(rank, dtype=np.int64),
+        np.ascontiguousarray(Xb, dtype=float), np.ascontiguousarray(Xd, dtype=float), np.asarray(ok, dtype=bool), PULL,
+        float(gap_tol),
+        min(PRIMAL_DUAL_MAX_ITER, int(max_iter)), UNBOUNDED_LIMIT, last_tau(float(q.sum() + A.shape[-2]), gap_tol),
         NEWTON_TOL, int(max_iter),
     )  # fmt: skip

@@ -174,6 +174,22 @@ def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> C
     xd = g.particular_force(prob.direction)
     scale = scale_of(xb, xd, b0)
     xb, xd = xb / scale, xd / scale
+    row_contact = _blocks.rows_by_contact(A0, g.offsets) if _blocks.uses_blocks(g.m) else None
+    if row_contact is not None:  # many contacts, rows of one contact each: as a batch answers it
+        codes, v, iterations = _blocks.capacity_margins(
+            g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), A0[None], row_contact[None],
+            (b0 / scale)[None], xb[None], xd[None], np.ones(1, dtype=bool), solver.gap_tol, solver.max_iter,
+        )  # fmt: skip
+        if codes[0] == 0:
+            return CapacityResult(
+                status=OPTIMAL,
+                solver=solver.name,
+                iterations=int(iterations[0]),
+                solve_time=time.perf_counter() - start,
+                problem=prob,
+                capacity=float(v[0, -1]),
+                force=scale * v[0, :-1],
+            )
     N = np.concatenate([g.null_space, xd[:, None]], axis=1)
     q = g.cones.q.astype(float)
     tau2 = _margins.last_tau(float(q.sum() + A0.shape[0]), solver.gap_tol)  # phase II's last tau
