@@ -64,6 +64,26 @@ def evaluate_targets(result: dict) -> dict[str, Any]:
     if slopes:
         worst = max(max(v["single"], v["batch"]) for v in slopes.values())
         out["growth_exponent"] = {"value": worst, "target": 1.0, "met": bool(worst <= 1.0), "per_set": slopes}
+    margin_slopes = {}
+    rows = result.get("margins", [])
+    for question in ("force_closure", "existence"):
+        for key in sorted({(r["model"], r["bounds"]) for r in rows}):
+            for way in ("native", "native batch"):
+                pts = [
+                    (r["contacts"], r[question]["times"].get(way, {}).get("median_s", np.nan))
+                    for r in rows
+                    if (r["model"], r["bounds"]) == key
+                ]
+                if len(pts) >= 3:
+                    margin_slopes[f"{question} {key[0]}/{key[1]} {way}"] = _slope(pts)
+    if margin_slopes:
+        worst = max(margin_slopes.values())
+        out["margin_growth_exponent"] = {
+            "value": worst,
+            "target": 1.0,
+            "met": bool(worst <= 1.0),
+            "per_set": margin_slopes,
+        }
     obj = [r["accuracy"]["objective_rel"] for r in sets]
     force = [r["accuracy"]["force_best"] for r in sets]
     obj_f = [v for v in obj if np.isfinite(v)]
@@ -117,6 +137,7 @@ def format_report(result: dict) -> str:
         "speedup_vs_cvxpy_min": ("speed-up over cvxpy build+solve, worst set <= 12 contacts", ">= 100"),
         "speedup_vs_clarabel_solve_min": ("speed-up over Clarabel's own solve time, worst set <= 12", "> 1"),
         "growth_exponent": ("time ~ contacts^e, worst e (single and batch)", "<= 1"),
+        "margin_growth_exponent": ("margins: time ~ contacts^e, worst e (closure, existence; single, batch)", "<= 1"),
         "accuracy_objective_rel_max": ("objective vs cvxpy, worst relative", "<= 1e-6"),
         "accuracy_force_max": ("forces vs cvxpy (closer of Clarabel, SCS), worst", "<= 1e-5"),
     }
