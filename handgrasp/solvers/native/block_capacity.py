@@ -13,8 +13,6 @@ caller's null-space path answers. Importing needs numba; ``AVAILABLE`` says whet
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .linalg_kernels import AVAILABLE
@@ -24,7 +22,7 @@ if AVAILABLE:
 
     from .block_closure import _project, _value, center_margin
     from .block_existence import existence_structure
-    from .block_kernels import DIVERGED, STOP_OPTIMUM, STOP_POSITIVE, _piece, inside_margin, solve_margin
+    from .block_kernels import DIVERGED, STOP_OPTIMUM, STOP_POSITIVE, inside_margin, solve_margin
 
     @njit(cache=True, error_model="numpy")
     def capacity_one(Gl0, tc0, xo0, xd0, off0, dim0, pc0, starts, sizes, q0, offsets, A, row_contact, b, Vt_r, Xb, Xd,
@@ -51,11 +49,7 @@ if AVAILABLE:
             v[c] = Xb[c]
         v[m] = 0.0
         yv = np.empty(4)
-        slack = np.inf
-        for j in range(off.shape[0]):
-            _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
-            slack = min(slack, yv[0] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
-        v[m] = slack - 1.0
+        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
         mc = h.shape[0]
         s = np.empty(mc)
         z = np.empty(mc)

@@ -38,6 +38,7 @@ if AVAILABLE:
         _h_times,
         _kkt_solve,
         _piece,
+        inside_margin,
         solve_margin,
     )
     from .linalg_kernels import cho_solve, cone_alpha, factor
@@ -328,11 +329,7 @@ if AVAILABLE:
             mc += dim[j]
         h = np.zeros(mc)
         yv = np.empty(4)
-        worst = np.inf
-        for j in range(off.shape[0]):
-            _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
-            worst = min(worst, yv[0] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
-        v[m] = worst - 1.0
+        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
         s = np.empty(mc)
         z = np.empty(mc)
         y = np.empty(ne)

@@ -12,8 +12,6 @@ themselves. Importing needs numba; ``AVAILABLE`` says whether it loaded.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .linalg_kernels import AVAILABLE
@@ -22,7 +20,7 @@ if AVAILABLE:
     from numba import njit, prange
 
     from .block_closure import _project, _value, center_margin
-    from .block_kernels import DIVERGED, STOP_CAP, _piece, reaches_cap, solve_margin
+    from .block_kernels import DIVERGED, STOP_CAP, inside_margin, reaches_cap, solve_margin
 
     @njit(cache=True, error_model="numpy")
     def existence_structure(Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, with_cap):
@@ -93,11 +91,7 @@ if AVAILABLE:
             v[c] = X0[c]
         v[m] = 0.0
         yv = np.empty(4)
-        slack = np.inf
-        for j in range(off.shape[0]):
-            _piece(Gl, tc, h, off, dim, xo, xd, j, v, m, yv)
-            slack = min(slack, yv[0] - math.sqrt(yv[1] * yv[1] + yv[2] * yv[2] + yv[3] * yv[3]))
-        v[m] = slack - 1.0
+        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
         mc = h.shape[0]
         s = np.empty(mc)
         z = np.empty(mc)
