@@ -149,11 +149,12 @@ def test_block_existence_equals_the_null_space_kernels_and_is_physical(monkeypat
             assert r.check().ok(1e-8, max(1.0, np.abs(problem.wrench).max()))
             assert r.check().min_bound_slack >= r.margin * (1 - 1e-9) - 1e-12  # every bound slack >= t
             yes += 1
-        else:
-            assert r.certificate is not None and ref.certificate is not None  # the path's proof
+        else:  # a "no" proven by the forces' central path, as the null-space path proves it
+            assert r.status == "infeasible" and r.verify_certificate()
+            assert abs(r.margin - ref.margin) <= 1e-9 * max(1.0, abs(ref.margin))
             no += 1
-    assert yes >= 10 and no >= 3
-    assert sum(a is not None for a in answered) == yes  # every "yes" came from the blocks
+    assert yes >= 10 and no >= 8
+    assert sum(a is not None for a in answered) == yes + no  # every answer came from the blocks
 
 
 def test_effort_rows_keep_the_null_space_kernels(monkeypatch):
@@ -170,22 +171,28 @@ def test_effort_rows_keep_the_null_space_kernels(monkeypatch):
 
 def test_a_batch_of_block_existence_problems_equals_each_alone(monkeypatch):
     solver = get_solver("native")
-    problems = [
+    problems = [  # yes and no, three moved copies of each
         ExistenceProblem(m, p.bounds, p.wrench)
-        for p in existence_problems()[::2]
+        for p in existence_problems()[:12]
         for m in _grasps_of(p.grasp, perturbed_geometry(p.grasp, 3))
     ]
     calls = []
     real = blocks.existence_margins
     monkeypatch.setattr(blocks, "existence_margins", lambda Vt, *a: calls.append(Vt.shape[0]) or real(Vt, *a))
     batch = solver.existence_batch(problems)
-    assert sum(n for n in calls if n > 1) >= 27  # the stacked path by blocks ran
+    assert sum(n for n in calls if n > 1) >= 18  # the stacked path by blocks ran
+    noes = 0
     for p, r in zip(problems, batch):
         alone = solver.existence(p)
         assert (r.status, r.feasible, r.iterations) == (alone.status, alone.feasible, alone.iterations)
         assert np.asarray(r.margin).tobytes() == np.asarray(alone.margin).tobytes()
         if alone.force is not None:
             assert r.force.tobytes() == alone.force.tobytes()
+        if alone.certificate is not None:
+            assert r.certificate.y.tobytes() == alone.certificate.y.tobytes()
+            assert r.certificate.nu.tobytes() == alone.certificate.nu.tobytes()
+            noes += 1
+    assert noes >= 6
 
 
 def capacity_problems() -> list[CapacityProblem]:

@@ -195,7 +195,10 @@ def existence_factored(
             answered[i] = True
             iterations[i] = its[yes]
             force[i] = scales[yes, None] * v[yes, :-1]
-            ok = ok & (codes != 0)  # the rest by the null-space kernels, as a single question
+            # what the blocks did not answer goes on by the null-space kernels, as a single
+            # question does; a "no" (code 2) goes to the general path, which asks the blocks
+            # for its certificate as a single question does
+            ok = ok & (codes == 1)
             if not ok.any():
                 continue
         V = np.ascontiguousarray(np.swapaxes(f.Vt[idx, r:, :], 1, 2))  # Grasp.null_space

@@ -71,8 +71,9 @@ if AVAILABLE:
         ``Vt_r x = Vt_r X0``, the start ``(X0, t)`` with ``t`` one unit below the smallest slack,
         the method to the optimum or to a proof of the cap, the point moved onto the equalities,
         then (unless at the cap) the polish at ``tau``. Returns ``(code, v, iterations)``: code 0
-        for a margin ``t >= 0`` so found (``v = (x, t)``), else 1 (the caller's null-space path
-        then answers, and proves a "no")."""
+        for a margin ``t >= 0`` so found (``v = (x, t)``), 2 for a negative one (``v``: the path's
+        last central point, from which :func:`existence_center` goes on for a certificate),
+        else 1 (the caller's null-space path then answers)."""
         Gl, tc, xo, xd, off, dim, pc, q, h = existence_structure(
             Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, True
         )
@@ -107,8 +108,6 @@ if AVAILABLE:
         at_cap = reaches_cap(Gl, tc, h, off, dim, xo, xd, v, m)
         if at_cap:
             v[m] = t_cap
-        if not v[m] >= 0.0:
-            return 1, v, it
         if not at_cap:
             if not np.isfinite(_value(Gl, tc, h, off, dim, xo, xd, q, v, tau, m, yv, 0, 0.0)):
                 return 1, v, it
@@ -118,7 +117,24 @@ if AVAILABLE:
             )  # fmt: skip
             if not ok:
                 return 1, v, it
-        return 0, v, it
+        return (0 if v[m] >= 0.0 else 2), v, it
+
+    @njit(cache=True, error_model="numpy")
+    def existence_center(Gl0, tc0, xo0, xd0, off0, dim0, pc0, starts, sizes, q0, offsets, A, row_contact, b, t_cap,
+                         Vt_r, X0, v, pull, tau, newton_tol, max_iter):  # fmt: skip
+        """The existence barrier's central point at ``tau`` from ``v`` (a copy; strictly feasible,
+        on the equalities), for a certificate of a "no": ``(converged, v)``."""
+        Gl, tc, xo, xd, off, dim, pc, q, h = existence_structure(
+            Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, True
+        )
+        r, m = Vt_r.shape
+        E = np.ascontiguousarray(Vt_r)
+        g = np.zeros(r)
+        w = v.copy()
+        _, ok = center_margin(
+            Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, q, E, g, w, tau, newton_tol, max_iter, off0.shape[0], pull
+        )
+        return ok, w
 
     @njit(cache=True, error_model="numpy", inline="always")
     def _existence_at(b_, Gl0, tc0, xo0, xd0, off0, dim0, pc0, starts, sizes, q0, offsets, A, row_contact, b, t_cap, Vt,

@@ -140,3 +140,28 @@ def capacity_margins(
         min(PRIMAL_DUAL_MAX_ITER, int(max_iter)), UNBOUNDED_LIMIT, last_tau(float(q.sum() + A.shape[-2]), gap_tol),
         NEWTON_TOL, int(max_iter),
     )  # fmt: skip
+
+
+def existence_center(
+    friction: tuple,
+    A: np.ndarray,
+    row_contact: np.ndarray,
+    b: np.ndarray,
+    t_cap: float,
+    Vt_r: np.ndarray,
+    X0: np.ndarray,
+    v: np.ndarray,
+    tau: float,
+    max_iter: int,
+) -> tuple[bool, np.ndarray]:
+    """The central point at ``tau`` of one existence problem's barrier (scaled units, as
+    :func:`existence_margins`) from its strictly feasible ``v = (x, t)``: ``(converged, v)``."""
+    from . import block_existence as _be
+
+    arrays, q, _, offsets = structure(friction)
+    Gl, tc, xo, xd, off, dim, pc, starts, sizes = arrays
+    return _be.existence_center(
+        Gl, tc, xo, xd, off, dim, pc, starts, sizes, q, offsets, np.ascontiguousarray(A, dtype=float), row_contact,
+        np.ascontiguousarray(b, dtype=float), float(t_cap), np.ascontiguousarray(Vt_r), np.ascontiguousarray(X0),
+        np.ascontiguousarray(v), PULL, float(tau), 1e-16, int(max_iter),
+    )  # fmt: skip

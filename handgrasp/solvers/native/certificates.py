@@ -15,7 +15,7 @@ from ...core.cones import stack_cone_pieces
 from ...core.problems import ExistenceProblem
 from ...core.results import Certificate
 from .barrier import Barrier, newton_center, take
-from .constants import CERTIFICATE_ACCEPT_TOL, CERTIFICATE_TOL
+from .constants import CERTIFICATE_ACCEPT_TOL, CERTIFICATE_TOL, PULL
 from .margins import MarginRun, maximize_margin
 from .maxdet import scale_of
 
@@ -69,6 +69,47 @@ def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: in
             return best
     assert best is not None
     return interior_certificate(opts, prob, A[j], b[j]) or best
+
+
+def block_certificate(
+    opts, prob: ExistenceProblem, v: np.ndarray, row_contact: np.ndarray, b: np.ndarray, scale: float
+) -> Certificate | None:
+    """:func:`central_path_certificate` on the forces (``blocks.existence_center``): from the last
+    central point ``v = (x, t)`` (scaled units; ``t < 0``) of a "no" by blocks per contact, the
+    central points at larger ``tau`` and their barrier gradients as duals. None when none of them
+    verifies (the caller then takes the general path, which also tries the dual problem)."""
+    from . import blocks as _blocks
+
+    g = prob.grasp
+    A = prob.inequalities[0]
+    cones = g.cones
+    q = cones.q.astype(float)
+    nl = A.shape[0]
+    degree = float(q.sum() + nl + 1)
+    t = abs(float(v[-1])) or 1e-12
+    X0 = g.particular_force(prob.wrench) / scale
+    friction = tuple((c.model, c.mu, c.mu_t) for c in g.contacts)
+    Vt_r = g._svd[2][: g.rank]
+    for factor in (1e2, 1e3, 1e4, 1e6):
+        tau = factor * degree / t
+        ok, w = _blocks.existence_center(friction, A, row_contact, b, 1.0 / scale, Vt_r, X0, v, tau, opts.max_iter)
+        if not ok:
+            continue
+        x, tw = w[:-1], w[-1]
+        s = cones.C @ x - tw
+        u = np.einsum("jam,m->ja", cones.D, x)
+        delta = s * s - np.sum(u * u, axis=-1)
+        sig_s = ((q - 2) / s + 2.0 * s / delta - PULL) / tau
+        sig_u = (-2.0 * u / delta[:, None]) / tau
+        sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))  # as central_path_duals
+        s_x = cones.C.T @ sig_s + np.einsum("jam,ja->m", cones.D, sig_u)
+        nu = 1.0 / (tau * (b - A @ x - tw))
+        y = np.linalg.lstsq(g.G.T, A.T @ nu - s_x, rcond=None)[0]
+        norm = np.linalg.norm(np.concatenate([y, nu]))
+        cert = Certificate(y=y / norm, nu=nu / norm)
+        if cert.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
+            return cert
+    return None
 
 
 def interior_certificate(opts, prob: ExistenceProblem, A: np.ndarray, b: np.ndarray) -> Certificate | None:

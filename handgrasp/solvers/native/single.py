@@ -15,9 +15,10 @@ import numpy as np
 
 from ...core.cones import friction_layout
 from ...core.problems import CapacityProblem, ExistenceProblem
-from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
+from ...core.results import INFEASIBLE, OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
 from . import blocks as _blocks
-from .constants import NEWTON_TOL, PULL, UNBOUNDED_LIMIT
+from . import certificates
+from .constants import CERTIFICATE_ACCEPT_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .maxdet import scale_of
 
 if TYPE_CHECKING:
@@ -126,9 +127,9 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
-    """One existence "yes" by blocks per contact (``blocks.existence_margins``: a grasp with
-    many components and bound rows that each read one contact; as a batch answers it, to the
-    bit); None where it does not answer."""
+    """One existence question by blocks per contact (``blocks.existence_margins``: a grasp with
+    many components and bound rows that each read one contact): a "yes", or a "no" with a
+    certificate from the forces' central path that verifies; None where it does not answer."""
     g = prob.grasp
     A0, b0, _ = prob.inequalities
     row_contact = _blocks.rows_by_contact(A0, g.offsets)
@@ -142,7 +143,23 @@ def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float)
         solver.max_iter,
     )  # fmt: skip
     t = float(v[0, -1] * scale)
-    if codes[0] != 0 or not t >= -solver.gap_tol * 10 * scale:
+    if codes[0] == 2 and not t >= -solver.gap_tol * 10 * scale:  # a "no": only with a proof
+        certificate = certificates.block_certificate(solver, prob, v[0], row_contact, b0 / scale, scale)
+        if certificate is None or not certificate.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_ACCEPT_TOL):
+            return None
+        return ExistenceResult(
+            status=INFEASIBLE,
+            solver=solver.name,
+            iterations=int(iterations[0]),
+            solve_time=time.perf_counter() - start,
+            problem=prob,
+            feasible=False,
+            margin=min(t, 1.0),
+            force=None,
+            certificate=certificate,
+            message="",
+        )
+    if codes[0] not in (0, 2):
         return None
     return ExistenceResult(
         status=OPTIMAL,

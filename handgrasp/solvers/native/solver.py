@@ -267,10 +267,19 @@ class NativeSolver:
     # ---------------------------------------------------------------- existence
     def _existence_group(self, problems: Sequence[ExistenceProblem]) -> list[ExistenceResult]:
         start = time.perf_counter()
-        if len(problems) == 1 and self.kernel == "numba":
-            quick = _single.existence_one(self, problems[0], start)
-            if quick is not None:
-                return [quick]
+        if self.kernel == "numba" and (len(problems) == 1 or uses_blocks(problems[0].grasp.m)):
+            # one problem, or many contacts (whose "no" the blocks prove): each as a single
+            # question first, so a batch answers what a problem alone gets
+            quick = [_single.existence_one(self, p, start) for p in problems]
+            rest = [p for p, q in zip(problems, quick) if q is None]
+            if not rest:
+                return quick  # type: ignore[return-value]
+            answered = iter(self._existence_path(rest, start))
+            return [q if q is not None else next(answered) for q in quick]
+        return self._existence_path(problems, start)
+
+    def _existence_path(self, problems: Sequence[ExistenceProblem], start: float) -> list[ExistenceResult]:
+        """Existence by the path-following method (phase I, a certificate for every "no")."""
         B = len(problems)
         results: list[ExistenceResult | None] = [None] * B
         solvable = []
