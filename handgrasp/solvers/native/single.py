@@ -25,6 +25,53 @@ if TYPE_CHECKING:
     from .solver import NativeSolver
 
 
+def _closure(solver: NativeSolver, prob, iterations, margin: float, x: np.ndarray, start: float):
+    """The :class:`ForceClosureResult` of a margin answered here (the solver's verdict)."""
+    rank = prob.grasp.rank
+    closure, message = solver.closure_verdict(rank, margin)
+    return ForceClosureResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        has_force_closure=closure,
+        rank=rank,
+        margin=margin,
+        internal_force=x,
+        message=message,
+    )
+
+
+def _exists(solver: NativeSolver, prob, iterations, t: float, force: np.ndarray, start: float) -> ExistenceResult:
+    """The :class:`ExistenceResult` of a "yes" answered here (``t``: the margin)."""
+    return ExistenceResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        feasible=True,
+        margin=min(t, 1.0),
+        force=force,
+        certificate=None,
+        message="",
+    )
+
+
+def _capacity(solver: NativeSolver, prob, iterations, capacity: float, force: np.ndarray, start: float):
+    """The :class:`CapacityResult` of a capacity answered here."""
+    return CapacityResult(
+        status=OPTIMAL,
+        solver=solver.name,
+        iterations=int(iterations),
+        solve_time=time.perf_counter() - start,
+        problem=prob,
+        capacity=capacity,
+        force=force,
+    )
+
+
 def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float) -> ForceClosureResult | None:
     """One grasp's margin in one compiled call (``setup_kernels.closure_solve_one``): the
     arithmetic of ``maximize_margin`` where the primal-dual method converges (the same
@@ -41,22 +88,8 @@ def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float
     )  # fmt: skip
     if code != 0:
         return None
-    g = prob.grasp
     p = Na.shape[2]
-    margin = float(v[-1])
-    closure, message = solver.closure_verdict(g.rank, margin)
-    return ForceClosureResult(
-        status=OPTIMAL,
-        solver=solver.name,
-        iterations=int(iterations),
-        solve_time=time.perf_counter() - start,
-        problem=prob,
-        has_force_closure=closure,
-        rank=g.rank,
-        margin=margin,
-        internal_force=X0a[0] + Na[0] @ v[:p],
-        message=message,
-    )
+    return _closure(solver, prob, iterations, float(v[-1]), X0a[0] + Na[0] @ v[:p], start)
 
 
 def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
@@ -70,20 +103,7 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
     )
     if codes[0] != 0:
         return None
-    margin = float(v[0, -1])
-    closure, message = solver.closure_verdict(g.rank, margin)
-    return ForceClosureResult(
-        status=OPTIMAL,
-        solver=solver.name,
-        iterations=int(iterations[0]),
-        solve_time=time.perf_counter() - start,
-        problem=prob,
-        has_force_closure=closure,
-        rank=g.rank,
-        margin=margin,
-        internal_force=v[0, :-1],
-        message=message,
-    )
+    return _closure(solver, prob, iterations[0], float(v[0, -1]), v[0, :-1], start)
 
 
 def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
@@ -112,18 +132,7 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
     t = float(v[-1] * scale)
     if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
         return None
-    return ExistenceResult(
-        status=OPTIMAL,
-        solver=solver.name,
-        iterations=int(iterations),
-        solve_time=time.perf_counter() - start,
-        problem=prob,
-        feasible=True,
-        margin=min(t, 1.0),
-        force=scale * (X0[0] + N[0] @ v[:p]),
-        certificate=None,
-        message="",
-    )
+    return _exists(solver, prob, iterations, t, scale * (X0[0] + N[0] @ v[:p]), start)
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
@@ -161,18 +170,7 @@ def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float)
         )
     if codes[0] not in (0, 2):
         return None
-    return ExistenceResult(
-        status=OPTIMAL,
-        solver=solver.name,
-        iterations=int(iterations[0]),
-        solve_time=time.perf_counter() - start,
-        problem=prob,
-        feasible=True,
-        margin=min(t, 1.0),
-        force=scale * v[0, :-1],
-        certificate=None,
-        message="",
-    )
+    return _exists(solver, prob, iterations[0], t, scale * v[0, :-1], start)
 
 
 def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> CapacityResult | None:
@@ -198,15 +196,7 @@ def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> C
             (b0 / scale)[None], xb[None], xd[None], np.ones(1, dtype=bool), solver.gap_tol, solver.max_iter,
         )  # fmt: skip
         if codes[0] == 0:
-            return CapacityResult(
-                status=OPTIMAL,
-                solver=solver.name,
-                iterations=int(iterations[0]),
-                solve_time=time.perf_counter() - start,
-                problem=prob,
-                capacity=float(v[0, -1]),
-                force=scale * v[0, :-1],
-            )
+            return _capacity(solver, prob, iterations[0], float(v[0, -1]), scale * v[0, :-1], start)
     N = np.concatenate([g.null_space, xd[:, None]], axis=1)
     q = g.cones.q.astype(float)
     tau2 = _margins.last_tau(float(q.sum() + A0.shape[0]), solver.gap_tol)  # phase II's last tau
@@ -217,12 +207,4 @@ def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> C
     )  # fmt: skip
     if code != 0:
         return None
-    return CapacityResult(
-        status=OPTIMAL,
-        solver=solver.name,
-        iterations=int(iterations),
-        solve_time=time.perf_counter() - start,
-        problem=prob,
-        capacity=float(v[-1]),
-        force=scale * (xb + N @ v),
-    )
+    return _capacity(solver, prob, iterations, float(v[-1]), scale * (xb + N @ v), start)
