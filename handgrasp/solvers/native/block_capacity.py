@@ -21,7 +21,7 @@ if AVAILABLE:
     from numba import njit, prange
 
     from .block_closure import _project, _value, center_margin
-    from .block_existence import existence_structure
+    from .block_existence import balance_start, existence_structure
     from .block_kernels import DIVERGED, STOP_OPTIMUM, STOP_POSITIVE, inside_margin, solve_margin
 
     @njit(cache=True, error_model="numpy")
@@ -34,26 +34,9 @@ if AVAILABLE:
             Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, 0.0, False
         )
         r, m = Vt_r.shape
-        E = np.empty((r, m))
-        e = np.empty(r)
-        g = np.zeros(r)
-        for i in range(r):
-            acc = 0.0
-            for c in range(m):
-                E[i, c] = Vt_r[i, c]
-                acc += Vt_r[i, c] * Xb[c]
-            e[i] = acc
         # phase I: max t at s = 0 from (Xb, t one unit below the smallest slack)
-        v = np.empty(m + 1)
-        for c in range(m):
-            v[c] = Xb[c]
-        v[m] = 0.0
+        E, g, e, v, s, z, y = balance_start(Gl, tc, h, off, dim, xo, xd, Vt_r, Xb)
         yv = np.empty(4)
-        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
-        mc = h.shape[0]
-        s = np.empty(mc)
-        z = np.empty(mc)
-        y = np.empty(r)
         code, it1 = solve_margin(
             Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, g, e, v, s, z, y, gap_tol, limit, divergence,
             STOP_POSITIVE,

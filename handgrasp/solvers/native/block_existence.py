@@ -64,6 +64,29 @@ if AVAILABLE:
         return Gl, tc, xo, xd, off, dim, pc, q, h
 
     @njit(cache=True, error_model="numpy")
+    def balance_start(Gl, tc, h, off, dim, xo, xd, Vt_r, X0):
+        """The equalities ``Vt_r x = Vt_r X0`` of a problem on the particular force ``X0`` (``E``,
+        a zero border column ``g``, ``e``) and its start ``v = (X0, t)``, ``t`` one unit below the
+        smallest slack, with the method's slack, dual and multiplier arrays ``s, z, y``."""
+        r, m = Vt_r.shape
+        E = np.empty((r, m))
+        e = np.empty(r)
+        g = np.zeros(r)
+        for i in range(r):
+            acc = 0.0
+            for c in range(m):
+                E[i, c] = Vt_r[i, c]
+                acc += Vt_r[i, c] * X0[c]
+            e[i] = acc
+        v = np.empty(m + 1)
+        for c in range(m):
+            v[c] = X0[c]
+        v[m] = 0.0
+        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
+        mc = h.shape[0]
+        return E, g, e, v, np.empty(mc), np.empty(mc), np.empty(r)
+
+    @njit(cache=True, error_model="numpy")
     def existence_one(Gl0, tc0, xo0, xd0, off0, dim0, pc0, starts, sizes, q0, offsets, A, row_contact, b, t_cap, Vt_r,
                       X0, pull, gap_tol, limit, divergence, tau, newton_tol, max_iter):  # fmt: skip
         """The existence margin of one problem in scaled units (the particular force ``X0``,
@@ -77,26 +100,9 @@ if AVAILABLE:
         Gl, tc, xo, xd, off, dim, pc, q, h = existence_structure(
             Gl0, tc0, xo0, xd0, off0, dim0, pc0, q0, A, row_contact, offsets, b, t_cap, True
         )
-        r, m = Vt_r.shape
-        E = np.empty((r, m))
-        e = np.empty(r)
-        g = np.zeros(r)  # the margin is not in the equalities
-        for i in range(r):
-            acc = 0.0
-            for c in range(m):
-                E[i, c] = Vt_r[i, c]
-                acc += Vt_r[i, c] * X0[c]
-            e[i] = acc
-        v = np.empty(m + 1)
-        for c in range(m):
-            v[c] = X0[c]
-        v[m] = 0.0
+        m = X0.shape[0]
+        E, g, e, v, s, z, y = balance_start(Gl, tc, h, off, dim, xo, xd, Vt_r, X0)
         yv = np.empty(4)
-        v[m] = inside_margin(Gl, tc, h, off, dim, xo, xd, v, m) - 1.0  # v[m] = 0: the smallest slack
-        mc = h.shape[0]
-        s = np.empty(mc)
-        z = np.empty(mc)
-        y = np.empty(r)
         code, it = solve_margin(
             Gl, tc, xo, xd, off, dim, pc, starts, sizes, h, E, g, e, v, s, z, y, gap_tol, limit, divergence, STOP_CAP
         )
