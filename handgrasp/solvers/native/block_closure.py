@@ -39,7 +39,10 @@ if AVAILABLE:
         _kkt_solve,
         _piece,
         inside_margin,
+        mirror_blocks,
         solve_margin,
+        system_arrays,
+        zero_blocks,
     )
     from .linalg_kernels import cho_solve, cone_alpha, factor
 
@@ -88,16 +91,7 @@ if AVAILABLE:
         p = m + 1
         n = off.shape[0]
         k = starts.shape[0]
-        Hb = np.empty((k, 4, 4))
-        Lb = np.empty((k, 4, 4))
-        hx = np.empty(m)
-        wx = np.empty(m)
-        cols = np.empty((ne, m))
-        S = np.empty((ne, ne))
-        Ls = np.empty((ne, ne))
-        bE = np.empty(ne)
-        Sb = np.empty(ne)
-        wk = np.empty(m)
+        Hb, Lb, hx, wx, cols, S, Ls, bE, Sb, wk = system_arrays(k, m, ne)
         grad = np.empty(p)
         rhs = np.empty(p)
         r3 = np.empty(ne)
@@ -115,12 +109,8 @@ if AVAILABLE:
         f0 = np.nan
         have_f0 = False
         for _ in range(max_iter):
-            for c in range(k):
-                for a in range(4):
-                    for b in range(4):
-                        Hb[c, a, b] = 0.0
+            zero_blocks(Hb, hx)
             for i in range(m):
-                hx[i] = 0.0
                 grad[i] = 0.0
             grad[m] = -tau
             htt = 0.0
@@ -170,13 +160,7 @@ if AVAILABLE:
                             hx[xs + b2] += acc
                         else:
                             htt += acc
-            trace = htt
-            for c in range(k):
-                dc = sizes[c]
-                for b1 in range(dc):
-                    for b2 in range(b1):
-                        Hb[c, b2, b1] = Hb[c, b1, b2]
-                    trace += Hb[c, b1, b1]
+            trace = mirror_blocks(Hb, sizes, htt)
             reg = HESSIAN_REGULARIZATION * max(trace / p, 1e-300)
             gscale = 0.0
             for i in range(p):

@@ -136,6 +136,39 @@ if AVAILABLE:
     # factored; the equalities' Schur complement S = E Hb^-1 E^T (positive definite) and then
     # a scalar for dt, kappa = htt - hx^T Hb^-1 hx + b^T S^-1 b (b = E Hb^-1 hx), close it.
     @njit(cache=True, error_model="numpy")
+    def system_arrays(k, m, ne):
+        """Work arrays of the Newton systems of ``k`` contact blocks, ``m`` components and ``ne``
+        equalities: ``Hb, Lb (k, 4, 4)``, ``hx, wx (m,)``, ``cols (ne, m)``, ``S, Ls (ne, ne)``,
+        ``b, Sb (ne,)``, ``wk (m,)`` (the arguments of :func:`_factor_blocks` and
+        :func:`_factor_kkt`)."""
+        return (
+            np.empty((k, 4, 4)), np.empty((k, 4, 4)), np.empty(m), np.empty(m), np.empty((ne, m)),
+            np.empty((ne, ne)), np.empty((ne, ne)), np.empty(ne), np.empty(ne), np.empty(m),
+        )  # fmt: skip
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def zero_blocks(Hb, hx):
+        """``Hb`` and the border ``hx`` set to zero before an assembly."""
+        for c in range(Hb.shape[0]):
+            for a in range(4):
+                for b in range(4):
+                    Hb[c, a, b] = 0.0
+        for i in range(hx.shape[0]):
+            hx[i] = 0.0
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def mirror_blocks(Hb, sizes, trace):
+        """Each block's upper triangle from its assembled lower one; returns ``trace`` plus the
+        blocks' diagonals, added in order."""
+        for c in range(sizes.shape[0]):
+            dc = sizes[c]
+            for b1 in range(dc):
+                for b2 in range(b1):
+                    Hb[c, b2, b1] = Hb[c, b1, b2]
+                trace += Hb[c, b1, b1]
+        return trace
+
+    @njit(cache=True, error_model="numpy")
     def _factor_blocks(Hb, starts, sizes, Lb, reg):
         """Cholesky factors of the blocks (``Hb[c, :dc, :dc]``, ``reg`` added to the diagonal)
         into ``Lb`` (indexed in place: no views); False when one is not positive definite."""
@@ -264,15 +297,8 @@ if AVAILABLE:
     def _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col):
         """``H = G^T W^-2 G`` by blocks: each piece's rows scaled by ``W^-1`` (``Q``), on its
         contact's block of ``Hb``, its border ``hx`` and the corner, returned."""
-        k = sizes.shape[0]
-        m = hx.shape[0]
         n = off.shape[0]
-        for c in range(k):
-            for a in range(4):
-                for b in range(4):
-                    Hb[c, a, b] = 0.0
-        for i in range(m):
-            hx[i] = 0.0
+        zero_blocks(Hb, hx)
         htt = 0.0
         for j in range(n):
             o, dj, dc, xs = off[j], dim[j], xd[j], xo[j]
@@ -309,11 +335,7 @@ if AVAILABLE:
             for a in range(dj):
                 acc += Q[a, dc] * Q[a, dc]
             htt += acc
-        for c in range(k):
-            dc = sizes[c]
-            for b1 in range(dc):
-                for b2 in range(b1):
-                    Hb[c, b2, b1] = Hb[c, b1, b2]
+        mirror_blocks(Hb, sizes, 0.0)
         return htt
 
     @njit(cache=True, error_model="numpy", inline="always")
@@ -372,16 +394,7 @@ if AVAILABLE:
         k = starts.shape[0]
         eta = np.empty(n)
         w = np.empty(mc)
-        Hb = np.empty((k, 4, 4))
-        Lb = np.empty((k, 4, 4))
-        hx = np.empty(m)
-        wx = np.empty(m)
-        cols = np.empty((ne, m))
-        S = np.empty((ne, ne))
-        Ls = np.empty((ne, ne))
-        bE = np.empty(ne)
-        Sb = np.empty(ne)
-        wk = np.empty(m)
+        Hb, Lb, hx, wx, cols, S, Ls, bE, Sb, wk = system_arrays(k, m, ne)
         Q = np.empty((4, 5))
         col = np.empty(4)
         rx = np.empty(p)
