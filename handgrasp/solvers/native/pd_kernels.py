@@ -9,6 +9,10 @@ or the half-line ``s >= 0`` (``dim_i = 1``). Nesterov-Todd scaling, Mehrotra's
 predictor-corrector, an infeasible start (slacks pushed inside, duals ``mu0 s^-1``). One
 Cholesky factorization of the ``p x p`` matrix ``G^T W^-2 G`` per iteration, two solves.
 
+The two sides of a bound (``a.v <= u`` and ``-a.v <= -l``, half-line rows whose entries negate
+each other but for the last column, a margin's) share their work: one product with ``a`` serves
+both rows, and both enter ``G^T W^-2 G`` as one outer product ``(1/eta_1^2 + 1/eta_2^2) a a^T``.
+
 A run reports whether it converged to tight residuals; it does not classify infeasible or
 unbounded programs (it stops with ``DIVERGED`` or ``MAX_ITER``): the caller then answers with
 the barrier path, which does. Importing needs numba; ``AVAILABLE`` says whether it loaded.
@@ -181,55 +185,108 @@ if AVAILABLE:
             for k in range(1, d):
                 out[o + k] = x[o] * y[o + k] + y[o] * x[o + k]
 
-    @njit(cache=True, error_model="numpy", inline="always")
-    def _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w):
-        """``dz = W^-1 (M dx + W^-1 rs + d)`` (``tmp`` receives ``W dz``)."""
-        p, m = Mt.shape
+    @njit(cache=True, error_model="numpy")
+    def _shared_rows(G, off, dim, n):
+        """Which rows share their products with ``G``. A half-line row whose first ``p - 1``
+        entries are the negation of an earlier half-line row's (the two sides ``a.v <= u``,
+        ``-a.v <= -l`` of a bound; the last column, a margin's, may differ) is that row's
+        twin: ``G[r, :p-1] = sgn[r] G[reps[pos[r]], :p-1]``. Returns ``pos`` (each row's
+        representative, a compact index), ``sgn``, ``reps`` (the representatives' rows, ``nu``
+        of them) and ``nu``."""
+        m, p = G.shape
+        q = p - 1
+        pos = np.empty(m, dtype=np.int64)
+        sgn = np.ones(m)
+        reps = np.empty(m, dtype=np.int64)
+        half = np.zeros(m, dtype=np.bool_)
+        own = np.zeros(m, dtype=np.bool_)  # a half-line representative
+        for i in range(n):
+            if dim[i] == 1:
+                half[off[i]] = True
+        nu = 0
         for r in range(m):
-            tmp[r] = wr[r] + d[r]
-        for k in range(p):
-            for r in range(m):
-                tmp[r] += Mt[k, r] * dx[k]
-        _apply(tmp, dz, off, dim, n, eta, w, True)
+            found = -1
+            if half[r]:
+                for t in range(r - 1, -1, -1):  # nearest first: a bound's sides are near
+                    if not own[t]:
+                        continue
+                    same = True
+                    for k in range(q):
+                        if G[r, k] != -G[t, k]:
+                            same = False
+                            break
+                    if same:
+                        found = t
+                        break
+            if found >= 0:
+                pos[r] = pos[found]
+                sgn[r] = -1.0
+            else:
+                pos[r] = nu
+                reps[nu] = r
+                nu += 1
+                own[r] = half[r]
+        return pos, sgn, reps[:nu].copy(), nu
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _g_times(GrT, gl, pos, sgn, nu, x, y, out):
+        """``out = G x`` with each representative's ``G[:, :p-1] x`` once (``GrT``: their rows,
+        transposed; ``y`` its work), the twins' by their sign, the last column ``gl``."""
+        q = GrT.shape[0]
+        for j in range(nu):
+            y[j] = 0.0
+        for k in range(q):
+            xk = x[k]
+            for j in range(nu):
+                y[j] += GrT[k, j] * xk
+        xl = x[q]
+        for r in range(out.shape[0]):
+            out[r] = sgn[r] * y[pos[r]] + gl[r] * xl
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _gt_times(GrT, gl, pos, sgn, nu, x, y, out):
+        """``out = G^T x``: the twins' entries gathered onto their representative (``y``),
+        then the representatives' rows ``GrT`` and the last column ``gl``."""
+        q = GrT.shape[0]
+        for j in range(nu):
+            y[j] = 0.0
+        last = 0.0
+        for r in range(x.shape[0]):
+            y[pos[r]] += sgn[r] * x[r]
+            last += gl[r] * x[r]
+        for k in range(q):
+            out[k] = _dot_row(GrT, k, y, nu)
+        out[q] = last
 
     @njit(cache=True, error_model="numpy")
-    def _reaches_cap(G, h, off, dim, n, v):
-        """For a margin program whose last cone is the cap row ``t <= cap`` (``t = v[-1]``):
-        does ``v``'s point have every other slack, ``t`` added back, at least the cap? Then
-        ``t* = cap`` is proven."""
-        m, p = G.shape
-        t = v[p - 1]
+    def _reaches_cap(gv, h, off, dim, n, t):
+        """For a margin program whose last cone is the cap row ``t <= cap`` (``t = v[-1]``,
+        ``gv = G v``): does ``v``'s point have every other slack, ``t`` added back, at least the
+        cap? Then ``t* = cap`` is proven."""
         own = np.inf
+        cap = np.inf
         for i in range(n):
             o, d = off[i], dim[i]
-            y0 = h[o]
-            for k in range(p):
-                y0 -= G[o, k] * v[k]
+            y0 = h[o] - gv[o]
             if i == n - 1:
                 cap = y0 + t
                 continue
             nn = 0.0
             for j in range(1, d):
-                y = h[o + j]
-                for k in range(p):
-                    y -= G[o + j, k] * v[k]
+                y = h[o + j] - gv[o + j]
                 nn += y * y
             own = min(own, y0 + t - math.sqrt(nn))
         return own >= cap
 
     @njit(cache=True, error_model="numpy")
-    def _positive_inside(G, h, off, dim, n, v, tmp):
-        """For a margin program (``t = v[-1]``): is ``t > 0`` and the slack ``h - G v``, computed
-        afresh from ``v``, strictly inside every cone? Then ``v`` is a strictly feasible point
-        with a positive margin."""
-        m, p = G.shape
-        if not v[p - 1] > 0.0:
+    def _positive_inside(gv, h, off, dim, n, t, tmp):
+        """For a margin program (``t = v[-1]``, ``gv = G v``): is ``t > 0`` and the slack
+        ``h - G v``, computed from ``v`` (not the iterate's ``s``), strictly inside every cone?
+        Then ``v`` is a strictly feasible point with a positive margin."""
+        if not t > 0.0:
             return False
-        for r in range(m):
-            t = h[r]
-            for k in range(p):
-                t -= G[r, k] * v[k]
-            tmp[r] = t
+        for r in range(h.shape[0]):
+            tmp[r] = h[r] - gv[r]
         return _inside(tmp, off, dim, n) > 0.0
 
     @njit(cache=True, error_model="numpy")
@@ -241,15 +298,49 @@ if AVAILABLE:
         iterations). ``stop``: ``STOP_CAP``, the last cone is the cap row of a margin
         ``t = v[-1]``, and a point that reaches the cap (``_reaches_cap``) ends the run too;
         ``STOP_POSITIVE``, the first strictly feasible point with ``t > 0`` ends it (from a strictly
-        feasible ``v`` every iterate is feasible: the steps keep ``G v + s = h``)."""
+        feasible ``v`` every iterate is feasible: the steps keep ``G v + s = h``).
+
+        The two sides of a bound share their products (:func:`_shared_rows`): ``G x`` and
+        ``G^T y`` take one row per pair, and in ``G^T W^-2 G`` a pair's rows give one weighted
+        outer product ``(w_1 + w_2) a a^T`` (plus the margin column's terms)."""
         m, p = G.shape
         n = off.shape[0]
+        q = p - 1
+        pos, sgn, reps, nu = _shared_rows(G, off, dim, n)
+        GrT = np.empty((q, nu))  # the representatives' first p - 1 columns, transposed
+        for j in range(nu):
+            for k in range(q):
+                GrT[k, j] = G[reps[j], k]
+        gl = G[:, q].copy()
+        Gt = G.T.copy()
+        # the half-line representatives (their products enter H weighted) and the cone rows
+        hpos = np.full(nu, -1, dtype=np.int64)
+        nh = 0
+        mc = 0
+        for i in range(n):
+            if dim[i] == 1:
+                j = pos[off[i]]
+                if hpos[j] < 0:
+                    hpos[j] = nh
+                    nh += 1
+            else:
+                mc += dim[i]
+        GhT = np.empty((q, nh))
+        for j in range(nu):
+            if hpos[j] >= 0:
+                for k in range(q):
+                    GhT[k, hpos[j]] = GrT[k, j]
+        Mc = np.empty((p, mc))  # (W^-1 G)^T on the cones' rows
+        Mh = np.empty((q, nh))  # the half-lines' representatives, weighted
+        om = np.empty(nh)
+        beta = np.empty(nh)
         eta = np.empty(n)
         w = np.empty(m)
-        Mt = np.empty((p, m))  # (W^-1 G)^T, rows contiguous for the inner products
-        Gt = G.T.copy()
         H = np.empty((p, p))
         Lc = np.empty((p, p))
+        yc = np.empty(nu)
+        gv = np.empty(m)
+        gdx = np.empty(m)
         col = np.empty(m)
         tmp = np.empty(m)
         rx = np.empty(p)
@@ -269,11 +360,9 @@ if AVAILABLE:
         for i in range(n):
             e[off[i]] = 1.0
         # start: the slacks at v, pushed inside; the duals mu0 s^-1 (centered: s o z = mu0 e)
+        _g_times(GrT, gl, pos, sgn, nu, v, yc, gv)
         for r in range(m):
-            t = h[r]
-            for k in range(p):
-                t -= G[r, k] * v[k]
-            s[r] = t
+            s[r] = h[r] - gv[r]
         worst = _inside(s, off, dim, n)
         if not worst > 0.0:
             shift = 1.0 - worst
@@ -286,20 +375,18 @@ if AVAILABLE:
         cn = 0.0
         for k in range(p):
             cn = max(cn, abs(c[k]))
-        nu = float(n)
+        nu_cones = float(n)
         best = np.inf
         best_it = 0
         best_v, best_s, best_z = v.copy(), s.copy(), z.copy()
         for it in range(max_iter + 1):
             # residuals: rx = G^T z + c, rs = G v + s - h; the gap s.z
+            _g_times(GrT, gl, pos, sgn, nu, v, yc, gv)
+            _gt_times(GrT, gl, pos, sgn, nu, z, yc, rx)
             for k in range(p):
-                rx[k] = c[k]
+                rx[k] += c[k]
             for r in range(m):
-                t = s[r] - h[r]
-                for k in range(p):
-                    t += G[r, k] * v[k]
-                    rx[k] += G[r, k] * z[r]
-                rs[r] = t
+                rs[r] = gv[r] + s[r] - h[r]
             gap = 0.0
             for r in range(m):
                 gap += s[r] * z[r]
@@ -323,9 +410,9 @@ if AVAILABLE:
                 res_x / (PD_FEASIBILITY_TOL * (1.0 + cn)),
                 res_s / (PD_FEASIBILITY_TOL * (1.0 + hn)),
             )
-            if merit <= 1.0 or (stop == STOP_CAP and _reaches_cap(G, h, off, dim, n, v)):
+            if merit <= 1.0 or (stop == STOP_CAP and _reaches_cap(gv, h, off, dim, n, v[p - 1])):
                 return CONVERGED, it
-            if stop == STOP_POSITIVE and _positive_inside(G, h, off, dim, n, v, tmp):
+            if stop == STOP_POSITIVE and _positive_inside(gv, h, off, dim, n, v[p - 1], tmp):
                 return CONVERGED, it
             if merit < best:
                 best = merit
@@ -335,18 +422,11 @@ if AVAILABLE:
                 best_z[:] = z
             if it == max_iter or it - best_it >= PD_STALL:
                 return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, it)
-            mu = gap / nu
+            mu = gap / nu_cones
             if not _scaling(s, z, off, dim, n, eta, w):
                 return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             _apply(z, lam, off, dim, n, eta, w, False)  # lam = W z = W^-1 s
-            # H = (W^-1 G)^T (W^-1 G)
-            for k in range(p):
-                _apply(Gt[k], Mt[k], off, dim, n, eta, w, True)
-            for a in range(p):
-                for b in range(a + 1):
-                    t = _dot_row(Mt, a, Mt[b], m)
-                    H[a, b] = t
-                    H[b, a] = t
+            _normal_matrix(Gt, off, dim, n, eta, w, pos, sgn, gl, GhT, hpos, Mc, Mh, om, beta, H)
             if not factor(H, p, Lc):
                 return NUMERICAL, it
             _apply(rs, wr, off, dim, n, eta, w, True)  # W^-1 rs
@@ -365,7 +445,7 @@ if AVAILABLE:
                     for r in range(m):
                         rhs[r] = -lam2[r] + sigma * mu * e[r] - rhs[r]
                 _jordan_solve(lam, rhs, d, off, dim, n)
-                # H dx = -rx - M^T (W^-1 rs + d) by refinement from dx = 0: near the end the
+                # H dx = -rx - G^T W^-1 (W^-1 rs + d) by refinement from dx = 0: near the end the
                 # scaling spans many decades and one solve of the normal equations loses the
                 # dual residual; each round takes the residual of G^T dz = -rx from G itself. A
                 # round whose residual is negligible (REFINEMENT_TOL, far below the stopping
@@ -374,11 +454,12 @@ if AVAILABLE:
                     dx[k] = 0.0
                 final = False
                 for refine in range(1 + REFINEMENT_STEPS):
-                    _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)  # as the update will use it
+                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w)
                     # the residual of G^T dz = -rx, from G itself, corrects dx
+                    _gt_times(GrT, gl, pos, sgn, nu, dz, yc, corr)
                     worst = 0.0
                     for k in range(p):
-                        corr[k] = -rx[k] - _dot_row(Gt, k, dz, m)
+                        corr[k] = -rx[k] - corr[k]
                         worst = max(worst, abs(corr[k]))
                     if refine > 0 and worst <= REFINEMENT_TOL * (1.0 + cn):
                         final = True
@@ -388,12 +469,9 @@ if AVAILABLE:
                         dx[k] += corr[k]
                 # ds = -G dx - rs; dz for the final dx
                 if not final:
-                    _dual_step(Mt, wr, d, dx, tmp, dz, off, dim, n, eta, w)
+                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w)
                 for r in range(m):
-                    t = -rs[r]
-                    for k in range(p):
-                        t -= G[r, k] * dx[k]
-                    ds[r] = t
+                    ds[r] = -rs[r] - gdx[r]
                 alpha = min(_max_step(s, ds, off, dim, n), _max_step(z, dz, off, dim, n))
                 if corrector == 0:
                     a_aff = min(1.0, alpha)
@@ -413,6 +491,66 @@ if AVAILABLE:
                 s[r] += alpha * ds[r]
                 z[r] += alpha * dz[r]
         return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, max_iter)
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w):
+        """``dz = W^-1 (W^-1 G dx + W^-1 rs + d)`` (``gdx`` receives ``G dx``, ``tmp`` ``W dz``)."""
+        _g_times(GrT, gl, pos, sgn, nu, dx, yc, gdx)
+        _apply(gdx, col, off, dim, n, eta, w, True)
+        for r in range(gdx.shape[0]):
+            tmp[r] = wr[r] + d[r] + col[r]
+        _apply(tmp, dz, off, dim, n, eta, w, True)
+
+    @njit(cache=True, error_model="numpy")
+    def _normal_matrix(Gt, off, dim, n, eta, w, pos, sgn, gl, GhT, hpos, Mc, Mh, om, beta, H):
+        """``H = G^T W^-2 G``: the cones' rows through ``W^-1`` (``Mc``), each pair of half-line
+        rows as one outer product of its representative weighted by both ``1 / eta^2``
+        (``Mh``), and the last column's terms of the half-lines (``beta``, their sum of
+        squares)."""
+        p = H.shape[0]
+        q = p - 1
+        nh = om.shape[0]
+        mc = Mc.shape[1]
+        for j in range(nh):
+            om[j] = 0.0
+            beta[j] = 0.0
+        gamma = 0.0
+        oc = 0
+        for i in range(n):
+            o, d = off[i], dim[i]
+            if d == 1:
+                wt = 1.0 / (eta[i] * eta[i])
+                j = hpos[pos[o]]
+                om[j] += wt
+                beta[j] += sgn[o] * wt * gl[o]
+                gamma += wt * gl[o] * gl[o]
+                continue
+            scale = 1.0 / eta[i]
+            w0 = w[o]
+            for k in range(p):  # W^-1 of the cone's rows of column k (as _apply)
+                dot1 = 0.0
+                for kk in range(1, d):
+                    dot1 += w[o + kk] * Gt[k, o + kk]
+                Mc[k, oc] = scale * (w0 * Gt[k, o] - dot1)
+                f = -Gt[k, o] + dot1 / (1.0 + w0)
+                for kk in range(1, d):
+                    Mc[k, oc + kk] = scale * (Gt[k, o + kk] + f * w[o + kk])
+            oc += d
+        for j in range(nh):
+            r = math.sqrt(om[j])
+            for k in range(q):
+                Mh[k, j] = r * GhT[k, j]
+        for a in range(p):
+            for b in range(a + 1):
+                t = _dot_row(Mc, a, Mc[b], mc)
+                if a < q:
+                    t += _dot_row(Mh, a, Mh[b], nh)
+                elif b < q:
+                    t += _dot_row(GhT, b, beta, nh)
+                else:
+                    t += gamma
+                H[a, b] = t
+                H[b, a] = t
 
     @njit(cache=True, error_model="numpy", inline="always")
     def pcost(c, v, p):
