@@ -543,9 +543,8 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 def scale_of(*arrays: np.ndarray) -> float:
     """The largest finite magnitude among ``arrays`` (1 if none, or if it is subnormal): the unit
     of the scaled problem."""
-    each = [float(np.abs(a).max(initial=0.0)) for a in arrays]
-    if all(e < np.inf for e in each):  # every array finite (NaN fails the test): the common case
-        largest = max(each, default=0.0)
+    largest = float(np.abs(np.concatenate([np.ravel(a) for a in arrays])).max(initial=0.0)) if arrays else 0.0
+    if largest < np.inf:  # every entry finite (NaN fails the test): the common case
         return largest if largest >= _SMALLEST_NORMAL else 1.0
     sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays]))
     sizes = sizes[sizes < np.inf]  # NaN and infinities left out
