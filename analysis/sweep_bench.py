@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "",
         f"Start-up of the worker processes (spawn, imports, the hand's URDF) is in the wall time: "
-        f"{max(0.0, wall_par - sh_par['total'] / args.workers):.1f} s here.",
+        f"{max(0.0, wall_par - sh_par['total'] / args.workers):.1f} s here ({_bytecode_note()}).",
         f"Serial and parallel tables equal to the bit (timings aside): {same}.",
         "",
     ]
@@ -282,6 +282,18 @@ def main(argv: list[str] | None = None) -> int:
     args.report.write_text("\n".join(lines))
     print(f"report: {args.report}")
     return 0
+
+
+def _bytecode_note() -> str:
+    """Whether the package's modules start from Python's bytecode caches: with
+    ``PYTHONDONTWRITEBYTECODE`` set and no ``.pyc`` beside the sources, every process compiles
+    them afresh (about 0.2 s here), which a usual install does once."""
+    cached = any(ROOT.joinpath("handgrasp", "sweep", "__pycache__").glob("runner.*.pyc"))
+    if cached:
+        return "the package's bytecode caches present"
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        return "no bytecode caches, PYTHONDONTWRITEBYTECODE set: every process compiles the package's sources"
+    return "no bytecode caches before the run"
 
 
 if __name__ == "__main__":
