@@ -15,7 +15,9 @@ sample at fault is recorded as failed with the reason and the others are compute
 
 from __future__ import annotations
 
+import atexit
 import os
+import sys
 import uuid
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -161,7 +163,23 @@ class SerialEngine:
 
 
 def _init_pool_worker() -> None:
+    """A pool worker's start: one BLAS thread, and a quick exit (:func:`_exit_now`)."""
     limit_blas_threads()
+    atexit.register(_exit_now)
+
+
+def _exit_now() -> None:
+    """A pool worker's end without the interpreter's teardown of its modules (numba, Pinocchio,
+    pyarrow: about 0.2 s here, which the pool's shutdown waits for). Its results are already
+    sent (the pool's result queue writes at once) and its streams are flushed here. Exit
+    handlers registered after it still run (last in, first out); those registered before it,
+    the imported modules' own, are skipped."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):  # closed or replaced streams
+            pass
+    os._exit(0)
 
 
 class PoolEngine:
