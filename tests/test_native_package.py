@@ -10,10 +10,13 @@ import numpy as np
 import pytest
 
 from handgrasp import check_existence, optimize_forces, wrench_capacity
+from handgrasp.bench.runner import make_problems
 from handgrasp.cli import main
 from handgrasp.core.cones import cone_margin
+from handgrasp.core.problems import Bounds, CapacityProblem
 from handgrasp.core.results import Certificate, ExistenceResult
 from handgrasp.solvers import BACKENDS, get_solver
+from handgrasp.solvers.fallback import FallbackSolver
 from handgrasp.solvers.native import certificates
 from tests.problems import single_finger
 
@@ -43,15 +46,49 @@ def test_the_native_backend_never_imports_another_backend():
             assert not ("import" in line and ("cvxpy" in line or "linearized" in line)), (path, line)
 
 
-def test_native_capacity_without_interior_says_so_and_auto_asks_cvxpy():
+def test_native_capacity_without_interior_says_so_and_auto_asks_clarabel():
     g = single_finger("pcwf", mu=0.5)
     d = g.G @ np.array([0.5, 0, 1.0])  # every s d is on the cone's boundary: no interior
     native = wrench_capacity(g, d, solver="native")
     assert native.status == "no_interior" and native.solver == "native" and np.isnan(native.capacity)
-    if _has("cvxpy"):
-        auto = wrench_capacity(g, d, solver="auto")
-        assert auto.solver == "cvxpy" and auto.status == "unbounded" and "answered by cvxpy" in auto.message
-        assert auto.to_json()["solver"] == "cvxpy"
+    auto = wrench_capacity(g, d, solver="auto")
+    assert auto.solver == "clarabel" and auto.status == "unbounded" and "answered by Clarabel" in auto.message
+    assert auto.to_json()["solver"] == "clarabel"
+    if _has("cvxpy"):  # options that only cvxpy serves keep the cvxpy route
+        scs = FallbackSolver(cvxpy_options={"solver": "SCS"}).capacity(CapacityProblem(g, direction=d))
+        assert scs.solver == "cvxpy" and "answered by cvxpy" in scs.message
+
+
+def test_clarabel_capacity_agrees_with_the_cvxpy_backend():
+    """The direct Clarabel program against the cvxpy backend's (the paper's LMI form, through
+    cvxpy): the same statuses, capacities within 1e-6 (both at Clarabel's default 1e-8), on
+    grasps with and without an interior, bounds of every kind."""
+    if not _has("cvxpy"):
+        return
+    from handgrasp.solvers.clarabel_direct import capacity
+    from handgrasp.solvers.cvxpy_backend import CvxpySolver
+
+    reference = CvxpySolver()
+    rng = np.random.default_rng(1)
+    statuses = set()
+    for model in ("pcwf", "sfce", "sfcl"):
+        for k in (2, 3, 4):
+            for p in make_problems(k, model, "box", 2, seed=4):
+                g = p.grasp
+                J = rng.normal(size=(g.m, 5)) * 0.05
+                effort = Bounds(-3.0, 3.0, J, np.zeros(5), -np.full(5, 0.3), np.full(5, 0.3))
+                for bounds in (p.bounds, Bounds(), effort):
+                    for base, d in ((np.zeros(6), np.array([0, 0, -1.0, 0, 0, 0])), (0.5 * p.wrench, p.wrench)):
+                        prob = CapacityProblem(g, bounds, d, base)
+                        a, b = capacity(prob), reference.capacity(prob)
+                        assert a.status == b.status, (model, k, a.status, b.status)
+                        statuses.add(a.status)
+                        if a.status == "optimal":
+                            assert abs(a.capacity - b.capacity) <= 1e-6 * max(1.0, abs(b.capacity))
+                            assert np.abs(g.G @ a.force - (base + a.capacity * d)).max() <= 1e-6 * max(1.0, a.capacity)
+                        else:
+                            assert a.capacity == b.capacity
+    assert statuses == {"optimal", "unbounded"}
 
 
 def test_auto_is_registered_and_the_default():

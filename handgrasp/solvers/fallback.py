@@ -12,6 +12,11 @@ cvxpy installed, native's undecided result is returned as it is.
 - ``unverified`` (existence, capacity): native found no force but its certificate did not
   verify, so it gives no "no"; cvxpy's conic dual may give one.
 
+A capacity goes to Clarabel itself (:mod:`~handgrasp.solvers.clarabel_direct`: the same conic
+program without cvxpy's modelling layer, about 0.5 ms instead of 7 ms) unless ``cvxpy_options``
+ask for what only cvxpy does (another solver, extra constraints, solver options); its
+``solver`` field then says ``"clarabel"``.
+
 Iteration limits (``max_iterations``) and numerical errors are not passed on: they are
 reported, so that a user sees them (the CLI exits 3).
 """
@@ -67,6 +72,12 @@ class FallbackSolver:
         for i, (problem, result) in enumerate(zip(problems, results)):
             if result.status not in statuses:
                 continue
+            if kind == "capacity" and self._direct_capacity():
+                from .clarabel_direct import capacity
+
+                answer = capacity(problem, self.cvxpy_options.get("tol"))
+                out[i] = _noted(answer, f"native: {result.status} ({result.message}); answered by Clarabel")
+                continue
             try:
                 reference = self._reference()
             except ImportError:
@@ -74,6 +85,20 @@ class FallbackSolver:
             answer = getattr(reference, kind)(problem)
             out[i] = _noted(answer, f"native: {result.status} ({result.message}); answered by cvxpy")
         return out
+
+    def _direct_capacity(self) -> bool:
+        """Does a capacity go to Clarabel itself? Yes unless the cvxpy options name another
+        solver, extra constraints or solver options, or Clarabel is not installed."""
+        options = self.cvxpy_options
+        if str(options.get("solver", "CLARABEL")).upper() != "CLARABEL":
+            return False
+        if options.get("constraints") is not None or options.get("solver_options"):
+            return False
+        try:
+            import clarabel  # noqa: F401
+        except ImportError:
+            return False
+        return True
 
     # ---------------------------------------------------------------- single problems
     def force_closure(self, problem: ForceClosureProblem) -> ForceClosureResult:
