@@ -719,17 +719,19 @@ def _closure_arrays(grasps):
     installed (the same arrays for a grasp alone or in a batch), else by ``build_barrier``."""
     m = grasps[0].m
     bases = [closure_basis(g) for g in grasps]
-    X0a = np.array([basis[0] for basis in bases])
-    Na = np.array([basis[1] for basis in bases])
-    feasible_norm = [basis[2] for basis in bases]
     B = len(grasps)
+    # one grasp: its arrays with a leading axis of 1 as views (the same numbers, no copies)
+    stack = (lambda arrays: arrays[0][None]) if B == 1 else np.array
+    X0a = stack([basis[0] for basis in bases])
+    Na = stack([basis[1] for basis in bases])
+    feasible_norm = [basis[2] for basis in bases]
     if not _maxdet.compiled_available():
         bar = build_barrier(grasps, X0a, Na, np.zeros((B, 0, m)), np.zeros((B, 0)), margin=True)
         return X0a, Na, feasible_norm, bar, initial_margin_point(bar, Na.shape[2])
     from . import setup_kernels as _setup
 
     parts = [_setup.closure_barrier_one(b[0], b[1], g.cones.C, g.cones.D) for g, b in zip(grasps, bases)]
-    s0, Sv, u0, Uv, v0 = (np.array([part[i] for part in parts]) for i in range(5))
+    s0, Sv, u0, Uv, v0 = (stack([part[i] for part in parts]) for i in range(5))
     p = Sv.shape[2]
     q = grasps[0].cones.q.astype(float)
     bar = Barrier(s0, Sv, u0, Uv, q, np.zeros((B, 0)), np.zeros((B, 0, p)), np.zeros((B, p)), 0.0)
