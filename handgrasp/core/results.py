@@ -3,7 +3,7 @@
 Every result keeps the problem it answers, so ``result.check()`` recomputes
 ``G x = F``, every cone and every bound from the problem data alone, independently of the
 solver that produced it. Results are built with keywords only, and every result names the
-backend that answered it (``solver``: ``"native"``, ``"cvxpy"``, ``"linearized"``), which the
+backend that answered it (``solver``: ``"native"``, ``"cvxpy"``, ``"clarabel"``, ``"linearized"``), which the
 JSON of ``to_json`` repeats, so that an answer of the ``auto`` fallback can be told apart.
 
 Values that no finite number describes, the same in every backend: a margin or capacity of an
@@ -128,7 +128,7 @@ class Certificate:
 @dataclass(frozen=True, eq=False, kw_only=True)
 class _Result:
     """Fields of every result: status: a status word above; solver: the backend that answered
-    (``"native"``, ``"cvxpy"``, ``"linearized"``); iterations: the backend's iterations (Newton
+    (``"native"``, ``"cvxpy"``, ``"clarabel"``, ``"linearized"``); iterations: the backend's iterations (Newton
     steps, interior-point iterations) [count]; solve_time: wall-clock time of the solve [s]."""
 
     status: str
