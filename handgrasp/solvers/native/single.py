@@ -8,6 +8,7 @@ then runs and classifies (iteration limits, a "no" with its certificate, no inte
 
 from __future__ import annotations
 
+import math
 import time
 from typing import TYPE_CHECKING
 
@@ -20,6 +21,7 @@ from . import blocks as _blocks
 from . import certificates
 from .constants import CERTIFICATE_ACCEPT_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .maxdet import scale_of
+from .memo import on_grasp
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -90,6 +92,47 @@ def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float
         return None
     p = Na.shape[2]
     return _closure(solver, prob, iterations, float(v[-1]), X0a[0] + Na[0] @ v[:p], start)
+
+
+def force_closure_lean(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
+    """One grasp's margin by the three compiled steps of ``closure_setup`` and
+    :func:`force_closure_one` called in a row (``closure_basis_one``, ``closure_barrier_one``,
+    ``closure_solve_one``: the same arrays, the same numbers) without the stacked set-up and
+    its barrier object around them, which cost more than the steps on a grasp of a few contacts
+    (about 20 us). The steps' arrays are kept on the grasp (:func:`_lean_setup`). None where
+    they do not answer: a normalization barely reachable (the SVD route) or a run that does
+    not converge; the general path then runs."""
+    from . import margins as _margins
+    from . import setup_kernels as _setup
+
+    if not _margins.PRIMAL_DUAL:
+        return None
+    setup = on_grasp(prob.grasp, "_closure_lean", _lean_setup)
+    if setup is False:
+        return None
+    x0, N, s0, Sv, u0, Uv, v0, q = setup
+    code, v, iterations = _setup.closure_solve_one(
+        s0, Sv, u0, Uv, q, v0, float(solver.gap_tol), min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)),
+        UNBOUNDED_LIMIT, _margins.last_tau(float(q.sum() + 0), solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
+    )  # fmt: skip
+    if code != 0:
+        return None
+    return _closure(solver, prob, iterations, float(v[-1]), x0 + N @ v[: N.shape[1]], start)
+
+
+def _lean_setup(g):
+    """``(x0, N, s0, Sv, u0, Uv, v0, q)`` of :func:`force_closure_lean` for grasp ``g`` (those
+    of ``margins.closure_basis`` and ``setup_kernels.closure_barrier_one``), or False where the
+    normalization is barely reachable (``closure_basis`` then takes its SVD route)."""
+    from . import margins as _margins
+    from . import setup_kernels as _setup
+
+    normal = g.normal_index
+    x0, N, norm_a = _setup.closure_basis_one(g.null_space, normal)
+    if not norm_a > _margins.CLOSURE_NORMALIZATION_RTOL * math.sqrt(normal.size):
+        return False
+    cones = g.cones
+    return (x0, N, *_setup.closure_barrier_one(x0, N, cones.C, cones.D), cones.q.astype(float))
 
 
 def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:

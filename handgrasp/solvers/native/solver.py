@@ -216,6 +216,10 @@ class NativeSolver:
                 quick = _single.force_closure_blocks(self, problems[0], start)
                 if quick is not None:
                     return [quick]
+            if self.kernel == "numba":
+                quick = _single.force_closure_lean(self, problems[0], start)
+                if quick is not None:
+                    return [quick]
             X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
             if feasible_norm[0] and self.kernel == "numba":
                 quick = _single.force_closure_one(self, problems[0], X0a, Na, bar, v0, start)
