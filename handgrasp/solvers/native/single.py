@@ -21,7 +21,7 @@ from . import blocks as _blocks
 from . import certificates
 from .constants import CERTIFICATE_ACCEPT_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .maxdet import scale_of
-from .memo import on_grasp
+from .memo import on_grasp, per_object
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -151,8 +151,10 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
 
 def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
     """One existence "yes" in one compiled call (``setup_kernels.existence_solve_one``) on the
-    arrays of ``margins._existence_parts``: the arithmetic of the general path (the same
+    arrays of ``margins._existence_parts``, made here by the same compiled functions without
+    its stacking (:func:`_existence_lean`): the arithmetic of the general path (the same
     numbers, to the bit); None for anything else (a "no" needs the path's certificate)."""
+    from . import barrier_kernels as _kernels
     from . import margins as _margins
     from . import setup_kernels as _setup
 
@@ -162,20 +164,54 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
         quick = existence_blocks(solver, prob, start)
         if quick is not None:
             return quick
-    s0, Sv, u0, Uv, r0, Rv, c0, v0, X0, N, _, _, scale, q = _margins._existence_parts(prob)
+    g = prob.grasp
+    A0, b0, _ = prob.inequalities
+    C, D, q, N, Sv, Uv, c0, A, Rv = _existence_lean(g, A0)
+    x0 = g.particular_force(prob.wrench)
+    scale = scale_of(x0, b0)
+    X0 = x0 / scale
+    s0, u0, r0, v0 = _kernels.existence_start_one(C, D, A, X0, b0 / scale, 1.0 / scale, N.shape[1])
     degree = float(q.sum() + r0.shape[1])
     code, v, iterations = _setup.existence_solve_one(
-        s0[0], Sv[0], u0[0], Uv[0], q, r0[0], Rv[0], c0[0], v0[0], float(solver.gap_tol),
+        s0[0], Sv, u0[0], Uv, q, r0[0], Rv, c0, v0[0], float(solver.gap_tol),
         min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
         _margins.last_tau(degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
     )  # fmt: skip
     if code != 0:
         return None
-    p = N.shape[2]
+    p = N.shape[1]
     t = float(v[-1] * scale)
     if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
         return None
-    return _exists(solver, prob, iterations, t, scale * (X0[0] + N[0] @ v[:p]), start)
+    return _exists(solver, prob, iterations, t, scale * (X0 + N @ v[:p]), start)
+
+
+def _existence_lean(g, A0: np.ndarray):
+    """``C, D, q, N, Sv, Uv, c0, A, Rv`` of one grasp's existence barrier for the bound rows
+    ``A0``: ``margins._existence_fixed`` and ``_existence_rows`` without their batch axis (the
+    same compiled ``margin_maps_one`` and ``rows_map_one`` on the same values). The grasp's part
+    is kept on the grasp, the rows' per read-only ``A0`` (as there)."""
+    from . import setup_kernels as _setup
+    from .margins import _ROW_CACHE_SIZE
+
+    def fixed_of(grasp):
+        cones = grasp.cones
+        N = grasp.null_space
+        return (cones.C, cones.D, cones.q.astype(float), N, *_setup.margin_maps_one(N, cones.C, cones.D, PULL))
+
+    fixed = on_grasp(g, "_existence_lean", fixed_of)
+    N = fixed[3]
+
+    def rows():
+        A = np.ascontiguousarray(A0, dtype=float)
+        return A, _setup.rows_map_one(A, N)
+
+    if A0.flags.writeable:  # only arrays that cannot change under the cache
+        return (*fixed, *rows())
+    return (
+        *fixed,
+        *per_object(g.__dict__.setdefault("_existence_lean_rows", {}), (A0,), rows, _ROW_CACHE_SIZE),
+    )
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
