@@ -403,6 +403,21 @@ def _closure_basis_one(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, bool]:
     return _closure_basis_svd(grasp, E)
 
 
+def closure_one(grasp: Grasp) -> tuple:
+    """One grasp's force-closure basis (:func:`closure_basis`) and phase I barrier on it
+    (``setup_kernels.closure_barrier_one``): ``x0, N, feasible, s0, Sv, u0, Uv, v0, q``, kept on
+    the grasp (nothing downstream writes into them); with numba only."""
+    return on_grasp(grasp, "_closure_one", _closure_one)
+
+
+def _closure_one(grasp: Grasp) -> tuple:
+    from . import setup_kernels as _setup
+
+    x0, N, feasible = closure_basis(grasp)
+    cones = grasp.cones
+    return (x0, N, feasible, *_setup.closure_barrier_one(x0, N, cones.C, cones.D), cones.q.astype(float))
+
+
 def prime_closure_bases(grasps: Sequence[Grasp]) -> None:
     """:func:`closure_basis` of many grasps at once, kept on each: one stacked SVD per number of
     components and stacked reflections per (models, rank), the same numbers, to the bit, as
@@ -563,10 +578,11 @@ def _existence_fixed(g: Grasp):
 
 
 def _make_existence_fixed(g: Grasp):
-    C = np.stack([g.cones.C])
-    D = np.stack([g.cones.D])
+    # the grasp's own read-only arrays with a batch axis of one (views: nothing writes into them)
+    C = g.cones.C[None]
+    D = g.cones.D[None]
     q = g.cones.q.astype(float)
-    N = np.array([g.null_space])
+    N = g.null_space[None]
     if compiled_available():
         from . import setup_kernels as _setup
 
@@ -590,7 +606,7 @@ def _existence_rows(g: Grasp, fixed, A0: np.ndarray):
     of one ``Bounds``); other ``A0`` arrays are built afresh."""
 
     def make() -> tuple[np.ndarray, np.ndarray]:
-        A = np.array([A0]).reshape(1, -1, g.m)
+        A = np.ascontiguousarray(A0, dtype=float).reshape(1, -1, g.m)  # a view where A0 already is
         if compiled_available():
             from . import setup_kernels as _setup
 

@@ -8,7 +8,6 @@ then runs and classifies (iteration limits, a "no" with its certificate, no inte
 
 from __future__ import annotations
 
-import math
 import time
 from typing import TYPE_CHECKING
 
@@ -21,7 +20,6 @@ from . import blocks as _blocks
 from . import certificates
 from .constants import CERTIFICATE_ACCEPT_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .maxdet import scale_of
-from .memo import on_grasp, per_object
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -74,43 +72,20 @@ def _capacity(solver: NativeSolver, prob, iterations, capacity: float, force: np
     )
 
 
-def force_closure_one(solver: NativeSolver, prob, X0a, Na, bar, v0, start: float) -> ForceClosureResult | None:
-    """One grasp's margin in one compiled call (``setup_kernels.closure_solve_one``): the
-    arithmetic of ``maximize_margin`` where the primal-dual method converges (the same
-    numbers, to the bit); None elsewhere (the general path then answers)."""
-    from . import margins as _margins
-    from . import setup_kernels as _setup
-
-    if not _margins.PRIMAL_DUAL or bar.r0.shape[1]:
-        return None
-    code, v, iterations = _setup.closure_solve_one(
-        bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, v0[0], float(solver.gap_tol),
-        min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
-        _margins.last_tau(bar.degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
-    )  # fmt: skip
-    if code != 0:
-        return None
-    p = Na.shape[2]
-    return _closure(solver, prob, iterations, float(v[-1]), X0a[0] + Na[0] @ v[:p], start)
-
-
-def force_closure_lean(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
-    """One grasp's margin by the three compiled steps of ``closure_setup`` and
-    :func:`force_closure_one` called in a row (``closure_basis_one``, ``closure_barrier_one``,
-    ``closure_solve_one``: the same arrays, the same numbers) without the stacked set-up and
-    its barrier object around them, which cost more than the steps on a grasp of a few contacts
-    (about 20 us). The steps' arrays are kept on the grasp (:func:`_lean_setup`). None where
-    they do not answer: a normalization barely reachable (the SVD route) or a run that does
-    not converge; the general path then runs."""
+def force_closure_one(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
+    """One grasp's margin in one compiled call (``setup_kernels.closure_solve_one``) on the
+    grasp's basis and barrier (``margins.closure_one``, kept on the grasp): the arithmetic of
+    ``maximize_margin`` where the primal-dual method converges (the same numbers, to the bit),
+    without the stacked set-up around it; None where the normalization cannot be met or the
+    run does not converge (the general path then answers)."""
     from . import margins as _margins
     from . import setup_kernels as _setup
 
     if not _margins.PRIMAL_DUAL:
         return None
-    setup = on_grasp(prob.grasp, "_closure_lean", _lean_setup)
-    if setup is False:
+    x0, N, feasible, s0, Sv, u0, Uv, v0, q = _margins.closure_one(prob.grasp)
+    if not feasible:
         return None
-    x0, N, s0, Sv, u0, Uv, v0, q = setup
     code, v, iterations = _setup.closure_solve_one(
         s0, Sv, u0, Uv, q, v0, float(solver.gap_tol), min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)),
         UNBOUNDED_LIMIT, _margins.last_tau(float(q.sum() + 0), solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
@@ -118,21 +93,6 @@ def force_closure_lean(solver: NativeSolver, prob, start: float) -> ForceClosure
     if code != 0:
         return None
     return _closure(solver, prob, iterations, float(v[-1]), x0 + N @ v[: N.shape[1]], start)
-
-
-def _lean_setup(g):
-    """``(x0, N, s0, Sv, u0, Uv, v0, q)`` of :func:`force_closure_lean` for grasp ``g`` (those
-    of ``margins.closure_basis`` and ``setup_kernels.closure_barrier_one``), or False where the
-    normalization is barely reachable (``closure_basis`` then takes its SVD route)."""
-    from . import margins as _margins
-    from . import setup_kernels as _setup
-
-    normal = g.normal_index
-    x0, N, norm_a = _setup.closure_basis_one(g.null_space, normal)
-    if not norm_a > _margins.CLOSURE_NORMALIZATION_RTOL * math.sqrt(normal.size):
-        return False
-    cones = g.cones
-    return (x0, N, *_setup.closure_barrier_one(x0, N, cones.C, cones.D), cones.q.astype(float))
 
 
 def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosureResult | None:
@@ -151,10 +111,8 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
 
 def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
     """One existence "yes" in one compiled call (``setup_kernels.existence_solve_one``) on the
-    arrays of ``margins._existence_parts``, made here by the same compiled functions without
-    its stacking (:func:`_existence_lean`): the arithmetic of the general path (the same
+    arrays of ``margins._existence_parts``: the arithmetic of the general path (the same
     numbers, to the bit); None for anything else (a "no" needs the path's certificate)."""
-    from . import barrier_kernels as _kernels
     from . import margins as _margins
     from . import setup_kernels as _setup
 
@@ -164,54 +122,20 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
         quick = existence_blocks(solver, prob, start)
         if quick is not None:
             return quick
-    g = prob.grasp
-    A0, b0, _ = prob.inequalities
-    C, D, q, N, Sv, Uv, c0, A, Rv = _existence_lean(g, A0)
-    x0 = g.particular_force(prob.wrench)
-    scale = scale_of(x0, b0)
-    X0 = x0 / scale
-    s0, u0, r0, v0 = _kernels.existence_start_one(C, D, A, X0, b0 / scale, 1.0 / scale, N.shape[1])
+    s0, Sv, u0, Uv, r0, Rv, c0, v0, X0, N, _, _, scale, q = _margins._existence_parts(prob)
     degree = float(q.sum() + r0.shape[1])
     code, v, iterations = _setup.existence_solve_one(
-        s0[0], Sv, u0[0], Uv, q, r0[0], Rv, c0, v0[0], float(solver.gap_tol),
+        s0[0], Sv[0], u0[0], Uv[0], q, r0[0], Rv[0], c0[0], v0[0], float(solver.gap_tol),
         min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
         _margins.last_tau(degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
     )  # fmt: skip
     if code != 0:
         return None
-    p = N.shape[1]
+    p = N.shape[2]
     t = float(v[-1] * scale)
     if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
         return None
-    return _exists(solver, prob, iterations, t, scale * (X0 + N @ v[:p]), start)
-
-
-def _existence_lean(g, A0: np.ndarray):
-    """``C, D, q, N, Sv, Uv, c0, A, Rv`` of one grasp's existence barrier for the bound rows
-    ``A0``: ``margins._existence_fixed`` and ``_existence_rows`` without their batch axis (the
-    same compiled ``margin_maps_one`` and ``rows_map_one`` on the same values). The grasp's part
-    is kept on the grasp, the rows' per read-only ``A0`` (as there)."""
-    from . import setup_kernels as _setup
-    from .margins import _ROW_CACHE_SIZE
-
-    def fixed_of(grasp):
-        cones = grasp.cones
-        N = grasp.null_space
-        return (cones.C, cones.D, cones.q.astype(float), N, *_setup.margin_maps_one(N, cones.C, cones.D, PULL))
-
-    fixed = on_grasp(g, "_existence_lean", fixed_of)
-    N = fixed[3]
-
-    def rows():
-        A = np.ascontiguousarray(A0, dtype=float)
-        return A, _setup.rows_map_one(A, N)
-
-    if A0.flags.writeable:  # only arrays that cannot change under the cache
-        return (*fixed, *rows())
-    return (
-        *fixed,
-        *per_object(g.__dict__.setdefault("_existence_lean_rows", {}), (A0,), rows, _ROW_CACHE_SIZE),
-    )
+    return _exists(solver, prob, iterations, t, scale * (X0[0] + N[0] @ v[:p]), start)
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:

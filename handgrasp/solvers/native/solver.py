@@ -63,6 +63,7 @@ from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUN
 from .margins import (
     closure_basis,
     closure_dim,
+    closure_one,
     existence_phase1,
     initial_margin_point,
     maximize_margin,
@@ -217,14 +218,10 @@ class NativeSolver:
                 if quick is not None:
                     return [quick]
             if self.kernel == "numba":
-                quick = _single.force_closure_lean(self, problems[0], start)
+                quick = _single.force_closure_one(self, problems[0], start)
                 if quick is not None:
                     return [quick]
             X0a, Na, feasible_norm, bar, v0 = closure_setup(grasps[0])
-            if feasible_norm[0] and self.kernel == "numba":
-                quick = _single.force_closure_one(self, problems[0], X0a, Na, bar, v0, start)
-                if quick is not None:
-                    return [quick]
         else:
             X0a, Na, feasible_norm, bar, v0 = _closure_arrays(grasps)
         p = Na.shape[2]
@@ -719,27 +716,24 @@ def objective_value(problem: OptimizationProblem, x: np.ndarray) -> float:
 
 def _closure_arrays(grasps):
     """``X0`` (B, m), ``N`` (B, m, p), normalization flags, the phase I barrier of force closure
-    and its starting points ``(B, p + 1)``: per grasp compiled (``setup_kernels``) where numba is
-    installed (the same arrays for a grasp alone or in a batch), else by ``build_barrier``."""
+    and its starting points ``(B, p + 1)``: per grasp compiled (``margins.closure_one``) where
+    numba is installed (the same arrays for a grasp alone or in a batch), else by
+    ``build_barrier``."""
     m = grasps[0].m
-    bases = [closure_basis(g) for g in grasps]
     B = len(grasps)
     # one grasp: its arrays with a leading axis of 1 as views (the same numbers, no copies)
     stack = (lambda arrays: arrays[0][None]) if B == 1 else np.array
-    X0a = stack([basis[0] for basis in bases])
-    Na = stack([basis[1] for basis in bases])
-    feasible_norm = [basis[2] for basis in bases]
     if not _maxdet.compiled_available():
+        bases = [closure_basis(g) for g in grasps]
+        X0a = stack([basis[0] for basis in bases])
+        Na = stack([basis[1] for basis in bases])
         bar = build_barrier(grasps, X0a, Na, np.zeros((B, 0, m)), np.zeros((B, 0)), margin=True)
-        return X0a, Na, feasible_norm, bar, initial_margin_point(bar, Na.shape[2])
-    from . import setup_kernels as _setup
-
-    parts = [_setup.closure_barrier_one(b[0], b[1], g.cones.C, g.cones.D) for g, b in zip(grasps, bases)]
-    s0, Sv, u0, Uv, v0 = (stack([part[i] for part in parts]) for i in range(5))
+        return X0a, Na, [basis[2] for basis in bases], bar, initial_margin_point(bar, Na.shape[2])
+    parts = [closure_one(g) for g in grasps]
+    X0a, Na, s0, Sv, u0, Uv, v0 = (stack([part[i] for part in parts]) for i in (0, 1, 3, 4, 5, 6, 7))
     p = Sv.shape[2]
-    q = grasps[0].cones.q.astype(float)
-    bar = Barrier(s0, Sv, u0, Uv, q, np.zeros((B, 0)), np.zeros((B, 0, p)), np.zeros((B, p)), 0.0)
-    return X0a, Na, feasible_norm, bar, v0
+    bar = Barrier(s0, Sv, u0, Uv, parts[0][8], np.zeros((B, 0)), np.zeros((B, 0, p)), np.zeros((B, p)), 0.0)
+    return X0a, Na, [part[2] for part in parts], bar, v0
 
 
 def closure_setup(grasp):
