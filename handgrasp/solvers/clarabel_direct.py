@@ -60,14 +60,11 @@ def capacity_program(problem: CapacityProblem) -> tuple[Any, np.ndarray, Any, np
     rhs = [np.asarray(problem.base_wrench, dtype=float)]
     cones = [clarabel.ZeroConeT(6)]
     first = np.flatnonzero(qs == 1)
-    nonneg = [np.hstack([A_bounds, np.zeros((A_bounds.shape[0], 1))])] if A_bounds.shape[0] else []
-    if first.size:
-        nonneg.append(np.hstack([-C[first], np.zeros((first.size, 1))]))  # c.x >= 0
-    if nonneg:
-        rows = np.vstack(nonneg)
-        blocks.append(rows)
-        rhs.append(np.concatenate([b_bounds, np.zeros(first.size)]) if A_bounds.shape[0] else np.zeros(first.size))
-        cones.append(clarabel.NonnegativeConeT(rows.shape[0]))
+    nonneg = np.hstack([np.vstack([A_bounds, -C[first]]), np.zeros((A_bounds.shape[0] + first.size, 1))])  # c.x >= 0
+    if nonneg.shape[0]:
+        blocks.append(nonneg)
+        rhs.append(np.concatenate([b_bounds, np.zeros(first.size)]))
+        cones.append(clarabel.NonnegativeConeT(nonneg.shape[0]))
     for j in np.flatnonzero(qs >= 2):
         q = int(qs[j])
         piece = np.vstack([C[j][None], D[j, : q - 1]])  # (c.x, D x) in the cone: z = -(-piece) y
