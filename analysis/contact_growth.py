@@ -37,6 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from analysis.api_speed import median_us  # noqa: E402  (the same timing rule as that script's)
 from handgrasp import (  # noqa: E402
     CapacityProblem,
     ExistenceProblem,
@@ -58,17 +59,6 @@ SIZES = (2, 3, 4, 5, 8, 12, 20)
 QUESTIONS = ("force closure", "existence", "MAXDET", "capacity")
 #: The capacity's direction: the object's weight [N, N m].
 DIRECTION = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-
-
-def median_us(fn, calls: int) -> float:
-    """Median time of ``fn()`` over ``calls`` calls after one warm-up call [us]."""
-    fn()
-    times = []
-    for _ in range(calls):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times) * 1e6)
 
 
 def _singles(problem: OptimizationProblem) -> dict:
