@@ -47,14 +47,10 @@ def pseudo_inverse_of(U: np.ndarray, s: np.ndarray, Vt: np.ndarray, rank: int, W
     return ((Vt[:rank].T / s[:rank]) @ U[:, :rank].T) * W[None, :]
 
 
-def range_verdict(
-    G: np.ndarray, pinv: np.ndarray, W: np.ndarray, F: np.ndarray, rtol: float = RANGE_RTOL, B: np.ndarray | None = None
-) -> bool:
-    """:meth:`Grasp.in_range` of ``F`` from ``G``, its pseudo-inverse and the row weights ``W``:
-    ``|B (F - G G^+ F)| <= rtol |B F|`` with ``B = W / max W`` (no overflow for tiny grasps; ``B``
-    given: already computed)."""
-    if B is None:
-        B = W / W.max()
+def range_verdict(G: np.ndarray, pinv: np.ndarray, B: np.ndarray, F: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
+    """:meth:`Grasp.in_range` of ``F`` from ``G``, its pseudo-inverse and the balanced row
+    weights ``B = W / max W`` (no overflow for tiny grasps):
+    ``|B (F - G G^+ F)| <= rtol |B F|``."""
     BF = B * F
     Br = B * (F - G @ (pinv @ F))
     # sqrt(v.v) is np.linalg.norm(v), without its call overhead
@@ -320,7 +316,7 @@ class Grasp:
     def in_range(self, wrench: np.ndarray, rtol: float = RANGE_RTOL) -> bool:
         """Is ``F`` in range(G)? The verdict of every backend: ``range_residual(F) <= rtol``."""
         F = np.asarray(wrench, dtype=float)
-        return range_verdict(self.G, self.pseudo_inverse, self.row_weights, F, rtol, self._balanced_weights)
+        return range_verdict(self.G, self.pseudo_inverse, self._balanced_weights, F, rtol)
 
     @cached_property
     def _balanced_weights(self) -> np.ndarray:
