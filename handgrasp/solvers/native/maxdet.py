@@ -543,12 +543,11 @@ def _solve(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 def scale_of(*arrays: np.ndarray) -> float:
     """The largest finite magnitude among ``arrays`` (1 if none, or if it is subnormal): the unit
     of the scaled problem."""
-    largest = float(np.abs(np.concatenate([np.ravel(a) for a in arrays])).max(initial=0.0)) if arrays else 0.0
-    if largest < np.inf:  # every entry finite (NaN fails the test): the common case
-        return largest if largest >= _SMALLEST_NORMAL else 1.0
-    sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays]))
-    sizes = sizes[sizes < np.inf]  # NaN and infinities left out
-    scale = float(sizes.max()) if sizes.size else 0.0
+    sizes = np.abs(np.concatenate([np.ravel(a) for a in arrays])) if arrays else np.zeros(0)
+    scale = float(sizes.max(initial=0.0))
+    if not scale < np.inf:  # NaN or infinities among them (the rare case): left out
+        sizes = sizes[sizes < np.inf]
+        scale = float(sizes.max()) if sizes.size else 0.0
     # a subnormal scale (a wrench of 1e-309 N) would overflow 1 / scale: such forces are 0 here
     return scale if scale >= _SMALLEST_NORMAL else 1.0
 
