@@ -13,8 +13,10 @@ from handgrasp import check_existence, optimize_forces, wrench_capacity
 from handgrasp.bench.runner import make_problems
 from handgrasp.cli import main
 from handgrasp.core.cones import cone_margin
-from handgrasp.core.problems import Bounds, CapacityProblem
+from handgrasp.core.problems import Bounds, CapacityProblem, ForceClosureProblem
 from handgrasp.core.results import Certificate, ExistenceResult
+from handgrasp.files.examples import example_grasp_path
+from handgrasp.files.grasp_file import load_grasp_file
 from handgrasp.solvers import BACKENDS, get_solver
 from handgrasp.solvers.fallback import FallbackSolver
 from handgrasp.solvers.native import certificates
@@ -233,3 +235,33 @@ def test_kernel_caches_are_dropped_when_a_source_they_compile_from_changes(tmp_p
     assert not (cache / "pd_kernels.solve_conic-1.py311.nbi").exists()
     stamp = (cache / kernel_cache.STAMP).read_text()
     assert stamp == kernel_cache.sources_digest(tmp_path) != kernel_cache.sources_digest(here)
+
+
+def test_kernels_load_without_importing_scipy_linalg():
+    """numba's BLAS check finds SciPy's two Cython modules loaded by ``numba_blas`` (not the
+    whole of ``scipy.linalg``, 0.2 s of every process's start); the kernels answer, and a
+    later ``import scipy.linalg`` works and shares those modules."""
+    import subprocess
+    import sys
+
+    if get_solver("native").kernel != "numba":
+        pytest.skip("needs numba")
+    code = """
+import sys
+from handgrasp import check_force_closure
+from handgrasp.files.examples import example_grasp_path
+from handgrasp.files.grasp_file import load_grasp_file
+r = check_force_closure(load_grasp_file(example_grasp_path("four_finger_box")).grasp, solver="native")
+print(r.has_force_closure, repr(r.margin), "scipy.linalg" in sys.modules)
+import numpy as np
+import scipy.linalg
+from scipy.linalg import cython_blas, cython_lapack
+print(cython_blas is sys.modules["scipy.linalg.cython_blas"], scipy.linalg.solve(2 * np.eye(2), np.ones(2)).tolist())
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    closure, margin, imported = out[0].split()
+    box = load_grasp_file(example_grasp_path("four_finger_box")).grasp
+    here = get_solver("native").force_closure(ForceClosureProblem(box))
+    assert (closure, float(margin)) == (str(here.has_force_closure), here.margin)  # the same answer, to the bit
+    assert imported == "False"
+    assert out[1] == "True [0.5, 0.5]"

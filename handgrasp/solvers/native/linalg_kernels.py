@@ -12,11 +12,13 @@ import numpy as np
 
 from .constants import SHIFT, SHIFT_GROWTH, SHIFT_TRIES
 from .kernel_cache import drop_stale_caches
+from .numba_blas import load_blas_modules
 
 try:
     from numba import njit
 
     AVAILABLE = True
+    load_blas_modules()  # before the first kernel loads (numba then checks for SciPy's BLAS)
     drop_stale_caches()  # before any kernel below is defined (and loaded from its cache)
 except ImportError:  # pragma: no cover - the NumPy path is used instead
     AVAILABLE = False
