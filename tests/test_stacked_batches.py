@@ -165,6 +165,33 @@ def test_capacity_batch_equals_each_problem_alone(monkeypatch):
     assert "optimal" in statuses
 
 
+def test_later_batches_reuse_each_grasps_svd(monkeypatch):
+    """A batch keeps each grasp's SVD (``Grasp._svd``); later batches on those grasps (a sweep
+    asks three questions of each) factor none again and answer as on fresh grasps, to the bit."""
+    solver = get_solver("native")
+    grasps = mixed_grasps()[:24]
+    fresh = mixed_grasps()[:24]
+    box = Bounds(force_lower=-10.0, force_upper=10.0)
+    weight = np.array([0, 0, -9.81, 0, 0, 0])
+    solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+    assert all("_svd" in g.__dict__ for g in grasps)
+    factored = []
+    real = stacked.factor_maps
+    monkeypatch.setattr(stacked, "factor_maps", lambda G, L: factored.append(G.shape[0]) or real(G, L))
+    again = solver.existence_batch([ExistenceProblem(g, box, weight) for g in grasps])
+    capacities = solver.capacity_batch([CapacityProblem(g, box, -weight / 9.81, np.zeros(6)) for g in grasps])
+    assert factored == []  # every SVD was kept
+    first = solver.existence_batch([ExistenceProblem(g, box, weight) for g in fresh])
+    assert factored == [8, 8, 8]  # fresh grasps: each of the three layouts factored
+    fresh_capacities = solver.capacity_batch([CapacityProblem(g, box, -weight / 9.81, np.zeros(6)) for g in fresh])
+    for a, b in zip(again + capacities, first + fresh_capacities):
+        assert (a.status, a.iterations, a.message) == (b.status, b.iterations, b.message)
+        assert same(a.force, b.force)
+        assert same(getattr(a, "margin", None), getattr(b, "margin", None))
+        assert same(getattr(a, "capacity", None), getattr(b, "capacity", None))
+    assert any(r.feasible for r in again) and any(np.isfinite(r.capacity) for r in capacities)
+
+
 def test_maxdet_batch_equals_each_problem_alone(monkeypatch):
     solver = get_solver("native")
     grasps = mixed_grasps()

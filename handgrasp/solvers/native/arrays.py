@@ -71,10 +71,21 @@ def factor(P: np.ndarray, N: np.ndarray, layout: ContactLayout) -> Factored:
 def factor_maps(G: np.ndarray, L: np.ndarray) -> Factored:
     """:func:`factor` of grasp maps ``G (B, 6, m)`` and length scales ``L (B,)`` [m] (as
     ``Grasp.length_scale``)."""
-    B = G.shape[0]
-    W = np.ones((B, 6))
-    W[:, 3:] = (1.0 / L)[:, None]
+    W = row_weights(L)
     U, sv, Vt = stacked_svd(W[:, :, None] * G)
+    return factored_from(G, W, U, sv, Vt)
+
+
+def row_weights(L: np.ndarray) -> np.ndarray:
+    """``Grasp.row_weights`` of length scales ``L (B,)`` [m]: ``(B, 6)``."""
+    W = np.ones((L.shape[0], 6))
+    W[:, 3:] = (1.0 / L)[:, None]
+    return W
+
+
+def factored_from(G: np.ndarray, W: np.ndarray, U: np.ndarray, sv: np.ndarray, Vt: np.ndarray) -> Factored:
+    """:func:`factor_maps` of grasp maps whose row weights ``W`` and SVDs of ``W G``
+    (``U, sv, Vt``) are known."""
     first = sv[:, 0]
     rank = np.where(first == 0.0, 0, np.sum(sv > RANK_RTOL * first[:, None], axis=1))
     return Factored(G, W, U, sv, Vt, rank)

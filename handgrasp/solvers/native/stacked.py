@@ -25,7 +25,15 @@ from ...core.contacts import layout_of
 from ...core.grasp import RANK_RTOL
 from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
 from ...core.results import OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
-from .arrays import capacity_factored, closure_factored, existence_factored, factor_maps, maxdet_factored
+from .arrays import (
+    capacity_factored,
+    closure_factored,
+    existence_factored,
+    factor_maps,
+    factored_from,
+    maxdet_factored,
+    row_weights,
+)
 
 if TYPE_CHECKING:
     from .solver import NativeSolver
@@ -47,9 +55,20 @@ def _groups(problems: Sequence, key: Callable) -> list[list[int]]:
 
 
 def _factored(problems: Sequence, idx: list[int]):
-    """The problems' grasps ``idx`` stacked and factored (``arrays.factor_maps``)."""
+    """The problems' grasps ``idx`` stacked and factored (``arrays.factor_maps``). Each grasp
+    keeps its SVD (``Grasp._svd``: LAPACK factors each matrix of a stack alone, so the same
+    numbers), and grasps that all have one are not factored again: a sweep asks each of its
+    grasps three questions, a batch each."""
     grasps = [problems[i].grasp for i in idx]
-    return factor_maps(np.stack([g.G for g in grasps]), np.array([g.length_scale for g in grasps]))
+    G = np.stack([g.G for g in grasps])
+    L = np.array([g.length_scale for g in grasps])
+    if all("_svd" in g.__dict__ for g in grasps):
+        svds = [g._svd for g in grasps]
+        return factored_from(G, row_weights(L), *(np.stack([svd[k] for svd in svds]) for k in range(3)))
+    f = factor_maps(G, L)
+    for j, g in enumerate(grasps):
+        g.__dict__.setdefault("_svd", (f.U[j], f.sv[j], f.Vt[j]))
+    return f
 
 
 def _friction(problem):
