@@ -161,3 +161,33 @@ def test_worker_that_dies_on_a_sample(spec_file, serial, tmp_path, monkeypatch):
         assert_same_table(table.slice(i, 1), serial.slice(i, 1))
     # the dead sample's chunk-mate was computed alone (no warm start)
     assert rows[2]["status"] == reference[2]["status"] and rows[2]["ik.start"] == -1
+
+
+def test_pool_workers_freeze_their_objects_after_the_first_chunk(spec_file, serial):
+    """A pool worker's chunks (``engines._worker_chunk``) freeze what the worker holds after its
+    first chunk (``gc.freeze``): the garbage collector's full passes then skip numba's and
+    Pinocchio's objects. The rows are those of one process, to the bit."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from handgrasp.sweep.driver import prepare
+    from handgrasp.sweep.engines import _init_pool_worker, _worker_chunk
+    from handgrasp.sweep.runner import chunk_task
+
+    prepared = prepare(spec_file)
+    tasks = [chunk_task(prepared.spec, prepared.spec_hash, c) for c in range(2)]
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=_init_pool_worker) as pool:
+        first = pool.submit(_worker_chunk, tasks[0]).result()
+        frozen = pool.submit(_frozen_count).result()
+        second = pool.submit(_worker_chunk, tasks[1]).result()
+    assert frozen > 10_000  # the worker's modules, kernels and hand
+    import pyarrow as pa
+
+    rows = pa.concat_tables([first, second])
+    assert_same_table(rows.replace_schema_metadata(None), serial.slice(0, rows.num_rows).replace_schema_metadata(None))
+
+
+def _frozen_count() -> int:
+    import gc
+
+    return gc.get_freeze_count()

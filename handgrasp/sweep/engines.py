@@ -16,6 +16,7 @@ sample at fault is recorded as failed with the reason and the others are compute
 from __future__ import annotations
 
 import atexit
+import gc
 import os
 import sys
 import uuid
@@ -168,6 +169,21 @@ def _init_pool_worker() -> None:
     atexit.register(_exit_now)
 
 
+_FROZEN: list[bool] = []
+
+
+def _worker_chunk(task: ChunkTask) -> Any:
+    """:func:`compute_chunk` in a pool worker. After the worker's first chunk (its imports,
+    kernels and hand loaded), what it holds is frozen out of the garbage collector's passes
+    (``gc.freeze``): a full pass over numba's and Pinocchio's objects took about 35 ms, every
+    eight chunks of 256 samples here (about 20 us per sample)."""
+    table = compute_chunk(task)
+    if not _FROZEN:
+        gc.freeze()
+        _FROZEN.append(True)
+    return table
+
+
 def _exit_now() -> None:
     """A pool worker's end without the interpreter's teardown of its modules (numba, Pinocchio,
     pyarrow: about 0.2 s here, which the pool's shutdown waits for). Its results are already
@@ -211,7 +227,7 @@ class PoolEngine:
                     if pool is None:
                         pool = self._pool()
                     for task in state.next_batch(len(inflight), 2 * self.workers):
-                        inflight[pool.submit(compute_chunk, task)] = task
+                        inflight[pool.submit(_worker_chunk, task)] = task
                     finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
                     broken: list[ChunkTask] = []
                     reason = ""
