@@ -162,7 +162,7 @@ class Bounds:
         for value, sign, tag in ((self.force_upper, 1.0, "x_upper"), (self.force_lower, -1.0, "x_lower")):
             if value is None:
                 continue
-            v = np.broadcast_to(value, (m,)) if np.ndim(value) == 0 else value
+            v = np.full(m, value) if value.ndim == 0 else value  # (np.broadcast_to: 2 us)
             if v.shape != (m,):
                 raise InvalidInputError(
                     tag.replace("x_", "force_"), value.tolist(), f"must be a scalar or {m} numbers"
