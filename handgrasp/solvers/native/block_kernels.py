@@ -40,7 +40,7 @@ if AVAILABLE:
     from numba import njit
 
     from .linalg_kernels import cho_solve, factor
-    from .pd_kernels import _inside, _jordan_product, _jordan_solve, _max_step, _scaling
+    from .pd_kernels import _half_lines, _inside, _jordan_product, _jordan_solve, _max_step, _scaling
 
     # ------------------------------------------------------------------ the structure
     @njit(cache=True, error_model="numpy")
@@ -390,6 +390,7 @@ if AVAILABLE:
         ne, m = E.shape
         p = m + 1
         n = off.shape[0]
+        ns = _half_lines(dim, n)  # the half-lines that end the list (pd_kernels' loops)
         mc = h.shape[0]
         k = starts.shape[0]
         eta = np.empty(n)
@@ -427,12 +428,12 @@ if AVAILABLE:
         _g_times(Gl, tc, xo, xd, off, dim, v, m, s)
         for r in range(mc):
             s[r] = h[r] - s[r]
-        worst = _inside(s, off, dim, n)
+        worst = _inside(s, off, dim, n, ns)
         if not worst > 0.0:
             shift = 1.0 - worst
             for r in range(mc):
                 s[r] += shift * unit[r]
-        _jordan_solve(s, unit, z, off, dim, n)
+        _jordan_solve(s, unit, z, off, dim, n, ns)
         for i in range(ne):
             y[i] = 0.0
         hn = 0.0
@@ -500,7 +501,7 @@ if AVAILABLE:
             if it == max_iter or it - best_it >= PD_STALL:
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, MAX_ITER, it)
             mu = gap / nu
-            if not _scaling(s, z, off, dim, n, eta, w):
+            if not _scaling(s, z, off, dim, n, ns, eta, w):
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
             _w_all(z, lam, off, dim, eta, w, False)  # lam = W z
             htt = _assemble(Gl, tc, xo, xd, off, dim, pc, sizes, eta, w, Hb, hx, Q, col)
@@ -510,7 +511,7 @@ if AVAILABLE:
             if not kappa > 0.0:
                 return _best(v, s, z, y, best_v, best_s, best_z, best_y, best, NUMERICAL, it)
             _w_all(rs, wr, off, dim, eta, w, True)  # W^-1 rs
-            _jordan_product(lam, lam, lam2, off, dim, n)
+            _jordan_product(lam, lam, lam2, off, dim, n, ns)
             alpha = 0.0
             sigma_c = 0.0
             for corrector in range(2):
@@ -520,10 +521,10 @@ if AVAILABLE:
                 else:
                     _w_all(dsa, tmp, off, dim, eta, w, True)
                     _w_all(dza, tmp2, off, dim, eta, w, False)
-                    _jordan_product(tmp, tmp2, rhs, off, dim, n)
+                    _jordan_product(tmp, tmp2, rhs, off, dim, n, ns)
                     for r in range(mc):
                         rhs[r] = -lam2[r] + sigma_c * mu * unit[r] - rhs[r]
-                _jordan_solve(lam, rhs, d, off, dim, n)
+                _jordan_solve(lam, rhs, d, off, dim, n, ns)
                 # dz = W^-2 G dv + c0 with c0 = W^-1 (W^-1 rs + d): at dv = 0, dz = c0
                 for r in range(mc):
                     tmp2[r] = wr[r] + d[r]
@@ -568,7 +569,7 @@ if AVAILABLE:
                     _dual_step(Gl, tc, xo, xd, off, dim, eta, w, c0, dv, m, gdv, tmp, dz)
                 for r in range(mc):
                     ds[r] = -rs[r] - gdv[r]
-                alpha = min(_max_step(s, ds, off, dim, n), _max_step(z, dz, off, dim, n))
+                alpha = min(_max_step(s, ds, off, dim, n, ns), _max_step(z, dz, off, dim, n, ns))
                 if corrector == 0:
                     a_aff = min(1.0, alpha)
                     gap_aff = 0.0

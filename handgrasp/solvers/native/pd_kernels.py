@@ -67,10 +67,30 @@ if AVAILABLE:
         return t
 
     @njit(cache=True, error_model="numpy")
-    def _inside(x, off, dim, n):
-        """Smallest cone margin ``x0 - |x1|`` (``x`` for a half-line) over the cones."""
+    def _half_lines(dim, n):
+        """``ns``: the cones before the half-lines that end the list (``n`` when the last cone
+        is a second-order cone). The cone loops below take those half-lines row by row, in one
+        loop without the cones' branches (a hand's bounds are most of its rows: about 5 % of a
+        capacity's primal-dual time); the rows are numbered cone by cone, as every caller's."""
+        ns = n
+        while ns > 0 and dim[ns - 1] == 1:
+            ns -= 1
+        return ns
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def _first_half(off, n, ns, m):
+        """The first row of the half-lines after cone ``ns`` (``m`` when there are none)."""
+        return off[ns] if ns < n else m
+
+    @njit(cache=True, error_model="numpy")
+    def _inside(x, off, dim, n, ns):
+        """Smallest cone margin ``x0 - |x1|`` (``x`` for a half-line) over the cones (``ns``:
+        the cones before the half-lines that end the list, :func:`_half_lines`)."""
         worst = np.inf
-        for i in range(n):
+        for r in range(_first_half(off, n, ns, x.shape[0]), x.shape[0]):
+            if x[r] < worst:
+                worst = x[r]
+        for i in range(ns):
             o, d = off[i], dim[i]
             if d == 1:
                 m = x[o]
@@ -84,10 +104,14 @@ if AVAILABLE:
         return worst
 
     @njit(cache=True, error_model="numpy")
-    def _max_step(x, dx, off, dim, n):
+    def _max_step(x, dx, off, dim, n, ns):
         """Largest ``alpha`` with ``x + alpha dx`` in the closed cones (``x`` inside)."""
         best = np.inf
-        for i in range(n):
+        for r in range(_first_half(off, n, ns, x.shape[0]), x.shape[0]):
+            lin = -x[r] / dx[r] if dx[r] < 0.0 else np.inf
+            if lin < best:
+                best = lin
+        for i in range(ns):
             o, d = off[i], dim[i]
             lin = -x[o] / dx[o] if dx[o] < 0.0 else np.inf
             if d == 1:
@@ -107,11 +131,18 @@ if AVAILABLE:
         return best
 
     @njit(cache=True, error_model="numpy")
-    def _scaling(s, z, off, dim, n, eta, w):
+    def _scaling(s, z, off, dim, n, ns, eta, w):
         """Nesterov-Todd scaling of every cone: ``eta`` and the unit hyperbolic vector ``w``
         (``w0^2 - |w1|^2 = 1``) of ``W = eta [[w0, w1^T], [w1, I + w1 w1^T / (1 + w0)]]``;
         a half-line's ``W = eta = sqrt(s / z)``. False when a point left its cone."""
-        for i in range(n):
+        h = _first_half(off, n, ns, s.shape[0])
+        for i in range(ns, n):
+            r = h + i - ns
+            if not (s[r] > 0.0 and z[r] > 0.0):
+                return False
+            eta[i] = math.sqrt(s[r] / z[r])
+            w[r] = 1.0
+        for i in range(ns):
             o, d = off[i], dim[i]
             if d == 1:
                 if not (s[o] > 0.0 and z[o] > 0.0):
@@ -136,9 +167,16 @@ if AVAILABLE:
         return True
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _apply(x, out, off, dim, n, eta, w, inverse):
+    def _apply(x, out, off, dim, n, ns, eta, w, inverse):
         """``out = W x`` (``inverse``: ``W^-1 x``), cone by cone."""
-        for i in range(n):
+        h = _first_half(off, n, ns, x.shape[0])
+        if inverse:
+            for i in range(ns, n):
+                out[h + i - ns] = x[h + i - ns] / eta[i]
+        else:
+            for i in range(ns, n):
+                out[h + i - ns] = x[h + i - ns] * eta[i]
+        for i in range(ns):
             o, d = off[i], dim[i]
             if d == 1:
                 out[o] = x[o] / eta[i] if inverse else x[o] * eta[i]
@@ -155,9 +193,11 @@ if AVAILABLE:
                 out[o + k] = scale * (x[o + k] + f * w[o + k])
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _jordan_solve(lam, a, out, off, dim, n):
+    def _jordan_solve(lam, a, out, off, dim, n, ns):
         """``out`` with ``lam o out = a`` (the Jordan product of each cone)."""
-        for i in range(n):
+        for r in range(_first_half(off, n, ns, a.shape[0]), a.shape[0]):
+            out[r] = a[r] / lam[r]
+        for i in range(ns):
             o, d = off[i], dim[i]
             if d == 1:
                 out[o] = a[o] / lam[o]
@@ -172,8 +212,10 @@ if AVAILABLE:
                 out[o + k] = (a[o + k] - u0 * lam[o + k]) / lam[o]
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _jordan_product(x, y, out, off, dim, n):
-        for i in range(n):
+    def _jordan_product(x, y, out, off, dim, n, ns):
+        for r in range(_first_half(off, n, ns, x.shape[0]), x.shape[0]):
+            out[r] = x[r] * y[r]
+        for i in range(ns):
             o, d = off[i], dim[i]
             if d == 1:
                 out[o] = x[o] * y[o]
@@ -279,7 +321,7 @@ if AVAILABLE:
         return own >= cap
 
     @njit(cache=True, error_model="numpy")
-    def _positive_inside(gv, h, off, dim, n, t, tmp):
+    def _positive_inside(gv, h, off, dim, n, ns, t, tmp):
         """For a margin program (``t = v[-1]``, ``gv = G v``): is ``t > 0`` and the slack
         ``h - G v``, computed from ``v`` (not the iterate's ``s``), strictly inside every cone?
         Then ``v`` is a strictly feasible point with a positive margin."""
@@ -287,7 +329,7 @@ if AVAILABLE:
             return False
         for r in range(h.shape[0]):
             tmp[r] = h[r] - gv[r]
-        return _inside(tmp, off, dim, n) > 0.0
+        return _inside(tmp, off, dim, n, ns) > 0.0
 
     @njit(cache=True, error_model="numpy")
     def solve_conic(G, h, c, off, dim, v, s, z, tol, max_iter, divergence, stop):
@@ -305,6 +347,7 @@ if AVAILABLE:
         outer product ``(w_1 + w_2) a a^T`` (plus the margin column's terms)."""
         m, p = G.shape
         n = off.shape[0]
+        ns = _half_lines(dim, n)
         q = p - 1
         pos, sgn, reps, nu = _shared_rows(G, off, dim, n)
         GrT = np.empty((q, nu))  # the representatives' first p - 1 columns, transposed
@@ -363,12 +406,12 @@ if AVAILABLE:
         _g_times(GrT, gl, pos, sgn, nu, v, yc, gv)
         for r in range(m):
             s[r] = h[r] - gv[r]
-        worst = _inside(s, off, dim, n)
+        worst = _inside(s, off, dim, n, ns)
         if not worst > 0.0:
             shift = 1.0 - worst
             for r in range(m):
                 s[r] += shift * e[r]
-        _jordan_solve(s, e, z, off, dim, n)  # z = s^-1
+        _jordan_solve(s, e, z, off, dim, n, ns)  # z = s^-1
         hn = 0.0
         for r in range(m):
             hn = max(hn, abs(h[r]))
@@ -412,7 +455,7 @@ if AVAILABLE:
             )
             if merit <= 1.0 or (stop == STOP_CAP and _reaches_cap(gv, h, off, dim, n, v[p - 1])):
                 return CONVERGED, it
-            if stop == STOP_POSITIVE and _positive_inside(gv, h, off, dim, n, v[p - 1], tmp):
+            if stop == STOP_POSITIVE and _positive_inside(gv, h, off, dim, n, ns, v[p - 1], tmp):
                 return CONVERGED, it
             if merit < best:
                 best = merit
@@ -423,14 +466,14 @@ if AVAILABLE:
             if it == max_iter or it - best_it >= PD_STALL:
                 return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, it)
             mu = gap / nu_cones
-            if not _scaling(s, z, off, dim, n, eta, w):
+            if not _scaling(s, z, off, dim, n, ns, eta, w):
                 return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
-            _apply(z, lam, off, dim, n, eta, w, False)  # lam = W z = W^-1 s
+            _apply(z, lam, off, dim, n, ns, eta, w, False)  # lam = W z = W^-1 s
             _normal_matrix(Gt, off, dim, n, eta, w, pos, sgn, gl, GhT, hpos, Mc, Mh, om, beta, H)
             if not factor(H, p, Lc):
                 return NUMERICAL, it
-            _apply(rs, wr, off, dim, n, eta, w, True)  # W^-1 rs
-            _jordan_product(lam, lam, lam2, off, dim, n)
+            _apply(rs, wr, off, dim, n, ns, eta, w, True)  # W^-1 rs
+            _jordan_product(lam, lam, lam2, off, dim, n, ns)
             alpha = 0.0
             sigma = 0.0
             for corrector in range(2):
@@ -439,12 +482,12 @@ if AVAILABLE:
                     for r in range(m):
                         rhs[r] = -lam2[r]
                 else:
-                    _apply(dsa, tmp, off, dim, n, eta, w, True)  # W^-1 ds_a
-                    _apply(dza, col, off, dim, n, eta, w, False)  # W dz_a
-                    _jordan_product(tmp, col, rhs, off, dim, n)
+                    _apply(dsa, tmp, off, dim, n, ns, eta, w, True)  # W^-1 ds_a
+                    _apply(dza, col, off, dim, n, ns, eta, w, False)  # W dz_a
+                    _jordan_product(tmp, col, rhs, off, dim, n, ns)
                     for r in range(m):
                         rhs[r] = -lam2[r] + sigma * mu * e[r] - rhs[r]
-                _jordan_solve(lam, rhs, d, off, dim, n)
+                _jordan_solve(lam, rhs, d, off, dim, n, ns)
                 # H dx = -rx - G^T W^-1 (W^-1 rs + d) by refinement from dx = 0: near the end the
                 # scaling spans many decades and one solve of the normal equations loses the
                 # dual residual; each round takes the residual of G^T dz = -rx from G itself. A
@@ -454,7 +497,7 @@ if AVAILABLE:
                     dx[k] = 0.0
                 final = False
                 for refine in range(1 + REFINEMENT_STEPS):
-                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w)
+                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, ns, eta, w)
                     # the residual of G^T dz = -rx, from G itself, corrects dx
                     _gt_times(GrT, gl, pos, sgn, nu, dz, yc, corr)
                     worst = 0.0
@@ -469,10 +512,10 @@ if AVAILABLE:
                         dx[k] += corr[k]
                 # ds = -G dx - rs; dz for the final dx
                 if not final:
-                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w)
+                    _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, ns, eta, w)
                 for r in range(m):
                     ds[r] = -rs[r] - gdx[r]
-                alpha = min(_max_step(s, ds, off, dim, n), _max_step(z, dz, off, dim, n))
+                alpha = min(_max_step(s, ds, off, dim, n, ns), _max_step(z, dz, off, dim, n, ns))
                 if corrector == 0:
                     a_aff = min(1.0, alpha)
                     gap_aff = 0.0
@@ -493,13 +536,13 @@ if AVAILABLE:
         return _best(v, s, z, best_v, best_s, best_z, best, tol, MAX_ITER, max_iter)
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, eta, w):
+    def _dual_step(GrT, gl, pos, sgn, nu, wr, d, dx, yc, gdx, col, tmp, dz, off, dim, n, ns, eta, w):
         """``dz = W^-1 (W^-1 G dx + W^-1 rs + d)`` (``gdx`` receives ``G dx``, ``tmp`` ``W dz``)."""
         _g_times(GrT, gl, pos, sgn, nu, dx, yc, gdx)
-        _apply(gdx, col, off, dim, n, eta, w, True)
+        _apply(gdx, col, off, dim, n, ns, eta, w, True)
         for r in range(gdx.shape[0]):
             tmp[r] = wr[r] + d[r] + col[r]
-        _apply(tmp, dz, off, dim, n, eta, w, True)
+        _apply(tmp, dz, off, dim, n, ns, eta, w, True)
 
     @njit(cache=True, error_model="numpy")
     def _normal_matrix(Gt, off, dim, n, eta, w, pos, sgn, gl, GhT, hpos, Mc, Mh, om, beta, H):
