@@ -1,6 +1,6 @@
 """One question in one compiled call: the native solver's path for a single force-closure,
 existence or capacity problem where the primal-dual method answers (``setup_kernels``'s
-``closure_solve_one``, ``existence_solve_one``, ``capacity_one``). Each is the arithmetic of the
+``closure_solve_one``, ``solve_stack_serial`` on a batch of one, ``capacity_one``). Each is the arithmetic of the
 general path of ``solver.py`` (the same numbers, to the bit, tested against a batch) without
 its Python between the steps; each returns None where it does not answer, and the general path
 then runs and classifies (iteration limits, a "no" with its certificate, no interior).
@@ -110,32 +110,41 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
 
 
 def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
-    """One existence "yes" in one compiled call (``setup_kernels.existence_solve_one``) on the
-    arrays of ``margins._existence_parts``: the arithmetic of the general path (the same
-    numbers, to the bit); None for anything else (a "no" needs the path's certificate)."""
+    """One existence "yes" in one compiled call: a batch of one of the stacked kernel
+    (``setup_kernels.solve_stack_serial``: the barrier's maps, its start and the margin, as a
+    batch runs them per problem, so the same numbers, to the bit). On a new grasp the Python
+    between the four steps and their kept arrays cost more than the steps (about 20 us of a
+    box grasp's 115); None for anything else (a "no" needs the path's certificate)."""
     from . import margins as _margins
     from . import setup_kernels as _setup
 
-    if not _margins.PRIMAL_DUAL or not prob.grasp.in_range(prob.wrench):
+    g = prob.grasp
+    if not _margins.PRIMAL_DUAL or not g.in_range(prob.wrench):
         return None
-    if _blocks.uses_blocks(prob.grasp.m):
+    if _blocks.uses_blocks(g.m):
         quick = existence_blocks(solver, prob, start)
         if quick is not None:
             return quick
-    s0, Sv, u0, Uv, r0, Rv, c0, v0, X0, N, _, _, scale, q = _margins._existence_parts(prob)
-    degree = float(q.sum() + r0.shape[1])
-    code, v, iterations = _setup.existence_solve_one(
-        s0[0], Sv[0], u0[0], Uv[0], q, r0[0], Rv[0], c0[0], v0[0], float(solver.gap_tol),
-        min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
+    A0, b0, _ = prob.inequalities
+    x0 = g.particular_force(prob.wrench)
+    scale = scale_of(x0, b0)
+    cones = g.cones
+    q = cones.q.astype(float)
+    N = g.null_space
+    degree = float(q.sum() + A0.shape[0] + 1)  # the bound rows and the cap row
+    # N and A0 copied: writeable arrays, the types a batch passes (one compiled version)
+    codes, v, iterations = _setup.solve_stack_serial(
+        _setup.EXISTENCE, cones.C, cones.D, q, np.array(N[None]), np.array(A0, dtype=float)[None],
+        (x0 / scale)[None], (b0 / scale)[None], np.array([1.0 / scale]), np.ones(1, dtype=np.bool_), PULL,
+        float(solver.gap_tol), min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
         _margins.last_tau(degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
     )  # fmt: skip
-    if code != 0:
+    if codes[0] != 0:
         return None
-    p = N.shape[2]
-    t = float(v[-1] * scale)
+    t = float(v[0, -1] * scale)
     if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
         return None
-    return _exists(solver, prob, iterations, t, scale * (X0[0] + N[0] @ v[:p]), start)
+    return _exists(solver, prob, int(iterations[0]), t, scale * (x0 / scale + N @ v[0, :-1]), start)
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
