@@ -169,18 +169,14 @@ def _init_pool_worker() -> None:
     atexit.register(_exit_now)
 
 
-_FROZEN: list[bool] = []
-
-
 def _worker_chunk(task: ChunkTask) -> Any:
     """:func:`compute_chunk` in a pool worker. After the worker's first chunk (its imports,
     kernels and hand loaded), what it holds is frozen out of the garbage collector's passes
     (``gc.freeze``): a full pass over numba's and Pinocchio's objects took about 35 ms, every
     eight chunks of 256 samples here (about 20 us per sample)."""
     table = compute_chunk(task)
-    if not _FROZEN:
+    if not gc.get_freeze_count():
         gc.freeze()
-        _FROZEN.append(True)
     return table
 
 

@@ -1,9 +1,10 @@
 """One question in one compiled call: the native solver's path for a single force-closure,
 existence or capacity problem where the primal-dual method answers (``setup_kernels``'s
-``closure_solve_one``, ``solve_stack_serial`` on a batch of one, ``capacity_one``). Each is the arithmetic of the
-general path of ``solver.py`` (the same numbers, to the bit, tested against a batch) without
-its Python between the steps; each returns None where it does not answer, and the general path
-then runs and classifies (iteration limits, a "no" with its certificate, no interior).
+``closure_solve_one``, ``solve_stack_serial`` on a batch of one, ``capacity_one``). Each is the
+arithmetic of the general path of ``solver.py`` (the same numbers, to the bit, tested against a
+batch) without its Python between the steps; each returns None where it does not answer, and
+the general path then runs and classifies (iteration limits, a "no" with its certificate, no
+interior).
 """
 
 from __future__ import annotations
@@ -128,6 +129,7 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
     A0, b0, _ = prob.inequalities
     x0 = g.particular_force(prob.wrench)
     scale = scale_of(x0, b0)
+    xs = x0 / scale
     cones = g.cones
     q = cones.q.astype(float)
     N = g.null_space
@@ -135,7 +137,7 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
     # N and A0 copied: writeable arrays, the types a batch passes (one compiled version)
     codes, v, iterations = _setup.solve_stack_serial(
         _setup.EXISTENCE, cones.C, cones.D, q, np.array(N[None]), np.array(A0, dtype=float)[None],
-        (x0 / scale)[None], (b0 / scale)[None], np.array([1.0 / scale]), np.ones(1, dtype=np.bool_), PULL,
+        xs[None], (b0 / scale)[None], np.array([1.0 / scale]), np.ones(1, dtype=np.bool_), PULL,
         float(solver.gap_tol), min(_margins.PRIMAL_DUAL_MAX_ITER, int(solver.max_iter)), UNBOUNDED_LIMIT,
         _margins.last_tau(degree, solver.gap_tol), NEWTON_TOL, int(solver.max_iter),
     )  # fmt: skip
@@ -144,7 +146,7 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
     t = float(v[0, -1] * scale)
     if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
         return None
-    return _exists(solver, prob, int(iterations[0]), t, scale * (x0 / scale + N @ v[0, :-1]), start)
+    return _exists(solver, prob, int(iterations[0]), t, scale * (xs + N @ v[0, :-1]), start)
 
 
 def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
