@@ -191,3 +191,22 @@ def _frozen_count() -> int:
     import gc
 
     return gc.get_freeze_count()
+
+
+def test_sweep_workers_are_kept_between_sweeps(spec_file, serial, tmp_path):
+    """``SweepWorkers`` keeps its processes between sweeps (the same worker processes answer
+    the second sweep, which needs no start-up) and each sweep's table equals one process's;
+    ``close`` shuts them down."""
+    from handgrasp.sweep import SweepWorkers
+
+    with SweepWorkers(2) as workers:
+        first = run_sweep(spec_file, tmp_path / "a", engine=workers, progress=False)
+        pids = set(workers._kept._processes)
+        second = run_sweep(spec_file, tmp_path / "b", engine=workers, progress=False)
+        assert set(workers._kept._processes) == pids and len(pids) == 2
+        with pytest.raises(Exception, match="takes neither"):
+            run_sweep(spec_file, tmp_path / "c", engine=workers, workers=3, progress=False)
+    assert workers._kept is None
+    for report in (first, second):
+        assert (report.engine, report.workers) == ("local", 2)
+        assert_same_table(pq.read_table(report.table_path), serial)

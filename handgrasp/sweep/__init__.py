@@ -19,6 +19,7 @@ _LAZY = {
     "run_sweep": "handgrasp.sweep.driver",
     "prepare": "handgrasp.sweep.driver",
     "SweepReport": "handgrasp.sweep.driver",
+    "SweepWorkers": "handgrasp.sweep.engines",
     "read_table": "handgrasp.sweep.storage",
     "SweepStorageError": "handgrasp.sweep.storage",
     "plot_sweep": "handgrasp.sweep.plots",

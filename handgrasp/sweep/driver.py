@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..core.exceptions import InvalidInputError
-from .engines import make_engine
+from .engines import SweepWorkers, make_engine
 from .runner import _CONTEXTS, chunk_task, load_spec_hand, make_context, table_columns
 from .samples import validate
 from .spec import FORMAT_VERSION, SweepSpec, SweepSpecError, load_sweep_spec
@@ -103,7 +103,7 @@ def run_sweep(
     *,
     csv: bool = False,
     workers: int | None = None,
-    engine: str = "local",
+    engine: str | SweepWorkers = "local",
     scheduler: str | None = None,
     chunk_size: int | None = None,
     progress: bool = True,
@@ -112,9 +112,10 @@ def run_sweep(
     """Compute every chunk of ``spec`` not yet in ``out`` and write ``out/results.parquet``.
 
     engine: ``local`` (a process pool of ``workers``, default all cores; this process for one
-    worker), ``serial``, or ``dask`` (the cluster at ``scheduler``, else a LocalCluster of
-    ``workers`` processes); chunk_size overrides the spec's (it is part of the spec: results
-    of another chunk size are another sweep).
+    worker), ``serial``, ``dask`` (the cluster at ``scheduler``, else a LocalCluster of
+    ``workers`` processes), or a :class:`~handgrasp.sweep.engines.SweepWorkers` pool kept
+    between sweeps; chunk_size overrides the spec's (it is part of the spec: results of
+    another chunk size are another sweep).
     """
     start = time.perf_counter()
     prepared = spec if isinstance(spec, PreparedSweep) else prepare(spec, chunk_size)

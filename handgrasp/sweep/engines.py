@@ -195,12 +195,16 @@ def _exit_now() -> None:
 
 
 class PoolEngine:
-    """A pool of ``workers`` processes on this machine (``spawn``ed, one BLAS thread each)."""
+    """A pool of ``workers`` processes on this machine (``spawn``ed, one BLAS thread each),
+    started for one sweep and shut down at its end (:class:`SweepWorkers`: kept between
+    sweeps)."""
 
     name = "local"
+    keep = False
 
     def __init__(self, workers: int) -> None:
         self.workers = max(1, int(workers))
+        self._kept: Any = None  # the pool between sweeps (``keep``)
 
     def _pool(self) -> Any:
         import multiprocessing
@@ -216,7 +220,7 @@ class PoolEngine:
 
         state = _Scheduler(on_result, deque(tasks))
         inflight: dict[Any, ChunkTask] = {}
-        pool = None
+        pool, self._kept = self._kept, None
         with _blas_env():
             try:
                 while state.busy or inflight:
@@ -250,8 +254,37 @@ class PoolEngine:
                         pool = None
                         state.crashed(broken, alone and len(broken) == 1, reason)
             finally:
-                if pool is not None:
+                if pool is not None and self.keep and not inflight:
+                    self._kept = pool  # its workers keep their imports, kernels and hands
+                elif pool is not None:
                     pool.shutdown(wait=True, cancel_futures=True)
+
+
+class SweepWorkers(PoolEngine):
+    """A process pool for several sweeps in one session: ``run_sweep(..., engine=workers)``
+    reuses its ``workers`` processes, which keep their imports, compiled kernels and hands
+    between sweeps (a worker's start is 0.6-0.8 s here, most of a sweep of a few thousand
+    samples' overhead). Use it as a context manager, or call :meth:`close`::
+
+        with SweepWorkers(2) as workers:
+            for spec in specs:
+                run_sweep(spec, out / spec.stem, engine=workers)
+
+    A pool that breaks (a worker that dies) is replaced, as for one sweep."""
+
+    keep = True
+
+    def close(self) -> None:
+        """Shut the processes down (a later sweep starts new ones)."""
+        pool, self._kept = self._kept, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> SweepWorkers:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
 
 class DaskEngine:
@@ -341,9 +374,13 @@ class DaskEngine:
             submit()
 
 
-def make_engine(engine: str, workers: int | None, scheduler: str | None, n_tasks: int) -> Any:
+def make_engine(engine: str | SweepWorkers, workers: int | None, scheduler: str | None, n_tasks: int) -> Any:
     """``local`` (a process pool; in this process for one worker or one chunk), ``serial``,
-    or ``dask`` (``scheduler`` or a LocalCluster)."""
+    or ``dask`` (``scheduler`` or a LocalCluster); a :class:`SweepWorkers` is used as it is."""
+    if isinstance(engine, SweepWorkers):
+        if scheduler or (workers is not None and workers != engine.workers):
+            raise EngineError(f"engine=SweepWorkers({engine.workers}) takes neither workers={workers} nor a scheduler")
+        return engine
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if engine == "dask":
