@@ -204,7 +204,7 @@ def test_sweep_workers_are_kept_between_sweeps(spec_file, serial, tmp_path):
         pids = set(workers._kept._processes)
         second = run_sweep(spec_file, tmp_path / "b", engine=workers, progress=False)
         assert set(workers._kept._processes) == pids and len(pids) == 2
-        with pytest.raises(Exception, match="takes neither"):
+        with pytest.raises(Exception, match=r"workers=3: engine=SweepWorkers\(2\) has 2"):
             run_sweep(spec_file, tmp_path / "c", engine=workers, workers=3, progress=False)
     assert workers._kept is None
     for report in (first, second):

@@ -200,11 +200,9 @@ class PoolEngine:
     sweeps)."""
 
     name = "local"
-    keep = False
 
     def __init__(self, workers: int) -> None:
         self.workers = max(1, int(workers))
-        self._kept: Any = None  # the pool between sweeps (``keep``)
 
     def _pool(self) -> Any:
         import multiprocessing
@@ -220,7 +218,7 @@ class PoolEngine:
 
         state = _Scheduler(on_result, deque(tasks))
         inflight: dict[Any, ChunkTask] = {}
-        pool, self._kept = self._kept, None
+        pool = self._take_pool()
         with _blas_env():
             try:
                 while state.busy or inflight:
@@ -254,10 +252,16 @@ class PoolEngine:
                         pool = None
                         state.crashed(broken, alone and len(broken) == 1, reason)
             finally:
-                if pool is not None and self.keep and not inflight:
-                    self._kept = pool  # its workers keep their imports, kernels and hands
-                elif pool is not None:
-                    pool.shutdown(wait=True, cancel_futures=True)
+                if pool is not None:
+                    self._release_pool(pool, finished=not inflight)
+
+    def _take_pool(self) -> Any:
+        """The pool a sweep starts with (None: started on its first task)."""
+        return None
+
+    def _release_pool(self, pool: Any, finished: bool) -> None:
+        """The end of a sweep's pool (``finished``: no task left running)."""
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 class SweepWorkers(PoolEngine):
@@ -272,13 +276,25 @@ class SweepWorkers(PoolEngine):
 
     A pool that breaks (a worker that dies) is replaced, as for one sweep."""
 
-    keep = True
+    def __init__(self, workers: int) -> None:
+        super().__init__(workers)
+        self._kept: Any = None  # the pool between sweeps
+
+    def _take_pool(self) -> Any:
+        pool, self._kept = self._kept, None
+        return pool
+
+    def _release_pool(self, pool: Any, finished: bool) -> None:
+        if finished:  # its workers keep their imports, kernels and hands
+            self._kept = pool
+        else:  # an interrupted sweep: tasks still running
+            super()._release_pool(pool, finished)
 
     def close(self) -> None:
         """Shut the processes down (a later sweep starts new ones)."""
-        pool, self._kept = self._kept, None
+        pool = self._take_pool()
         if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            super()._release_pool(pool, True)
 
     def __enter__(self) -> SweepWorkers:
         return self
@@ -378,8 +394,10 @@ def make_engine(engine: str | SweepWorkers, workers: int | None, scheduler: str 
     """``local`` (a process pool; in this process for one worker or one chunk), ``serial``,
     or ``dask`` (``scheduler`` or a LocalCluster); a :class:`SweepWorkers` is used as it is."""
     if isinstance(engine, SweepWorkers):
-        if scheduler or (workers is not None and workers != engine.workers):
-            raise EngineError(f"engine=SweepWorkers({engine.workers}) takes neither workers={workers} nor a scheduler")
+        if scheduler:
+            raise EngineError(f"scheduler={scheduler!r}: a SweepWorkers engine runs on its own processes")
+        if workers is not None and workers != engine.workers:
+            raise EngineError(f"workers={workers}: engine=SweepWorkers({engine.workers}) has {engine.workers}")
         return engine
     if workers is None:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
