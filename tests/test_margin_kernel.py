@@ -348,3 +348,61 @@ def test_existence_alone_equals_the_batch(seed):
             assert batch[0].status == alone.status and batch[0].feasible == alone.feasible
             if alone.force is not None:
                 assert np.array_equal(batch[0].force, alone.force)
+
+
+def _hard_capacity_problems():
+    """Six payload capacities of the Allegro sphere sweep (``tests/data/capacity_hard_ends.json``:
+    four soft contacts, a force box, joint-effort limits)."""
+    import json
+    from pathlib import Path
+
+    from handgrasp import Contact, Grasp
+    from handgrasp.core.problems import CapacityProblem
+
+    doc = json.loads((Path(__file__).parent / "data" / "capacity_hard_ends.json").read_text())
+    problems = []
+    for p in doc["problems"]:
+        contacts = [
+            Contact(
+                position=np.array(c["position"]), normal=np.array(c["normal"]), model=c["model"], mu=c["mu"],
+                mu_t=c["mu_t"],
+            )
+            for c in p["contacts"]
+        ]  # fmt: skip
+        b = {k: np.asarray(v) for k, v in p["bounds"].items()}
+        bounds = Bounds(
+            float(b["force_lower"]), float(b["force_upper"]), b["jacobian"], b["gravity"], b["effort_lower"],
+            b["effort_upper"],
+        )  # fmt: skip
+        problems.append(CapacityProblem(Grasp(contacts), bounds, np.array(p["direction"]), np.array(p["base_wrench"])))
+    return problems
+
+
+def test_capacities_whose_primal_dual_runs_end_badly(monkeypatch):
+    """On these six the primal-dual method of phase II stalls near the optimum (the dual
+    residual lost to 1e-8 while the gap is 1e-13), ends on the boundary in floating point (a
+    cone slack of 0 computed from its point), or loses the Cholesky factorization; before, each
+    went to the barrier path (35-42 iterations). The polish from the method's best point (moved
+    back from the boundary where it must be) answers all six in the stacked path, alone as in
+    the batch to the bit, and as the barrier path alone does to 1e-12 relative (forces to 1e-6)."""
+    problems = _hard_capacity_problems()
+    solver = NativeSolver(kernel="numba")
+    left = []
+    general = solver._capacity_general
+
+    def counted(rest, quick=True):
+        left.append(len(rest))
+        return general(rest, quick)
+
+    monkeypatch.setattr(solver, "_capacity_general", counted)
+    batch = solver.capacity_batch(problems)
+    assert left == []  # nothing left to the general path
+    alone = [solver.capacity(p) for p in problems]
+    monkeypatch.setattr(_margins, "PRIMAL_DUAL", False)
+    path = [solver.capacity(p) for p in problems]
+    for a, b, c in zip(batch, alone, path):
+        assert a.status == b.status == c.status == "optimal"
+        assert a.capacity == b.capacity and np.array_equal(a.force, b.force)
+        assert abs(a.capacity - c.capacity) <= 1e-12 * abs(c.capacity), (a.capacity, c.capacity)
+        assert np.max(np.abs(a.force - c.force)) <= 1e-6
+        assert a.iterations < c.iterations

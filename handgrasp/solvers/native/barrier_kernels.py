@@ -233,6 +233,24 @@ if AVAILABLE:
         return steps, converged
 
     @njit(cache=True, error_model="numpy")
+    def polish_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, start, c, tau, tol, max_iter):
+        """A margin's polish: full Newton steps (:func:`newton_center_one`) from the primal-dual
+        method's point ``v`` (updated in place) into the path's central point at ``tau``. In
+        floating point that point can sit on the boundary (a slack computed from ``v`` of 0,
+        where the method's own slack is 1e-15): then once more from ``v + (start - v) / tau``,
+        ``1 / tau`` of the way back to the method's strictly feasible ``start``, which is inside
+        and about as near the optimum as the central point itself. Either way the answer is the
+        central point, to the centering tolerance. Returns whether the polish converged."""
+        back = v.copy()
+        _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, tol, max_iter, True)
+        if ok:
+            return True
+        for k in range(v.shape[0]):
+            v[k] = back[k] + (start[k] - back[k]) / tau
+        _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, tol, max_iter, True)
+        return ok
+
+    @njit(cache=True, error_model="numpy")
     def newton_center_serial(
         s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, a_cone, tol, max_iter, full, active, steps, converged
     ):

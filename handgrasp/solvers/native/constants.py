@@ -74,8 +74,12 @@ PD_REFINEMENT_STEPS = 2
 #: ``1 + max |c|`` (a thousandth of the stopping tolerance ``PD_FEASIBILITY_TOL``).
 PD_REFINEMENT_TOL = 1e-12
 #: A primal-dual run that stalls keeps its best iterate when its gap and residuals are within
-#: this factor of their tolerances.
-PD_ACCEPT_FACTOR = 10.0
+#: this factor of their tolerances. A margin's answer is not that iterate but the path's central
+#: point, which the polish reaches from it by Newton steps and checks (its decrement): the
+#: iterate only has to be near enough for a few steps. Near the optimum the normal equations
+#: can lose the dual residual to 1e-8 while the gap is 1e-13, and a factor 10 sent such runs
+#: to the barrier path (35-40 iterations) for the same answer.
+PD_ACCEPT_FACTOR = 1000.0
 #: Relative residuals of a converged primal-dual run (ECOS's feastol).
 PD_FEASIBILITY_TOL = 1e-9
 #: ... and it ends after this many iterations without a better iterate.

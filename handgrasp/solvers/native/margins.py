@@ -174,7 +174,8 @@ def _maximize_margin_primal_dual(
     B, m, p = G.shape
     c = np.zeros(p)
     c[-1] = -1.0
-    v = np.array(v, dtype=float)  # a copy: where the method fails, the path starts from the given v
+    start = np.asarray(v, dtype=float)
+    v = start.copy()  # where the method fails, the path starts from the given v
     s, z = np.empty((B, m)), np.empty((B, m))
     codes = np.zeros(B, dtype=np.int64)
     its = np.zeros(B, dtype=np.int64)
@@ -183,7 +184,9 @@ def _maximize_margin_primal_dual(
     stop = _pd.STOP_CAP if capped else (_pd.STOP_POSITIVE if positive else _pd.STOP_OPTIMUM)
     run(G, h, c, off, dim, v, s, z, float(gap_tol), limit, UNBOUNDED_LIMIT, stop, codes, its)
     if B == 1:  # on scalars, with the compiled twins of the cap check and the polish
-        return _primal_dual_one(bar, v, codes[0] == _pd.CONVERGED, int(its[0]), gap_tol, capped, positive, max_iter)
+        return _primal_dual_one(
+            bar, v, start, codes[0] == _pd.CONVERGED, int(its[0]), gap_tol, capped, positive, max_iter
+        )
     accepted = codes == _pd.CONVERGED
     if capped:  # first the cap: a point that reaches it proves t* = cap, however low its own t
         at_cap = accepted & reaches_cap(bar, v)
@@ -194,15 +197,26 @@ def _maximize_margin_primal_dual(
     # the path's own end: its central point at its last tau, from the method's point (a few
     # Newton steps). The answer is then the path's to the centering tolerance, a smooth function
     # of the data (finite differences of a margin see no jumps from where an iteration stopped).
-    # A run for a first positive t (the capacity's phase I) needs only its strictly feasible point
+    # A run for a first positive t (the capacity's phase I) needs only its strictly feasible point.
+    # Where the polish fails from the method's point (on the boundary in floating point), it runs
+    # once more from 1 / tau of the way back to the start (barrier_kernels.polish_one, the same
+    # arithmetic)
     polish = accepted & ~at_cap if capped else (np.zeros(B, dtype=bool) if positive else accepted.copy())
     if np.any(polish):
         tau = last_tau(bar.degree, gap_tol)
         c = np.zeros_like(v)
         c[:, -1] = -1.0
+        back = v.copy()
         v, _, centered = newton_center(
             bar, v, c, tau, 1.0, polish, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
         )
+        retry = polish & ~centered
+        if np.any(retry):
+            v[retry] = back[retry] + (start[retry] - back[retry]) / tau
+            v, _, again = newton_center(
+                bar, v, c, tau, 1.0, retry, tol=NEWTON_TOL, max_iter=max_iter, kernel="numba", full_steps=True
+            )
+            centered |= retry & again
         accepted &= centered | ~polish
     out = MarginRun(v, v[:, -1].copy(), np.full(B, np.nan), its.astype(int), accepted.copy(), np.zeros(B, dtype=bool))
     return out, accepted
@@ -217,9 +231,9 @@ def last_tau(degree: float, gap_tol: float) -> float:
     return tau
 
 
-def _primal_dual_one(bar, v, accepted: bool, iterations: int, gap_tol, capped: bool, positive: bool, max_iter):
+def _primal_dual_one(bar, v, start, accepted: bool, iterations: int, gap_tol, capped: bool, positive: bool, max_iter):
     """The end of :func:`_maximize_margin_primal_dual` for one problem, on scalars (the same
-    decisions, the same compiled cap check and polish)."""
+    decisions, the same compiled cap check and polish; ``start``: the method's start)."""
     from . import barrier_kernels as _kernels
 
     at_cap = False
@@ -236,9 +250,9 @@ def _primal_dual_one(bar, v, accepted: bool, iterations: int, gap_tol, capped: b
         tau = last_tau(bar.degree, gap_tol)
         c = np.zeros(v.shape[1])
         c[-1] = -1.0
-        _, accepted = _kernels.newton_center_one(
-            bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0], c,
-            tau, 1.0, NEWTON_TOL, int(max_iter), True,
+        accepted = _kernels.polish_one(
+            bar.s0[0], bar.Sv[0], bar.u0[0], bar.Uv[0], bar.q, bar.r0[0], bar.Rv[0], bar.c0[0], v[0], start[0], c,
+            tau, NEWTON_TOL, int(max_iter),
         )  # fmt: skip
     out = MarginRun(
         v, v[:, -1].copy(), np.full(1, np.nan), np.array([iterations]), np.array([accepted]), np.zeros(1, dtype=bool)

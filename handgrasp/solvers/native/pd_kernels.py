@@ -470,8 +470,8 @@ if AVAILABLE:
                 return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             _apply(z, lam, off, dim, n, ns, eta, w, False)  # lam = W z = W^-1 s
             _normal_matrix(Gt, off, dim, n, eta, w, pos, sgn, gl, GhT, hpos, Mc, Mh, om, beta, H)
-            if not factor(H, p, Lc):
-                return NUMERICAL, it
+            if not factor(H, p, Lc):  # near the optimum: the best iterate may still serve
+                return _best(v, s, z, best_v, best_s, best_z, best, tol, NUMERICAL, it)
             _apply(rs, wr, off, dim, n, ns, eta, w, True)  # W^-1 rs
             _jordan_product(lam, lam, lam2, off, dim, n, ns)
             alpha = 0.0

@@ -23,7 +23,7 @@ CLOSURE, EXISTENCE, CAPACITY = 0, 1, 2
 if AVAILABLE:
     from numba import njit, prange
 
-    from .barrier_kernels import existence_start_one, newton_center_one, reaches_cap_one
+    from .barrier_kernels import existence_start_one, polish_one, reaches_cap_one
     from .pd_kernels import CONVERGED as PD_CONVERGED
     from .pd_kernels import STOP_CAP, STOP_OPTIMUM, STOP_POSITIVE, solve_conic
 
@@ -258,7 +258,9 @@ if AVAILABLE:
         ``v`` (strictly feasible, updated in place): the method to the optimum (``capped``: the
         cap row last, ``STOP_CAP``, then the cap proof ``reaches_cap_one`` sets ``t`` to the cap,
         and a negative ``t`` is not answered here), then, unless at the cap, the polish into the
-        path's central point at ``tau``. Returns ``(code, iterations)``: 0 where it answered."""
+        path's central point at ``tau`` (``barrier_kernels.polish_one``, which steps back from the
+        boundary toward the given ``v`` if it must). Returns ``(code, iterations)``: 0 where it
+        answered."""
         p = v.shape[0]
         G, h, off, dim = conic_form_one(s0, Sv, u0, Uv, q, r0, Rv, True)
         m = h.shape[0]
@@ -267,6 +269,7 @@ if AVAILABLE:
         c = np.zeros(p)
         c[p - 1] = -1.0
         stop = STOP_CAP if capped else STOP_OPTIMUM
+        start = v.copy()
         code, it = solve_conic(G, h, c, off, dim, v, s, z, gap_tol, limit, divergence, stop)
         if code != PD_CONVERGED:
             return 1, it
@@ -277,10 +280,8 @@ if AVAILABLE:
                 v[p - 1] = r0[r0.shape[0] - 1]
             if not v[p - 1] >= 0.0:
                 return 1, it
-        if not at_cap:
-            _, ok = newton_center_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, c, tau, 1.0, newton_tol, max_iter, True)
-            if not ok:
-                return 1, it
+        if not at_cap and not polish_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, start, c, tau, newton_tol, max_iter):
+            return 1, it
         return 0, it
 
     @njit(cache=True, error_model="numpy")

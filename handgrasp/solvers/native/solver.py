@@ -200,12 +200,17 @@ class NativeSolver:
 
     def capacity_batch(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
         if self._stacks(problems):
-            return _stacked.capacity_batch(self, problems, self._capacity_general)
+            # what the stacked path leaves has had the single question's arithmetic already
+            return _stacked.capacity_batch(self, problems, lambda rest: self._capacity_general(rest, quick=False))
         return self._capacity_general(problems)
 
-    def _capacity_general(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+    def _capacity_general(self, problems: Sequence[CapacityProblem], quick: bool = True) -> list[CapacityResult]:
         prime_svds([p.grasp for p in problems])
-        return grouped(problems, self._capacity_group, lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1])))
+        return grouped(
+            problems,
+            lambda group: self._capacity_group(group, quick),
+            lambda p: (p.grasp.models, p.grasp.rank, len(p.inequalities[1])),
+        )
 
     # ---------------------------------------------------------------- force closure
     def _force_closure_group(self, problems: Sequence[ForceClosureProblem]) -> list[ForceClosureResult]:
@@ -500,9 +505,11 @@ class NativeSolver:
         return [r for r in results if r is not None]
 
     # ---------------------------------------------------------------- capacity
-    def _capacity_group(self, problems: Sequence[CapacityProblem]) -> list[CapacityResult]:
+    def _capacity_group(self, problems: Sequence[CapacityProblem], quick: bool = True) -> list[CapacityResult]:
+        """Capacity of problems of one shape; ``quick``: a single problem tries
+        ``single.capacity_one`` first (not for what the stacked path, the same arithmetic, left)."""
         start = time.perf_counter()
-        if len(problems) == 1 and self.kernel == "numba":
+        if quick and len(problems) == 1 and self.kernel == "numba":
             quick = _single.capacity_one(self, problems[0], start)
             if quick is not None:
                 return [quick]
