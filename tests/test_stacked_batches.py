@@ -255,3 +255,31 @@ def test_stress_families_in_batches_equal_each_problem_alone(family):
                 assert np.abs(r.force - a.force).max() <= 1e-12 * np.abs(a.force).max(), family
                 continue
             assert same(getattr(r, field), getattr(a, field)), (family, field)
+
+
+def test_batch_results_carry_every_field_as_the_constructor_stores_them():
+    """The stacked path builds its results with ``of_fields`` (no dataclass ``__init__``): each
+    has exactly the fields the constructor would store, and a missing one is an error."""
+    import dataclasses
+
+    from handgrasp.core.results import CapacityResult, ExistenceResult, ForceClosureResult, OptimizationResult
+
+    solver = get_solver("native")
+    spec = load_grasp_file(example_grasp_path("four_finger_box"))
+    grasps = mixed_grasps()[:8]
+    F, B, d = np.asarray(spec.wrench, float), spec.bounds, np.array([0, 0, -1.0, 0, 0, 0])
+    results = (
+        solver.force_closure_batch([ForceClosureProblem(g) for g in grasps])
+        + solver.existence_batch([ExistenceProblem(g, B, F) for g in grasps])
+        + solver.capacity_batch([CapacityProblem(g, B, d) for g in grasps])
+        + solver.optimization_batch([OptimizationProblem(g, B, F) for g in grasps])
+    )
+    for r in results:
+        fields = {f.name: getattr(r, f.name) for f in dataclasses.fields(r)}
+        assert set(vars(r)) >= set(fields)  # (cached values may come on top)
+        rebuilt = type(r)(**fields)
+        assert vars(rebuilt).keys() == fields.keys()
+        assert r.to_json() == rebuilt.to_json()
+    for cls in (ForceClosureResult, ExistenceResult, CapacityResult, OptimizationResult):
+        with pytest.raises(TypeError, match="message"):
+            cls.of_fields(status="optimal", solver="native", iterations=1, solve_time=0.0, problem=None)

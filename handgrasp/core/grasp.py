@@ -9,7 +9,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .cones import ConeStructure, stack_cone_pieces
+from .cones import ConeStructure, friction_layout, stack_cone_pieces
 from .contacts import SCALAR_CONTACTS, Contact, ContactLayout, contact_frames, friction_parameters, layout_of
 from .exceptions import InvalidInputError
 from .vectors import cross
@@ -284,6 +284,12 @@ class Grasp:
     @cached_property
     def cones(self) -> ConeStructure:
         return stack_cone_pieces(self.contacts)
+
+    @cached_property
+    def friction(self) -> tuple[tuple[str, float, float | None], ...]:
+        """Each contact's model, ``mu`` and ``mu_t``: what the cones depend on
+        (``cones.friction_layout``; a batch groups its problems by it)."""
+        return friction_layout(self.contacts)
 
     @property
     def models(self) -> tuple[str, ...]:

@@ -141,6 +141,18 @@ class _Result:
         """True when the status answers the question (optimal, infeasible, unbounded)."""
         return self.status in ANSWERED
 
+    @classmethod
+    def of_fields(cls, **fields: Any):
+        """The result of every field given (none left to its default), stored as they are: what
+        a batch builds per problem, where the generated ``__init__`` of a frozen dataclass (one
+        ``object.__setattr__`` per field) costs about 1.2 us of a 30 us problem."""
+        if len(fields) != len(cls.__dataclass_fields__):
+            missing = sorted(set(cls.__dataclass_fields__) - set(fields))
+            raise TypeError(f"{cls.__name__}.of_fields needs every field: {missing or sorted(fields)}")
+        result = object.__new__(cls)
+        result.__dict__.update(fields)
+        return result
+
 
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ForceClosureResult(_Result):

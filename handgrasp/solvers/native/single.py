@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...core.cones import friction_layout
 from ...core.problems import CapacityProblem, ExistenceProblem
 from ...core.results import INFEASIBLE, OPTIMAL, CapacityResult, ExistenceResult, ForceClosureResult
 from . import blocks as _blocks
@@ -103,7 +102,7 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
     if g.m - g.rank < 2:  # no room for a basis of the rest: the general path decides
         return None
     codes, v, iterations = _blocks.closure_margins(
-        g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), solver.gap_tol, solver.max_iter
+        g._svd[2][None], np.array([g.rank]), g.friction, solver.gap_tol, solver.max_iter
     )
     if codes[0] != 0:
         return None
@@ -161,7 +160,7 @@ def existence_blocks(solver: NativeSolver, prob: ExistenceProblem, start: float)
     x0 = g.particular_force(prob.wrench)
     scale = scale_of(x0, b0)
     codes, v, iterations = _blocks.existence_margins(
-        g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), A0[None], row_contact[None],
+        g._svd[2][None], np.array([g.rank]), g.friction, A0[None], row_contact[None],
         (b0 / scale)[None], np.array([1.0 / scale]), (x0 / scale)[None], np.ones(1, dtype=bool), solver.gap_tol,
         solver.max_iter,
     )  # fmt: skip
@@ -206,7 +205,7 @@ def capacity_one(solver: NativeSolver, prob: CapacityProblem, start: float) -> C
     row_contact = _blocks.rows_by_contact(A0, g.offsets) if _blocks.uses_blocks(g.m) else None
     if row_contact is not None:  # many contacts, rows of one contact each: as a batch answers it
         codes, v, iterations = _blocks.capacity_margins(
-            g._svd[2][None], np.array([g.rank]), friction_layout(g.contacts), A0[None], row_contact[None],
+            g._svd[2][None], np.array([g.rank]), g.friction, A0[None], row_contact[None],
             (b0 / scale)[None], xb[None], xd[None], np.ones(1, dtype=bool), solver.gap_tol, solver.max_iter,
         )  # fmt: skip
         if codes[0] == 0:

@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...core.cones import friction_layout
 from ...core.contacts import layout_of
 from ...core.grasp import RANK_RTOL
 from ...core.problems import CapacityProblem, ExistenceProblem, ForceClosureProblem, OptimizationProblem
@@ -80,7 +79,7 @@ def _friction(problem):
 
 def _layout_and_rows(problem):
     """What a group of problems with bounds shares: models and friction, the number of rows."""
-    return friction_layout(problem.grasp.contacts), len(problem.inequalities[1])
+    return problem.grasp.friction, len(problem.inequalities[1])
 
 
 def _rows(problems: Sequence, idx: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -103,7 +102,7 @@ def closure_result(solver: NativeSolver, out, j: int, problem: ForceClosureProbl
     ``out`` (answered there); ``elapsed``: its share of the time [s]."""
     rank, margin = int(out.rank[j]), float(out.margin[j])
     closure, message = solver.closure_verdict(rank, margin)
-    return ForceClosureResult(
+    return ForceClosureResult.of_fields(
         status=OPTIMAL,
         solver=solver.name,
         iterations=int(out.iterations[j]),
@@ -120,7 +119,7 @@ def closure_result(solver: NativeSolver, out, j: int, problem: ForceClosureProbl
 def existence_result(solver: NativeSolver, out, j: int, problem: ExistenceProblem, elapsed: float):
     """The :class:`ExistenceResult` ("yes") of problem ``j`` of ``arrays.existence_factored``'s
     answer ``out``."""
-    return ExistenceResult(
+    return ExistenceResult.of_fields(
         status=OPTIMAL,
         solver=solver.name,
         iterations=int(out.iterations[j]),
@@ -136,7 +135,7 @@ def existence_result(solver: NativeSolver, out, j: int, problem: ExistenceProble
 
 def capacity_result(solver: NativeSolver, out, j: int, problem: CapacityProblem, elapsed: float):
     """The :class:`CapacityResult` of problem ``j`` of ``arrays.capacity_factored``'s answer ``out``."""
-    return CapacityResult(
+    return CapacityResult.of_fields(
         status=OPTIMAL,
         solver=solver.name,
         iterations=int(out.iterations[j]),
@@ -144,13 +143,14 @@ def capacity_result(solver: NativeSolver, out, j: int, problem: CapacityProblem,
         problem=problem,
         capacity=float(out.capacity[j]),
         force=out.force[j],
+        message="",
     )
 
 
 def maxdet_result(solver: NativeSolver, out, j: int, problem: OptimizationProblem, objective: float, elapsed: float):
     """The :class:`OptimizationResult` of problem ``j`` of ``arrays.maxdet_factored``'s answer
     ``out``, whose ``objective`` the solver vouched for."""
-    return OptimizationResult(
+    return OptimizationResult.of_fields(
         status=OPTIMAL,
         solver=solver.name,
         iterations=int(out.iterations[j]),
@@ -159,6 +159,7 @@ def maxdet_result(solver: NativeSolver, out, j: int, problem: OptimizationProble
         objective=objective,
         force=out.force[j],
         history=None,
+        message="",
     )
 
 
@@ -167,7 +168,7 @@ def force_closure_batch(
 ) -> list[ForceClosureResult]:
     """Force closure of ``problems`` (module docstring); ``general`` answers the rest."""
     results: list = [None] * len(problems)
-    for idx in _groups(problems, lambda p: friction_layout(p.grasp.contacts)):
+    for idx in _groups(problems, lambda p: p.grasp.friction):
         start = time.perf_counter()
         layout, mu, mu_t = _friction(problems[idx[0]])
         out = closure_factored(_factored(problems, idx), layout, mu, mu_t, solver.gap_tol, solver.max_iter)
@@ -241,7 +242,7 @@ def optimization_batch(
             np.array([p.wrench for p in sub], dtype=float),
             np.array([p.weight_vector for p in sub]),
             layout,
-            friction_layout(sub[0].grasp.contacts),
+            sub[0].grasp.friction,
             [p.inequalities[:2] for p in sub],
         )
         elapsed = (time.perf_counter() - start) / len(idx)
