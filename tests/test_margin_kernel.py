@@ -157,7 +157,7 @@ def test_compiled_path_is_used_for_one_problem_only():
 def test_the_primal_dual_method_finds_the_paths_margins(seed):
     """The primal-dual method (``pd_kernels``) and the path following are two methods for the
     same margin: their ``t*`` agree to 1e-9 (in scaled units) wherever the primal-dual method
-    answers, and it answers most problems (the path takes the rest)."""
+    answers, and it answers every problem here, an existence "no" (``t* < 0``) included."""
     answered = total = 0
     for name, bar, p, _stop, capped in barriers(seed):
         path = _margins.maximize_margin(bar, p, kernel="numba", capped=capped, primal_dual=False)
@@ -165,8 +165,7 @@ def test_the_primal_dual_method_finds_the_paths_margins(seed):
         pd, accepted = _margins._maximize_margin_primal_dual(bar, v0, _margins.GAP_TOL, capped, False, 100)
         if name == "capacity none" and not accepted[0]:
             continue  # the capacity's phase I without bounds, mostly t* = inf: the method diverges
-        if not (capped and path.t[0] < 0):  # a "no" of existence is the path's (its certificate)
-            total += 1
+        total += 1
         if accepted[0]:
             answered += 1
             assert pd.t[0] == pytest.approx(path.t[0], abs=1e-9), name
@@ -406,3 +405,30 @@ def test_capacities_whose_primal_dual_runs_end_badly(monkeypatch):
         assert abs(a.capacity - c.capacity) <= 1e-12 * abs(c.capacity), (a.capacity, c.capacity)
         assert np.max(np.abs(a.force - c.force)) <= 1e-6
         assert a.iterations < c.iterations
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_an_existence_no_is_the_primal_dual_methods_with_a_certificate(seed, monkeypatch):
+    """An existence "no" (a wrench beyond the bounds) is answered by the primal-dual method and
+    its polish, without the path following: status infeasible, a certificate that verifies, and
+    the margin the path alone finds, to 1e-9 relative."""
+    from handgrasp.core.results import INFEASIBLE
+
+    rng = np.random.default_rng(200 + seed)
+    g = random_grasp(rng, 3 + seed, MODELS[seed % 4])
+    bounds = bounds_for(rng, g, ("box", "effort")[seed % 2])
+    F = 400.0 * g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
+    problems = [ExistenceProblem(g, bounds, F), ExistenceProblem(g, bounds, 1.5 * F)]
+    solver = NativeSolver(kernel="numba")
+    paths = []
+    for name in ("_maximize_margin_compiled", "_maximize_margin_loop"):
+        real = getattr(_margins, name)
+        monkeypatch.setattr(_margins, name, lambda *a, _real=real, **k: paths.append(1) or _real(*a, **k))
+    answers = [solver.existence(problems[0]), *solver.existence_batch(problems)]
+    assert paths == []  # no path following
+    monkeypatch.setattr(_margins, "PRIMAL_DUAL", False)
+    alone = [solver.existence(p) for p in problems]
+    for r, ref in zip(answers, [alone[0], *alone]):
+        assert r.status == ref.status == INFEASIBLE and not r.feasible
+        assert r.verify_certificate()
+        assert r.margin == pytest.approx(ref.margin, rel=1e-9, abs=1e-12)

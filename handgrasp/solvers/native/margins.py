@@ -78,8 +78,8 @@ def maximize_margin(
     own margin (every other slack plus ``t``) reaches the cap proves ``t* = cap``, and the run
     stops there with ``t`` set to the cap. primal_dual (with ``numba``; None: unless
     ``stop_when_positive``): the primal-dual method first (:data:`PRIMAL_DUAL`), to the optimum,
-    the path where it does not converge (or, for ``capped`` or ``stop_when_positive``, where its
-    ``t`` is negative); the path alone when False.
+    the path where it does not converge (or, for ``stop_when_positive``, where its ``t`` is not
+    positive); the path alone when False.
     """
     v = initial_margin_point(bar, p) if start is None else start.copy()
     if primal_dual is None:
@@ -163,9 +163,11 @@ def _maximize_margin_primal_dual(
     bar: Barrier, v: np.ndarray, gap_tol: float, capped: bool, positive: bool, max_iter: int
 ):
     """Every problem by the primal-dual method from ``v`` (strictly feasible). Returns the run
-    and which problems it answered: converged, and for ``capped`` existence ``t >= 0``, for
-    ``positive`` ``t > 0`` (a "no" needs the path's central points for its certificate). A point
-    whose own margin reaches the cap proves ``t* = cap`` (:func:`reaches_cap`): ``t`` is set to it.
+    and which problems it answered: converged (and polished), for ``positive`` with ``t > 0``.
+    A capped existence run answers a "no" (``t < 0``) too: its end is the path's last central
+    point, as the path's own, and the certificate is taken from there
+    (``certificates.central_path_certificate``). A point whose own margin reaches the cap
+    proves ``t* = cap`` (:func:`reaches_cap`): ``t`` is set to it.
     At most ``min(PRIMAL_DUAL_MAX_ITER, max_iter)`` iterations (a solver limited to a few
     steps is limited here too)."""
     from . import pd_kernels as _pd
@@ -191,7 +193,6 @@ def _maximize_margin_primal_dual(
     if capped:  # first the cap: a point that reaches it proves t* = cap, however low its own t
         at_cap = accepted & reaches_cap(bar, v)
         v[at_cap, -1] = bar.r0[at_cap, -1]
-        accepted &= v[:, -1] >= 0
     if positive:
         accepted &= v[:, -1] > 0
     # the path's own end: its central point at its last tau, from the method's point (a few
@@ -243,7 +244,6 @@ def _primal_dual_one(bar, v, start, accepted: bool, iterations: int, gap_tol, ca
         )
         if at_cap:
             v[0, -1] = bar.r0[0, -1]
-        accepted = accepted and v[0, -1] >= 0
     if positive:
         accepted = accepted and v[0, -1] > 0
     if accepted and not at_cap and not positive:  # the polish (see _maximize_margin_primal_dual)
