@@ -432,3 +432,24 @@ def test_an_existence_no_is_the_primal_dual_methods_with_a_certificate(seed, mon
         assert r.status == ref.status == INFEASIBLE and not r.feasible
         assert r.verify_certificate()
         assert r.margin == pytest.approx(ref.margin, rel=1e-9, abs=1e-12)
+
+
+def test_the_certificates_centering_starts_inside_near_the_end():
+    """``certificates._toward_start``: from phase I's end toward its strictly feasible start,
+    the margin exactly ``gap`` below the end's (while the start's is lower still), every slack
+    positive; no move when the start is not below."""
+    from handgrasp.solvers.native import certificates
+
+    rng = np.random.default_rng(7)
+    g = random_grasp(rng, 4, ("pcwf",))
+    F = 400.0 * g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
+    run, scales, X0, N, A, b = _margins.existence_phase1(
+        NativeSolver(kernel="numba"), [ExistenceProblem(g, Bounds(-4.0, 4.0), F)]
+    )
+    assert run.t[0] < 0 and run.start is not None
+    gap = 1e-3 * abs(run.t[0])
+    v = certificates._toward_start(run.v[:1], run.start[:1], gap)
+    assert v[0, -1] == pytest.approx(run.v[0, -1] - gap, rel=1e-12)
+    s, u, r = run.bar.pieces(v)
+    assert np.all(s - np.linalg.norm(u, axis=-1) > 0) and np.all(r > 0)
+    assert np.array_equal(certificates._toward_start(run.v[:1], run.v[:1], gap), run.v[:1])

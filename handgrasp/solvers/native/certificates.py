@@ -54,12 +54,14 @@ def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: in
     c = np.zeros((1, bar.Sv.shape[2]))
     c[0, -1] = -1.0
     t = abs(float(run.t[j])) or 1e-12
+    start = getattr(run, "start", None)
     best = None
     for factor in (1e2, 1e3, 1e4, 1e6):
         tau = factor * bar.degree / t
-        v, _, _ = newton_center(
-            bar, run.v[j : j + 1].copy(), c, tau, 1.0, np.ones(1, bool), 1e-16, opts.max_iter, kernel=opts.kernel
-        )
+        v0 = run.v[j : j + 1].copy()
+        if start is not None:  # see _toward_start
+            v0 = _toward_start(v0, start[j : j + 1], bar.degree / tau)
+        v, _, _ = newton_center(bar, v0, c, tau, 1.0, np.ones(1, bool), 1e-16, opts.max_iter, kernel=opts.kernel)
         s_x, nu = central_path_duals(bar, v, np.array([tau]), g.cones.C[None], g.cones.D[None], A[j : j + 1], nl)
         rhs = A[j].T @ nu[0] - s_x[0]
         y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
@@ -69,6 +71,17 @@ def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: in
             return best
     assert best is not None
     return interior_certificate(opts, prob, A[j], b[j]) or best
+
+
+def _toward_start(v: np.ndarray, start: np.ndarray, gap: float) -> np.ndarray:
+    """Where the centering at a smaller ``tau`` starts: phase I's end ``v`` (the path's last
+    central point, its slacks near the boundary) moved toward phase I's strictly feasible
+    ``start`` until its margin is ``gap`` (the central point's distance to the optimum,
+    ``degree / tau``) below: inside by about as much as that central point, so a few Newton
+    steps reach it instead of a hundred from the boundary."""
+    drop = float(v[0, -1] - start[0, -1])  # the start's margin is below the end's
+    theta = min(1.0, gap / drop) if drop > 0.0 else 0.0
+    return v + theta * (start - v)
 
 
 def block_certificate(

@@ -570,7 +570,7 @@ def _existence_phase1_one(opts, problem: ExistenceProblem, stop_when_positive: b
 
 def _phase1(opts, bar: Barrier, p: int, stop_when_positive: bool, start) -> MarginRun:
     """Phase I of existence barriers (the cap row last unless ``stop_when_positive``), the
-    barrier kept on the run for the certificates."""
+    barrier and the start kept on the run for the certificates."""
     run = maximize_margin(
         bar,
         p,
@@ -582,6 +582,7 @@ def _phase1(opts, bar: Barrier, p: int, stop_when_positive: bool, start) -> Marg
         capped=not stop_when_positive,
     )
     run.bar = bar  # type: ignore[attr-defined]
+    run.start = start  # type: ignore[attr-defined]  # (None: the path's own start)
     return run
 
 
