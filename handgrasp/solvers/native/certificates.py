@@ -20,6 +20,17 @@ from .margins import MarginRun, maximize_margin
 from .maxdet import scale_of
 
 
+def wrench_multipliers(grasp, rhs: np.ndarray) -> np.ndarray:
+    """``y`` with ``G^T y = rhs`` in least squares, from the grasp's kept SVD of ``W G``
+    (``(W G)^T W^-1 y = G^T y``: ``W^-1 y = U_r S_r^-1 V_r^T rhs``, three small products instead
+    of a LAPACK least-squares call, 60 us of a certificate's 370). The residual is ``lstsq``'s;
+    only a rank-deficient grasp gets another of the least-squares solutions, which the
+    certificate's verification judges alike."""
+    U, s, Vt = grasp._svd
+    r = grasp.rank
+    return grasp.row_weights * (U[:, :r] @ ((Vt[:r] @ rhs) / s[:r]))
+
+
 def central_path_duals(
     bar: Barrier, v: np.ndarray, tau: np.ndarray, C: np.ndarray, D: np.ndarray, A: np.ndarray, nl: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -64,7 +75,7 @@ def central_path_certificate(opts, prob: ExistenceProblem, run: MarginRun, j: in
         v, _, _ = newton_center(bar, v0, c, tau, 1.0, np.ones(1, bool), 1e-16, opts.max_iter, kernel=opts.kernel)
         s_x, nu = central_path_duals(bar, v, np.array([tau]), g.cones.C[None], g.cones.D[None], A[j : j + 1], nl)
         rhs = A[j].T @ nu[0] - s_x[0]
-        y = np.linalg.lstsq(g.G.T, rhs, rcond=None)[0]
+        y = wrench_multipliers(g, rhs)
         norm = np.linalg.norm(np.concatenate([y, nu[0]]))
         best = Certificate(y=y / norm, nu=nu[0] / norm)
         if best.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
@@ -117,7 +128,7 @@ def block_certificate(
         sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))  # as central_path_duals
         s_x = cones.C.T @ sig_s + np.einsum("jam,ja->m", cones.D, sig_u)
         nu = 1.0 / (tau * (b - A @ x - tw))
-        y = np.linalg.lstsq(g.G.T, A.T @ nu - s_x, rcond=None)[0]
+        y = wrench_multipliers(g, A.T @ nu - s_x)
         norm = np.linalg.norm(np.concatenate([y, nu]))
         cert = Certificate(y=y / norm, nu=nu / norm)
         if cert.verify(g, prob.wrench, prob.bounds, tol=CERTIFICATE_TOL):
@@ -215,7 +226,7 @@ def capacity_certificate(prob, bar: Barrier, run: MarginRun, j: int, A: np.ndarr
     s_x, nu = central_path_duals(
         sub, run.v[j : j + 1], run.tau[j : j + 1], g.cones.C[None], g.cones.D[None], A[j : j + 1], nl
     )
-    y = np.linalg.lstsq(g.G.T, A[j].T @ nu[0] - s_x[0], rcond=None)[0]
+    y = wrench_multipliers(g, A[j].T @ nu[0] - s_x[0])
     d = np.asarray(prob.direction, dtype=float)
     y = y - (y @ d) / (d @ d) * d
     norm = float(np.linalg.norm(np.concatenate([y, nu[0]])))
