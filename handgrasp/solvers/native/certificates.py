@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.cones import stack_cone_pieces
+from ...core.grasp import Grasp
 from ...core.problems import ExistenceProblem
 from ...core.results import Certificate
 from .barrier import Barrier, newton_center, take
@@ -20,7 +21,7 @@ from .margins import MarginRun, maximize_margin
 from .maxdet import scale_of
 
 
-def wrench_multipliers(grasp, rhs: np.ndarray) -> np.ndarray:
+def wrench_multipliers(grasp: Grasp, rhs: np.ndarray) -> np.ndarray:
     """``y`` with ``G^T y = rhs`` in least squares, from the grasp's kept SVD of ``W G``
     (``(W G)^T W^-1 y = G^T y``: ``W^-1 y = U_r S_r^-1 V_r^T rhs``, three small products instead
     of a LAPACK least-squares call, 60 us of a certificate's 370). The residual is ``lstsq``'s;
