@@ -411,8 +411,10 @@ def test_capacities_whose_primal_dual_runs_end_badly(monkeypatch):
 def test_an_existence_no_is_the_primal_dual_methods_with_a_certificate(seed, monkeypatch):
     """An existence "no" (a wrench beyond the bounds) is answered by the primal-dual method and
     its polish, without the path following: status infeasible, a certificate that verifies, and
-    the margin the path alone finds, to 1e-9 relative."""
+    the margin the path alone finds, to 1e-9 relative. Below the blocks' size the compiled
+    kernel's point is the certificate's start, alone and in a batch (no general path at all)."""
     from handgrasp.core.results import INFEASIBLE
+    from handgrasp.solvers.native.blocks import uses_blocks
 
     rng = np.random.default_rng(200 + seed)
     g = random_grasp(rng, 3 + seed, MODELS[seed % 4])
@@ -420,12 +422,15 @@ def test_an_existence_no_is_the_primal_dual_methods_with_a_certificate(seed, mon
     F = 400.0 * g.G @ random_interior_force(rng, g, fill=0.3, normal_range=(0.2, 0.6))
     problems = [ExistenceProblem(g, bounds, F), ExistenceProblem(g, bounds, 1.5 * F)]
     solver = NativeSolver(kernel="numba")
-    paths = []
+    paths, general = [], []
     for name in ("_maximize_margin_compiled", "_maximize_margin_loop"):
         real = getattr(_margins, name)
         monkeypatch.setattr(_margins, name, lambda *a, _real=real, **k: paths.append(1) or _real(*a, **k))
+    real_path = solver._existence_path
+    monkeypatch.setattr(solver, "_existence_path", lambda *a: general.append(1) or real_path(*a))
     answers = [solver.existence(problems[0]), *solver.existence_batch(problems)]
     assert paths == []  # no path following
+    assert general == [] or uses_blocks(g.m)
     monkeypatch.setattr(_margins, "PRIMAL_DUAL", False)
     alone = [solver.existence(p) for p in problems]
     for r, ref in zip(answers, [alone[0], *alone]):

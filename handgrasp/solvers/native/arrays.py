@@ -14,7 +14,7 @@ primal-dual method not converging) is marked, and the caller asks the general pa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -94,12 +94,15 @@ def factored_from(G: np.ndarray, W: np.ndarray, U: np.ndarray, sv: np.ndarray, V
 @dataclass(frozen=True)
 class ExistenceArrays:
     """Existence of ``B`` grasps: ``margin (B,)`` (capped at 1; NaN where not answered here),
-    ``answered (B,)``, ``iterations (B,)``, ``force (B, m)`` (NaN rows where not answered)."""
+    ``answered (B,)`` (a "yes"), ``iterations (B,)``, ``force (B, m)`` (NaN rows where not
+    answered); ``nos``: per row whose margin the null-space kernel found negative (a "no"), its
+    point ``v = (z, t)`` in scaled units and its iterations, for the caller's certificate."""
 
     margin: np.ndarray
     answered: np.ndarray
     iterations: np.ndarray
     force: np.ndarray
+    nos: dict[int, tuple[np.ndarray, int]] = field(default_factory=dict)
 
 
 def existence_arrays(
@@ -184,6 +187,7 @@ def existence_factored(
     m = layout.m
     cones, q, limit = _layout_arrays(layout, mu, mu_t, max_iter)
     margin, answered, iterations, force = _no_answers(f.G.shape[0], m)
+    nos: dict[int, tuple[np.ndarray, int]] = {}
     tau = last_tau(float(q.sum() + A.shape[1] + 1), gap_tol)
     for r in np.unique(f.rank):
         idx = np.flatnonzero(f.rank == r)
@@ -218,7 +222,8 @@ def existence_factored(
             max_iter,
         )  # fmt: skip
         t = v[:, -1] * scales
-        yes = np.flatnonzero(ok & (codes == 0) & (t >= -gap_tol * 10 * scales))
+        feasible = t >= -gap_tol * 10 * scales  # as the general path decides
+        yes = np.flatnonzero(ok & (codes == 0) & feasible)
         if yes.size:
             i = idx[yes]
             margin[i] = np.minimum(t[yes], 1.0)
@@ -226,7 +231,9 @@ def existence_factored(
             iterations[i] = its[yes]
             # as single.existence_one computes it
             force[i] = scales[yes, None] * (X0[yes] + stacked_matvec(V[yes], v[yes, :-1]))
-    return ExistenceArrays(margin, answered, iterations, force)
+        for j in np.flatnonzero(ok & (codes == 0) & ~feasible).tolist():
+            nos[int(idx[j])] = (v[j].copy(), int(its[j]))
+    return ExistenceArrays(margin, answered, iterations, force, nos)
 
 
 @dataclass(frozen=True)

@@ -256,9 +256,9 @@ if AVAILABLE:
     def _margin_solve(s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, capped):
         """``margins.maximize_margin`` on one barrier where the primal-dual method answers, with
         ``v`` (strictly feasible, updated in place): the method to the optimum (``capped``: the
-        cap row last, ``STOP_CAP``, then the cap proof ``reaches_cap_one`` sets ``t`` to the cap,
-        and a negative ``t`` is not answered here), then, unless at the cap, the polish into the
-        path's central point at ``tau`` (``barrier_kernels.polish_one``, which steps back from the
+        cap row last, ``STOP_CAP``, then the cap proof ``reaches_cap_one`` sets ``t`` to the cap;
+        a negative ``t``, a "no", is answered too: the caller decides), then, unless at the cap,
+        the polish into the path's central point at ``tau`` (``barrier_kernels.polish_one``, which steps back from the
         boundary toward the given ``v`` if it must). Returns ``(code, iterations)``: 0 where it
         answered."""
         p = v.shape[0]
@@ -278,8 +278,6 @@ if AVAILABLE:
             at_cap = reaches_cap_one(s0, Sv, u0, Uv, r0, Rv, v)
             if at_cap:
                 v[p - 1] = r0[r0.shape[0] - 1]
-            if not v[p - 1] >= 0.0:
-                return 1, it
         if not at_cap and not polish_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v, start, c, tau, newton_tol, max_iter):
             return 1, it
         return 0, it
@@ -338,9 +336,9 @@ if AVAILABLE:
     @njit(cache=True, error_model="numpy")
     def existence_solve_one(s0, Sv, u0, Uv, q, r0, Rv, c0, v0, gap_tol, limit, divergence, tau, newton_tol, max_iter):
         """The existence margin of one barrier (cap row last) as ``margins.maximize_margin``
-        runs it where the primal-dual method answers a "yes" (:func:`_margin_solve`, capped).
-        Returns ``(code, v, iterations)``: code 0 for a margin ``t >= 0`` so found, else 1 (the
-        caller runs the general path, which also proves a "no")."""
+        runs it where the primal-dual method answers (:func:`_margin_solve`, capped). Returns
+        ``(code, v, iterations)``: code 0 for a margin so found, of either sign (a "no" needs
+        the caller's certificate), else 1 (the caller runs the general path)."""
         v = v0.copy()
         code, it = _margin_solve(
             s0, Sv, u0, Uv, q, r0, Rv, c0, v, gap_tol, limit, divergence, tau, newton_tol, max_iter, True

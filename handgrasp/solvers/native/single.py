@@ -110,11 +110,12 @@ def force_closure_blocks(solver: NativeSolver, prob, start: float) -> ForceClosu
 
 
 def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) -> ExistenceResult | None:
-    """One existence "yes" in one compiled call: a batch of one of the stacked kernel
+    """One existence question in one compiled call: a batch of one of the stacked kernel
     (``setup_kernels.solve_stack_serial``: the barrier's maps, its start and the margin, as a
     batch runs them per problem, so the same numbers, to the bit). On a new grasp the Python
     between the four steps and their kept arrays cost more than the steps (about 20 us of a
-    box grasp's 115); None for anything else (a "no" needs the path's certificate)."""
+    box grasp's 115). A "no" gets its certificate from the kernel's point
+    (``NativeSolver._existence_no_at``); None where the kernel does not answer."""
     from . import margins as _margins
     from . import setup_kernels as _setup
 
@@ -143,8 +144,8 @@ def existence_one(solver: NativeSolver, prob: ExistenceProblem, start: float) ->
     if codes[0] != 0:
         return None
     t = float(v[0, -1] * scale)
-    if not t >= -solver.gap_tol * 10 * scale:  # (t >= 0 here) as the general path decides
-        return None
+    if not t >= -solver.gap_tol * 10 * scale:  # a "no", as the general path decides: its certificate
+        return solver._existence_no_at(prob, v[0], int(iterations[0]), time.perf_counter() - start)
     return _exists(solver, prob, int(iterations[0]), t, scale * (xs + N @ v[0, :-1]), start)
 
 

@@ -61,6 +61,8 @@ from .barrier import Barrier, build_barrier, newton_center, without_margin
 from .blocks import uses_blocks
 from .constants import CERTIFICATE_ACCEPT_TOL, GAP_TOL, NEWTON_TOL, PULL, UNBOUNDED_LIMIT
 from .margins import (
+    MarginRun,
+    _existence_parts,
     closure_basis,
     closure_dim,
     closure_one,
@@ -316,31 +318,58 @@ class NativeSolver:
                 prob = sub[j]
                 x = scales[j] * (X0[j] + N[j] @ run.v[j, :p])
                 t = float(run.t[j] * scales[j])
-                feasible = t >= -self.gap_tol * 10 * scales[j]
-                certificate = None
-                message = ""
-                status = OPTIMAL if run.converged[j] else MAX_ITERATIONS
-                if not feasible:
-                    certificate = certificates.central_path_certificate(self, prob, run, j, X0, N, A, b)
-                    # a "no" only with a proof: a certificate that verifies
-                    if certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=CERTIFICATE_ACCEPT_TOL):
-                        status = INFEASIBLE
-                    else:
-                        status = UNVERIFIED
-                        message = "no force found, but the dual certificate did not verify"
+                if not t >= -self.gap_tol * 10 * scales[j]:
+                    results[i] = self._existence_no(prob, run, j, X0, N, A, b, t, elapsed)
+                    continue
                 results[i] = ExistenceResult(
-                    status=status,
+                    status=OPTIMAL if run.converged[j] else MAX_ITERATIONS,
                     solver=self.name,
                     iterations=int(run.iterations[j]),
                     solve_time=elapsed,
                     problem=prob,
-                    feasible=feasible,
+                    feasible=True,
                     margin=min(t, 1.0),
-                    force=x if feasible else None,
-                    certificate=certificate,
-                    message=message,
+                    force=x,
+                    certificate=None,
+                    message="",
                 )
         return [r for r in results if r is not None]
+
+    def _existence_no(self, prob: ExistenceProblem, run, j: int, X0, N, A, b, t: float, elapsed: float):
+        """The :class:`ExistenceResult` of a "no" (margin ``t < 0`` [N], problem ``j`` of the
+        phase I ``run`` on the scaled arrays ``X0, N, A, b``): ``infeasible`` only with a
+        certificate that verifies, else ``unverified``; ``elapsed``: the time before it [s]."""
+        start = time.perf_counter()
+        certificate = certificates.central_path_certificate(self, prob, run, j, X0, N, A, b)
+        # a "no" only with a proof: a certificate that verifies
+        verified = certificate.verify(prob.grasp, prob.wrench, prob.bounds, tol=CERTIFICATE_ACCEPT_TOL)
+        return ExistenceResult(
+            status=INFEASIBLE if verified else UNVERIFIED,
+            solver=self.name,
+            iterations=int(run.iterations[j]),
+            solve_time=elapsed + time.perf_counter() - start,
+            problem=prob,
+            feasible=False,
+            margin=min(t, 1.0),
+            force=None,
+            certificate=certificate,
+            message="" if verified else "no force found, but the dual certificate did not verify",
+        )
+
+    def _existence_no_at(self, prob: ExistenceProblem, v: np.ndarray, iterations: int, elapsed: float):
+        """:meth:`_existence_no` of a "no" whose margin a compiled kernel found: its point
+        ``v = (z, t)`` (scaled units, the path's last central point) on the problem's own phase I
+        arrays (``margins._existence_parts``, the kernel's arithmetic), as the general path's."""
+        start = time.perf_counter()
+        s0, Sv, u0, Uv, r0, Rv, c0, v_start, X0, N, A, b, scale, q = _existence_parts(prob)
+        run = MarginRun(
+            v[None].copy(), v[None, -1].copy(), np.full(1, np.nan), np.array([iterations]), np.ones(1, dtype=bool),
+            np.zeros(1, dtype=bool),
+        )  # fmt: skip
+        run.bar = Barrier(s0, Sv, u0, Uv, q, r0, Rv, c0, PULL)  # type: ignore[attr-defined]
+        run.start = v_start  # type: ignore[attr-defined]
+        t = float(v[-1] * scale)
+        return self._existence_no(prob, run, 0, X0, N, A, b, t, elapsed + time.perf_counter() - start)
 
     def _optimization_group(
         self,

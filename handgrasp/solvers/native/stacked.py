@@ -7,9 +7,10 @@ bound rows: each problem keeps its own rows), the grasp maps of a group are stac
 answered by ``arrays`` (one stacked SVD, then one compiled call for the set-up and solve of
 every problem, in parallel), and the result objects are built from its arrays. Every step is
 the arithmetic of one problem alone, so the results are the same, to the bit
-(``tests/test_stacked_batches.py``). What this path does not answer (a group too small, an
-existence "no" and its certificate, a wrench outside range(G), a method that did not converge)
-goes to the general path, which classifies it.
+(``tests/test_stacked_batches.py``); an existence "no" takes its certificate from the
+kernel's point, as the general path does from its own. What this path does not answer (a group
+too small, a wrench outside range(G), a method that did not converge, a "no" of the blocks
+per contact) goes to the general path, which classifies it.
 """
 
 from __future__ import annotations
@@ -181,8 +182,8 @@ def force_closure_batch(
 def existence_batch(
     solver: NativeSolver, problems: Sequence[ExistenceProblem], general: Callable
 ) -> list[ExistenceResult]:
-    """Existence of ``problems`` (module docstring): the "yes" answers here, the rest by
-    ``general``."""
+    """Existence of ``problems`` (module docstring): the answers of the null-space kernel here,
+    a "no" with its certificate (``NativeSolver._existence_no_at``), the rest by ``general``."""
     results: list = [None] * len(problems)
     for idx in _groups(problems, _layout_and_rows):
         start = time.perf_counter()
@@ -195,6 +196,8 @@ def existence_batch(
         elapsed = (time.perf_counter() - start) / len(idx)
         for j in np.flatnonzero(out.answered).tolist():
             results[idx[j]] = existence_result(solver, out, j, problems[idx[j]], elapsed)
+        for j, (v, iterations) in out.nos.items():  # a "no": its certificate from the kernel's point
+            results[idx[j]] = solver._existence_no_at(problems[idx[j]], v, iterations, elapsed)
     return _with_rest(problems, results, general)
 
 
