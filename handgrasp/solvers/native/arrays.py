@@ -8,8 +8,10 @@ pseudo-inverses and particular forces as stacked products, then per grasp the co
 and solve of a single question (``setup_kernels``), the grasps in parallel. Every step is the
 arithmetic a ``Grasp`` and ``NativeSolver`` use, so the answers are theirs to the bit
 (``tests/test_grasp_loop.py``, ``tests/test_stacked_batches.py``). A grasp this path does not
-answer (a normalization barely reachable, a wrench outside range(G), an existence "no", the
-primal-dual method not converging) is marked, and the caller asks the general path for it.
+answer (a normalization barely reachable, a wrench outside range(G), the primal-dual method
+not converging) is marked, and the caller asks the general path for it; an existence "no" comes
+with the kernel's point (``ExistenceArrays.nos``), from which ``stacked.py`` takes its
+certificate (``GraspLoop`` asks the general path).
 """
 
 from __future__ import annotations

@@ -2,9 +2,9 @@
 existence or capacity problem where the primal-dual method answers (``setup_kernels``'s
 ``closure_solve_one``, ``solve_stack_serial`` on a batch of one, ``capacity_one``). Each is the
 arithmetic of the general path of ``solver.py`` (the same numbers, to the bit, tested against a
-batch) without its Python between the steps; each returns None where it does not answer, and
-the general path then runs and classifies (iteration limits, a "no" with its certificate, no
-interior).
+batch) without its Python between the steps (an existence "no" with its certificate from the
+kernel's point); each returns None where it does not answer, and the general path then runs
+and classifies (iteration limits, no interior).
 """
 
 from __future__ import annotations
