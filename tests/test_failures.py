@@ -89,3 +89,25 @@ def test_a_subnormal_wrench_is_answered_without_overflow():
     g = Grasp((Contact([0.0, 0, 0], [1.0, 0, 0], "sfce", mu=1.0, mu_t=0.5),))
     r = check_existence(g, [0, 0, 0, 2.225073858507203e-309, 0, 0])  # warnings are errors here
     assert r.feasible and abs(r.margin) < 1e-9
+
+
+def test_a_no_whose_centering_ends_on_the_boundary_is_proven_without_warnings(tmp_path, capsys):
+    """One soft contact with mu = 2^52 asked for a pure torsion beyond mu_t (a case the CLI fuzz
+    test drew): a certificate's centering can end on the boundary, where the central-path
+    duals divide by zero. Those are skipped, not warned about (warnings are errors here), and
+    the "no" is proven: exit 0, infeasible, a certificate that verifies."""
+    doc = {
+        "contacts": [
+            {"position": [0.0, 0.0, 0.0], "normal": [0.0, 0.0, 1.0], "model": "sfcl", "mu": 2.0**52, "mu_t": 0.5,
+             "t1": [0.0, 1.0, 0.0]}
+        ],
+        "wrench": [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    }  # fmt: skip
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(doc))
+    assert main(["analyze", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["existence"]["status"] == "infeasible"
+    spec = load_grasp_file(path)
+    r = get_solver("native").existence(ExistenceProblem(spec.grasp, spec.bounds, spec.wrench))
+    assert r.status == "infeasible" and r.verify_certificate()

@@ -42,13 +42,17 @@ def central_path_duals(
     """
     s, u, r = bar.pieces(v)
     q = bar.q
-    delta = s * s - np.sum(u * u, axis=-1)
-    sig_s = ((q - 2) / s + 2.0 * s / delta - bar.pull) / tau[:, None]
-    sig_u = (-2.0 * u / delta[..., None]) / tau[:, None, None]
-    # the pull shifts the estimate by pull / tau; project back into each (self-dual) cone
-    sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))
-    s_x = np.einsum("bjm,bj->bm", C, sig_s) + np.einsum("bjam,bja->bm", D, sig_u)
-    nu = 1.0 / (tau[:, None] * r[:, :nl])
+    # where the centering did not converge the point can sit on the boundary (s, delta or r of
+    # 0): the estimates are then inf or NaN, a certificate that does not verify, and the caller
+    # tries the next tau
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = s * s - np.sum(u * u, axis=-1)
+        sig_s = ((q - 2) / s + 2.0 * s / delta - bar.pull) / tau[:, None]
+        sig_u = (-2.0 * u / delta[..., None]) / tau[:, None, None]
+        # the pull shifts the estimate by pull / tau; project back into each (self-dual) cone
+        sig_s = np.maximum(sig_s, np.linalg.norm(sig_u, axis=-1))
+        s_x = np.einsum("bjm,bj->bm", C, sig_s) + np.einsum("bjam,bja->bm", D, sig_u)
+        nu = 1.0 / (tau[:, None] * r[:, :nl])
     return s_x, nu
 
 
